@@ -1,0 +1,42 @@
+# rtahs — everything runs from here on a fresh machine with Python 3.11, pip and make.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+RESULTS ?= results
+
+.PHONY: help install test bench delay-identification sine-sweep \
+        report-delay-identification report-sine-sweep clean
+
+help:
+	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
+	@echo "make test             set up .venv and run the tests"
+	@echo "make bench            speed benchmark -> results/bench/bench.json"
+	@echo "make delay-identification | sine-sweep          run a campaign"
+	@echo "make report-delay-identification | report-sine-sweep   rebuild its report from stored data"
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+# pytest exits 5 when it collects no test: that is a failure here, never a silent pass.
+test: $(STAMP)
+	@$(BIN)/python -m pytest -q; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+	exit $$rc
+
+bench: $(STAMP)
+	$(BIN)/python -m bench.run --out $(RESULTS)/bench
+
+delay-identification sine-sweep: $(STAMP)
+	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS)
+
+report-delay-identification report-sine-sweep: $(STAMP)
+	$(BIN)/rtahs report $(RESULTS)/$(subst -,_,$(patsubst report-%,%,$@))
+
+clean:
+	rm -rf $(RESULTS)/*/ build *.egg-info

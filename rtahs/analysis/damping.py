@@ -1,0 +1,220 @@
+"""Apparent frequency and damping of a free-vibration record, and the damping added by sensor skew.
+
+Thesis section 4.1: "The apparent frequency of the vibration was achieved through the FFT of the
+measured time-series data, and the apparent damping ratio was calculated by the logarithmic
+decrement using measured displacement data from 90% to 20% of the initial displacement."
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import fft, signal
+
+__all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
+
+_MIN_FFT_POINTS = 2**18
+# Half-width of the least-squares parabola that refines each peak, as a fraction of a period.
+# One sixteenth of a period (+-22.5 deg) keeps cos(theta) close to a parabola (the residual
+# quartic term is < 1e-3 of the amplitude and nearly the same fraction at every peak, so it
+# cancels in the amplitude ratios) while averaging the sensor noise over ~2/16 of the samples.
+_REFINE_HALF_PERIOD_FRACTION = 1.0 / 16.0
+
+
+@dataclass(frozen=True)
+class DecayFit:
+    """Logarithmic-decrement damping of a free decay.
+
+    ``damping_ratio`` [-] and ``damping_pct`` [%] (the same number x 100);
+    ``log_decrement`` [-] per cycle; ``n_cycles``: whole cycles between the first and last peak
+    used; ``amplitude_start`` / ``amplitude_end``: refined amplitudes of those peaks (unit of x);
+    ``t_start_s`` / ``t_end_s`` [s]: their (refined) times.
+    """
+
+    damping_ratio: float
+    damping_pct: float
+    log_decrement: float
+    n_cycles: int
+    amplitude_start: float
+    amplitude_end: float
+    t_start_s: float
+    t_end_s: float
+
+
+def peak_frequency_hz(
+    x: ArrayLike, fs_hz: float, f_min_hz: float = 0.2, f_max_hz: float | None = None
+) -> float:
+    """Frequency [Hz] of the largest spectral peak of ``x`` in ``[f_min_hz, f_max_hz]``.
+
+    Inputs: 1-D record ``x`` (any unit) sampled at ``fs_hz`` [Hz]; band limits [Hz]
+    (``f_max_hz`` defaults to Nyquist).
+    Method: remove the mean, apply a Hann window, ``rfft`` zero-padded to at least 2^18 points
+    (0.0019 Hz bins at 500 Hz), then refine the largest bin with a parabola through the
+    log-magnitudes of it and its two neighbours. For a free decay this is the damped frequency
+    ``f_n sqrt(1 - zeta^2)``; a 60 s record at 500 Hz resolves it to ~1e-4 Hz.
+    Raises ValueError for fewer than 4 samples, a bad band or a record with no power in the band.
+    """
+    y = np.asarray(x, dtype=float)
+    if y.ndim != 1 or y.size < 4:
+        raise ValueError("x must be a 1-D record of at least 4 samples")
+    if not fs_hz > 0:
+        raise ValueError(f"fs_hz must be positive, got {fs_hz}")
+    nyquist = fs_hz / 2.0
+    f_hi = nyquist if f_max_hz is None else f_max_hz
+    if not 0 <= f_min_hz < f_hi <= nyquist:
+        raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
+    n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
+    windowed = (y - y.mean()) * signal.windows.hann(y.size, sym=False)
+    magnitude = np.abs(fft.rfft(windowed, n=n_fft))
+    freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
+    band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_hi))
+    if band.size == 0 or not np.any(magnitude[band] > 0):
+        raise ValueError(f"x has no spectral power in [{f_min_hz}, {f_hi}] Hz")
+    k = int(band[np.argmax(magnitude[band])])
+    if band[0] < k < band[-1] and magnitude[k - 1] > 0 and magnitude[k + 1] > 0:
+        lm, l0, lp = np.log(magnitude[k - 1 : k + 2])
+        curvature = lm - 2.0 * l0 + lp
+        if curvature < 0:
+            shift = 0.5 * (lm - lp) / curvature  # vertex of the parabola, in bins, within (-0.5, 0.5]
+            return float((k + shift) * fs_hz / n_fft)
+    return float(freqs[k])
+
+
+def _refine_peaks(x: NDArray[np.float64], idx: NDArray[np.intp], half: int) -> tuple[NDArray, NDArray]:
+    """Least-squares parabola over samples idx-half..idx+half: (amplitude, offset in samples)."""
+    offsets = np.arange(-half, half + 1)
+    vandermonde = np.column_stack([np.ones(offsets.size), offsets, offsets**2]).astype(float)
+    pinv = np.linalg.pinv(vandermonde)  # the same on every peak: one solve for all of them
+    c0, c1, c2 = pinv @ x[idx[:, None] + offsets[None, :]].T
+    amplitude = x[idx].astype(float)
+    shift = np.zeros(idx.size)
+    ok = c2 < 0
+    vertex = np.where(ok, -c1 / (2.0 * np.where(ok, c2, -1.0)), 0.0)
+    ok &= np.abs(vertex) <= half  # a vertex outside the window is not a refinement: keep the sample
+    amplitude[ok] = (c0 - c1**2 / (4.0 * c2))[ok]
+    shift[ok] = vertex[ok]
+    return amplitude, shift
+
+
+def log_decrement(
+    t_s: ArrayLike,
+    x: ArrayLike,
+    frequency_hz: float | None = None,
+    start_fraction: float = 0.9,
+    end_fraction: float = 0.2,
+) -> DecayFit:
+    """Damping ratio of a free decay by the logarithmic decrement between two amplitude fractions.
+
+    Inputs: uniformly sampled times ``t_s`` [s] and displacement ``x`` (any unit, decaying about
+    zero: remove any sensor offset first); ``frequency_hz`` [Hz] sets the peak spacing (default:
+    :func:`peak_frequency_hz` of ``x``); ``0 < end_fraction < start_fraction <= 1``.
+
+    Method:
+      1. initial amplitude A0 = the largest |x| sample within the first period;
+      2. positive peaks by ``scipy.signal.find_peaks`` with a minimum spacing of 0.7 period, each
+         refined by a least-squares parabola over +-1/16 period of samples (at least the 3 samples
+         around it) -- wider than a 3-point parabola so the sensor noise averages out;
+      3. the peaks used run from the first one at or below ``start_fraction * A0`` to the first
+         one at or below ``end_fraction * A0`` (inclusive);
+      4. each gets a cycle number ``round((t_k - t_first) / T)`` (T = median peak spacing, so a
+         missed peak does not shift the count), and ``ln A`` is fitted against the cycle number by
+         least squares: ``delta = -slope`` (with two peaks this is ``ln(A_i / A_{i+n}) / n``);
+      5. ``zeta = delta / sqrt(4 pi^2 + delta^2)``, exact for viscous damping.
+
+    Output: a :class:`DecayFit`.
+    Raises ValueError (naming the fractions) if no peak falls to ``start_fraction`` or
+    ``end_fraction`` of A0 (e.g. an undamped record), or if fewer than two peaks qualify.
+    """
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(x, dtype=float)
+    if t.shape != y.shape or t.ndim != 1:
+        raise ValueError(f"t_s and x must be 1-D and equal in length: {t.shape} vs {y.shape}")
+    if not 0 < end_fraction < start_fraction <= 1:
+        raise ValueError(
+            f"need 0 < end_fraction < start_fraction <= 1, got start_fraction={start_fraction}, "
+            f"end_fraction={end_fraction}"
+        )
+    if y.size < 8:
+        raise ValueError(f"x is too short for a decay analysis ({y.size} samples)")
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise ValueError("t_s must be increasing")
+    fs_hz = 1.0 / dt
+    f_hz = peak_frequency_hz(y, fs_hz) if frequency_hz is None else float(frequency_hz)
+    if not 0 < f_hz < fs_hz / 2:
+        raise ValueError(f"frequency_hz must be in (0, {fs_hz / 2}) Hz, got {f_hz}")
+    period_samples = fs_hz / f_hz
+
+    first_cycle = np.abs(y[: int(np.ceil(period_samples)) + 1])
+    i0 = int(np.argmax(first_cycle))
+    a0 = float(first_cycle[i0])
+    if a0 == 0.0:
+        raise ValueError("x is zero over its first cycle: no initial amplitude")
+
+    half = max(1, int(round(period_samples * _REFINE_HALF_PERIOD_FRACTION)))
+    peaks, _ = signal.find_peaks(y, height=0.0, distance=max(1, int(0.7 * period_samples)))
+    peaks = peaks[(peaks >= i0) & (peaks >= half) & (peaks < y.size - half)]
+    amplitude, shift = _refine_peaks(y, peaks, half)
+    times = t[peaks] + shift * dt
+
+    def first_at_or_below(fraction: float, name: str) -> int:
+        hits = np.flatnonzero(amplitude <= fraction * a0)
+        if hits.size == 0:
+            raise ValueError(
+                f"the signal never decays to {name}={fraction} of its initial amplitude {a0:.6g} "
+                f"(start_fraction={start_fraction}, end_fraction={end_fraction}): "
+                "undamped, too short, or growing"
+            )
+        return int(hits[0])
+
+    i_start = first_at_or_below(start_fraction, "start_fraction")
+    i_end = first_at_or_below(end_fraction, "end_fraction")
+    if i_end <= i_start:
+        raise ValueError(
+            f"fewer than two peaks between start_fraction={start_fraction} and "
+            f"end_fraction={end_fraction} of the initial amplitude: the decay is too fast"
+        )
+    used_t = times[i_start : i_end + 1]
+    used_a = amplitude[i_start : i_end + 1]
+    period_s = float(np.median(np.diff(used_t)))
+    cycles = np.round((used_t - used_t[0]) / period_s)
+    if np.any(np.diff(cycles) <= 0):
+        raise ValueError("two peaks fall in the same cycle: the record is too noisy to count cycles")
+    slope = np.polyfit(cycles, np.log(used_a), 1)[0]
+    delta = float(-slope)  # logarithmic decrement per cycle, delta = ln(A_i / A_{i+n}) / n
+    zeta = delta / np.sqrt(4.0 * np.pi**2 + delta**2)
+    return DecayFit(
+        damping_ratio=float(zeta),
+        damping_pct=float(100.0 * zeta),
+        log_decrement=delta,
+        n_cycles=int(cycles[-1]),
+        amplitude_start=float(used_a[0]),
+        amplitude_end=float(used_a[-1]),
+        t_start_s=float(used_t[0]),
+        t_end_s=float(used_t[-1]),
+    )
+
+
+def equivalent_damping_ratio(
+    frequency_hz: float,
+    load_cell_delay_s: float,
+    accelerometer_delay_s: float,
+    experimental_mass_kg: float,
+    target_mass_kg: float,
+) -> float:
+    """Damping ratio [-] added by the load-cell and accelerometer delays (thesis Eq. 4.7).
+
+    Inputs: vibration frequency [Hz]; delays [s] of the measured force and acceleration behind
+    the target displacement; the experimental (physical) mass M_E [kg] and the target mass M [kg].
+    Output: ``0.5 * (sin(w t_load) - sin(w t_acc)) * M_E / M`` as a fraction (x100 for %);
+    positive (added damping) when the load cell lags more than the accelerometer.
+    """
+    if not target_mass_kg > 0:
+        raise ValueError(f"target_mass_kg must be positive, got {target_mass_kg}")
+    omega = 2.0 * np.pi * frequency_hz
+    return float(  # Eq. 4.7
+        0.5 * (np.sin(omega * load_cell_delay_s) - np.sin(omega * accelerometer_delay_s))
+        * experimental_mass_kg / target_mass_kg
+    )

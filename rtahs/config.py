@@ -1,0 +1,169 @@
+"""Typed configuration of the rig and the controller, with the thesis's rig as defaults.
+
+Every physical parameter of the simulated rig and every controller setting lives here, with its
+unit in its name and its allowed range in its type. A campaign's ``rig:`` and ``controller:``
+blocks are validated against these models (``extra="forbid"``: a misspelled field is an error),
+so a user can study a different rig without touching code.
+
+Defaults reproduce Shim (2021): ~18 ms equivalent motor delay (Eq. 3.1), |H| ~ 1 over 0.1-10 Hz,
+a load cell that lags the accelerometer by 1 ms (Table 4.1 through Eq. 4.7), B/D = 5 section of
+2.974 kg, and Improved AIC with the thesis's gains (section 3.1.2).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class Model(BaseModel):
+    """Base of every configuration block: unknown keys and wrong types are errors."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class MotorConfig(Model):
+    """Linear motors and their drivers: a cascaded servo on a moving mass plus a transport delay.
+
+    Each driver interpolates the 2 ms set points linearly (as EtherCAT drives do), closes a
+    proportional position loop (``bandwidth_hz`` = k_pp/2pi) around a PI velocity loop
+    (``velocity_bandwidth_hz``, ``damping_ratio``) on the moving mass (carriage + specimen), with a
+    ``transport_delay_ms`` between controller and driver. The PI term acts on the velocity error,
+    so static loads (drag, a mean lift) leave no position error; a PI on the position error instead
+    would make the loop type 2, with no constant delay and a 2-3 % magnitude bump between 1 and
+    10 Hz, unlike the thesis's Fig 3.2. With the defaults the equivalent delay from command to
+    position is ~18 ms and |H| ~ 1 over 0.1-10 Hz (Eq. 3.1).
+    """
+
+    transport_delay_ms: NonNegative = 14.0
+    bandwidth_hz: Positive = 40.0
+    velocity_bandwidth_hz: Positive = 150.0
+    damping_ratio: Positive = 0.7
+    carriage_mass_kg: Positive = 1.2
+    stroke_mm: Positive = 40.0
+    force_limit_n: Positive = 300.0
+    encoder_resolution_um: NonNegative = 1.0
+
+
+class LoadCellConfig(Model):
+    """Four 2-axis load cells (Futek MBA400, +-200 lb) at the supports.
+
+    They measure the force through the supports, F_W - M_E a (Eq. 2.2), after ``delay_ms``
+    (anti-alias filter and acquisition) with white noise of ``noise_n`` per axis.
+    """
+
+    delay_ms: NonNegative = 1.5
+    noise_n: NonNegative = 0.02
+    range_n: Positive = 890.0
+
+
+class AccelerometerConfig(Model):
+    """Accelerometer at the centre of the load cells (Kistler 8316A2D0, +-2 g).
+
+    Measures the specimen's heave acceleration (and, for pitch, its angular acceleration) after
+    ``delay_ms`` with white noise of ``noise_ms2``. The skew between this delay and the load cell's
+    is what adds damping in free vibration (Eq. 4.7).
+    """
+
+    delay_ms: NonNegative = 0.5
+    noise_ms2: NonNegative = 0.005
+    range_ms2: Positive = 19.6
+
+
+class SpecimenConfig(Model):
+    """The rigid B/D = 5 section model on the four supports.
+
+    ``span_m`` is chosen so that the thesis's Scruton numbers hold (DESIGN.md section 5:
+    m/(rho B D) ~ 906 for the 15 kg target). Supports sit at +-``support_arm_m`` chordwise.
+    """
+
+    mass_kg: Positive = 2.974
+    inertia_kgm2: Positive = 0.0232
+    width_m: Positive = 0.30
+    depth_m: Positive = 0.06
+    span_m: Positive = 0.75
+    support_arm_m: Positive = 0.10
+
+
+class CoefficientTable(Model):
+    """Static force coefficients over attack angle (Eq. 3.3; thesis Table 3.3 by default)."""
+
+    attack_angle_deg: list[float] = [-6.0, -3.0, 0.0, 3.0, 6.0]
+    cd: list[float] = [0.314069, 0.256529, 0.239039, 0.259385, 0.32225]
+    cl: list[float] = [-0.44341, -0.32893, -0.00181, 0.320959, 0.432646]
+    cm: list[float] = [0.048959, 0.031576, -0.0022, -0.03668, -0.05253]
+
+    @model_validator(mode="after")
+    def _same_length(self) -> "CoefficientTable":
+        n = len(self.attack_angle_deg)
+        if n < 2 or any(len(c) != n for c in (self.cd, self.cl, self.cm)):
+            raise ValueError("attack_angle_deg, cd, cl and cm must have the same length (>= 2)")
+        if any(b <= a for a, b in zip(self.attack_angle_deg, self.attack_angle_deg[1:])):
+            raise ValueError("attack_angle_deg must increase strictly")
+        return self
+
+
+class TunnelConfig(Model):
+    """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
+
+    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 0.0
+    attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
+    turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = 0.005
+    air_density: Positive = 1.225
+    strouhal: Positive = 0.11
+    coefficients: CoefficientTable = CoefficientTable()
+
+
+class RigConfig(Model):
+    """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
+
+    kind: Literal["simulated"] = "simulated"
+    motor: MotorConfig = MotorConfig()
+    load_cell: LoadCellConfig = LoadCellConfig()
+    accelerometer: AccelerometerConfig = AccelerometerConfig()
+    specimen: SpecimenConfig = SpecimenConfig()
+    tunnel: TunnelConfig = TunnelConfig()
+
+
+CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
+
+
+class CompensationConfig(Model):
+    """Delay compensation (Eq. 2.10-2.19). Gains are the thesis's (section 3.1.2).
+
+    The tracking and amplitude indicators (Eq. 2.14-2.19) are areas, so they carry squared length
+    and the adaptive gains only mean something in the unit they were tuned in.
+    ``indicator_unit_m`` is that unit: displacements are divided by it before the indicators are
+    accumulated. With millimetres (1e-3) the thesis's gains reproduce its results (Table 3.1,
+    Fig 3.6) and the adaptation stays stable for amplitudes up to the stroke; see
+    ``rtahs.control.compensation`` for the analysis.
+    """
+
+    method: CompensationMethod = "improved_aic"
+    alpha: Annotated[float, Field(ge=1, le=100)] = 9.0
+    k_est: Positive = 1.0
+    kp: NonNegative = 0.4
+    ki: NonNegative = 0.04
+    kp_k: NonNegative = 2.0
+    ki_k: NonNegative = 0.2
+    indicator_unit_m: Positive = 1e-3
+
+
+class SafetyConfig(Model):
+    """Controller-side interlocks; hardware limits (stroke, sensor ranges) come from the rig."""
+
+    command_jump_mm: Positive = 2.0
+    ramp_to_rest_s: Positive = 1.0
+
+
+class ControllerConfig(Model):
+    """The 2 ms real-time loop: integration, feedback choice, compensation and safety."""
+
+    dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.002
+    feedback: Literal["target", "measured"] = "target"
+    compensation: CompensationConfig = CompensationConfig()
+    safety: SafetyConfig = SafetyConfig()

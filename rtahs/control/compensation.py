@@ -1,0 +1,119 @@
+"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC.
+
+All four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
+
+    x_c^{i+1} = (k_est + dk) [ (alpha + d_alpha) x_t^{i+1} - (alpha + d_alpha - 1) x_t^i ]   (2.11)
+
+* ``none``          x_c = x_t^{i+1}
+* ``inverse``       d_alpha = dk = 0 (Chen & Ricles 2009, Eq. 2.10); exact for the first-order
+                    plant x_m^{i+1} = x_m^i + (x_c^{i+1} - x_m^i)/alpha (Eq. 2.7)
+* ``aic``           d_alpha from the tracking indicator (Chen & Ricles 2010), dk = 0
+* ``improved_aic``  d_alpha and dk (Chen et al. 2012)
+
+Indicators (Eq. 2.14-2.19, with the erratum of DESIGN.md section 6: Eq. 2.19 defines TB):
+
+    A  += 0.5 (t1 + t0)(m1 - m0)      TA += 0.5 (t1 - t0)(m1 + m0)      TI = 0.5 (A - TA)
+    B  += 0.5 (m1 - m0)^2             TB += 0.5 (t1 - t0)^2             AI = 0.5 (B - TB)
+
+with t = target, m = measured displacement divided by ``indicator_unit_m``. Sign conventions:
+A - TA = sum(t0 m1 - t1 m0) grows by pi a^2 sin(phi) per cycle when the measurement lags by phi,
+so TI > 0 for a lagging motor and ``d_alpha = +(kp TI + ki int TI)`` increases alpha. B/TB is the
+ratio of the squared path lengths, (measured/target amplitude)^2 for any phase, so AI > 0 when the
+motor overshoots and ``dk = -(kp_k AI + ki_k int AI)`` lowers the gain: a pure gain error drives
+dk to 1/gain - k_est, a pure lag drives d_alpha to the lag in ticks.
+
+Units of the gains: TI and AI are areas. For a sine of amplitude a the adaptation rate of alpha is
+about g kp with g = 2 pi^2 f^2 (a/unit)^2 dt per second. With the thesis's kp = 0.4 and
+displacements in metres (unit = 1 m) g kp ~ 1e-5/s: alpha never moves. In millimetres
+(unit = 1e-3 m) a 10 mm sine at 1-4 Hz gives g kp = 1.6-25 /s: converged within a few cycles and,
+with the 18 ms loop delay, stable (phase margin > 60 deg at the largest rate). That is the unit the
+thesis's gains were tuned in (its Table 3.1 and Fig 3.6 follow from it); it is the default.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from rtahs.config import CompensationConfig
+
+METHOD_CODES = {"none": 0, "inverse": 1, "aic": 2, "improved_aic": 3}
+
+COMPENSATOR_DTYPE = np.dtype(
+    [
+        ("method", np.int64),
+        ("alpha_es", np.float64),
+        ("k_est", np.float64),
+        ("kp", np.float64),
+        ("ki", np.float64),
+        ("kp_k", np.float64),
+        ("ki_k", np.float64),
+        ("unit_m", np.float64),
+        ("dt_s", np.float64),
+        ("primed", np.bool_),
+        ("target_previous", np.float64),
+        ("measured_previous", np.float64),
+        ("area_a", np.float64),
+        ("area_ta", np.float64),
+        ("area_b", np.float64),
+        ("area_tb", np.float64),
+        ("ti_integral", np.float64),
+        ("ai_integral", np.float64),
+        ("d_alpha", np.float64),
+        ("d_k", np.float64),
+    ]
+)
+
+
+def new_compensators(config: CompensationConfig, dt_s: float, n_dof: int) -> np.ndarray:
+    """One compensator state per DOF, at rest (d_alpha = dk = 0)."""
+    states = np.zeros(n_dof, dtype=COMPENSATOR_DTYPE)
+    states["method"] = METHOD_CODES[config.method]
+    states["alpha_es"] = config.alpha
+    states["k_est"] = config.k_est
+    states["kp"] = config.kp
+    states["ki"] = config.ki
+    states["kp_k"] = config.kp_k
+    states["ki_k"] = config.ki_k
+    states["unit_m"] = config.indicator_unit_m
+    states["dt_s"] = dt_s
+    return states
+
+
+@nb.njit(cache=True)
+def update_indicators(c, target: float, measured: float) -> None:
+    """Accumulate A, TA, B, TB (Eq. 2.16-2.19) and adapt d_alpha, dk (Eq. 2.12-2.15)."""
+    t1 = target / c.unit_m
+    m1 = measured / c.unit_m
+    if not c.primed:
+        c.target_previous = t1
+        c.measured_previous = m1
+        c.primed = True
+        return
+    t0 = c.target_previous
+    m0 = c.measured_previous
+    c.area_a += 0.5 * (t1 + t0) * (m1 - m0)  # Eq. 2.16
+    c.area_ta += 0.5 * (t1 - t0) * (m1 + m0)  # Eq. 2.17
+    c.area_b += 0.5 * (m1 - m0) * (m1 - m0)  # Eq. 2.18 (measured)
+    c.area_tb += 0.5 * (t1 - t0) * (t1 - t0)  # Eq. 2.19 (target, TB)
+    c.target_previous = t1
+    c.measured_previous = m1
+    tracking = 0.5 * (c.area_a - c.area_ta)  # Eq. 2.14
+    amplitude = 0.5 * (c.area_b - c.area_tb)  # Eq. 2.15
+    c.ti_integral += tracking * c.dt_s
+    c.ai_integral += amplitude * c.dt_s
+    if c.method >= 2:
+        c.d_alpha = c.kp * tracking + c.ki * c.ti_integral  # Eq. 2.12
+    if c.method == 3:
+        c.d_k = -(c.kp_k * amplitude + c.ki_k * c.ai_integral)  # Eq. 2.13
+
+
+@nb.njit(cache=True)
+def compensate(c, target_next: float, target_current: float, measured_current: float) -> float:
+    """Command x_c^{i+1} for the target x_t^{i+1}, given x_t^i and the measured x_m^i."""
+    if c.method == 0:
+        return target_next
+    update_indicators(c, target_current, measured_current)
+    alpha = c.alpha_es + c.d_alpha
+    gain = c.k_est + c.d_k
+    return gain * (alpha * target_next - (alpha - 1.0) * target_current)  # Eq. 2.11 / 2.10

@@ -1,0 +1,72 @@
+"""Central difference integration of the numerical substructure M x'' + C x' + K x = F_W.
+
+The explicit recursion of thesis Eq. 2.5 (with the errata of DESIGN.md section 6: C multiplies
+the velocity, Eq. 2.3 is (x_{i+1} - x_{i-1})/(2 dt), Eq. 2.4 has 1/dt^2):
+
+    x_{i+1} = (M + C dt/2)^-1 [ dt^2 F_i + (2M - dt^2 K) x_i - (M - C dt/2) x_{i-1} ]
+
+The Python functions prepare the constant matrices once per structure; ``cdm_step`` is the
+compiled per-tick update. Stability requires dt/T_n < 1/pi for every mode (Eq. 2.6); the period
+is shortened by the known factor (2/(w dt)) asin(w dt/2) (``cdm_frequency_ratio``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+def cdm_matrices(
+    mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, dt_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Constant matrices of Eq. 2.5: ((M + C dt/2)^-1, 2M - dt^2 K, M - C dt/2)."""
+    mass, damping, stiffness = (np.asarray(a, dtype=np.float64) for a in (mass, damping, stiffness))
+    lhs_inverse = np.linalg.inv(mass + damping * dt_s / 2.0)  # Eq. 2.5
+    current_term = 2.0 * mass - dt_s**2 * stiffness  # Eq. 2.5
+    previous_term = mass - damping * dt_s / 2.0  # Eq. 2.5
+    return lhs_inverse, current_term, previous_term
+
+
+def natural_frequencies_hz(mass: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+    """Undamped natural frequencies of (M, K) in Hz, ascending (generalised eigenproblem)."""
+    eigenvalues = np.linalg.eigvals(np.linalg.solve(mass, stiffness)).real
+    return np.sort(np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * math.pi))
+
+
+def cdm_stability_ratio(mass: np.ndarray, stiffness: np.ndarray, dt_s: float) -> float:
+    """Largest dt/T_n over the modes; the CDM is stable when it is below 1/pi (Eq. 2.6)."""
+    return float(natural_frequencies_hz(mass, stiffness).max() * dt_s)
+
+
+def cdm_frequency_ratio(omega_rad_s: float, dt_s: float) -> float:
+    """Apparent/true frequency of an undamped CDM oscillator: (2/(w dt)) asin(w dt/2)."""
+    x = omega_rad_s * dt_s / 2.0
+    return math.asin(x) / x
+
+
+@nb.njit(cache=True)
+def cdm_step(
+    x_current: np.ndarray,
+    x_previous: np.ndarray,
+    force: np.ndarray,
+    dt_s: float,
+    lhs_inverse: np.ndarray,
+    current_term: np.ndarray,
+    previous_term: np.ndarray,
+    x_next: np.ndarray,
+) -> None:
+    """One step of Eq. 2.5: writes x_{i+1} into ``x_next`` (vectors of the DOFs)."""
+    n = x_current.shape[0]
+    rhs = np.empty(n)
+    for r in range(n):
+        acc = dt_s * dt_s * force[r]
+        for c in range(n):
+            acc += current_term[r, c] * x_current[c] - previous_term[r, c] * x_previous[c]
+        rhs[r] = acc
+    for r in range(n):
+        acc = 0.0
+        for c in range(n):
+            acc += lhs_inverse[r, c] * rhs[c]
+        x_next[r] = acc

@@ -1,0 +1,204 @@
+"""One tick of the real-time loop: measurement in, command out. No I/O, no clock.
+
+Each 2 ms tick (thesis Fig 2.5):
+
+1. safety checks the measurement (NaN, stroke, load-cell and accelerometer ranges);
+2. inertial-force removal F_W = F_M + M_E a_M (Eq. 2.2), lift with M_E, moment with I_E;
+3. the numerical substructure advances one central-difference step (Eq. 2.5) to the target
+   x_t^{i+1}; before the plan's release tick, and for DOFs the structure does not integrate, the
+   target is the prescribed one (signals, pre-positioning ramps);
+4. delay compensation turns x_t^{i+1} into the command x_c^{i+1} (Eq. 2.10-2.15);
+5. safety checks the command (stroke, jump); a trip ramps the command to rest instead.
+
+**Which displacement Eq. 2.5 feeds back** (DESIGN.md section 6). With ``feedback="target"``
+(default) the recursion runs on its own targets x_t^i, x_t^{i-1}; the measured displacement only
+feeds the compensator and the analysis. With ``feedback="measured"`` (Eq. 2.5 literally) any
+residual tracking lag delta enters through M/dt^2 and adds damping ~ delta/(2 w dt^2), which
+``tests/control/test_feedback.py`` demonstrates.
+
+The state lives in numpy record arrays so that the same compiled functions serve the Python
+``Controller`` (tick by tick, paced by a real rig) and the compiled free-running loop of
+``rtahs.execution``.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from rtahs import channels as ch
+from rtahs.config import ControllerConfig
+from rtahs.control import safety
+from rtahs.control.compensation import COMPENSATOR_DTYPE, compensate, new_compensators
+from rtahs.control.integrator import cdm_matrices, cdm_step
+
+STATUS_RUNNING, STATUS_RAMPING, STATUS_STOPPED = 0, 1, 2
+
+CONTROLLER_DTYPE = np.dtype(
+    [
+        ("dt_s", np.float64),
+        ("feedback_measured", np.bool_),
+        ("force_feedback", np.bool_),
+        ("experimental_mass", np.float64, (ch.N_DOF,)),
+        ("integrate_dof", np.uint8, (ch.N_DOF,)),  # numba has no nested bool arrays
+        ("tick", np.int64),
+        ("status", np.int64),
+        ("x_current", np.float64, (ch.N_DOF,)),
+        ("x_previous", np.float64, (ch.N_DOF,)),
+        ("measured_previous", np.float64, (ch.N_DOF,)),
+        ("lhs_inverse", np.float64, (ch.N_DOF, ch.N_DOF)),
+        ("current_term", np.float64, (ch.N_DOF, ch.N_DOF)),
+        ("previous_term", np.float64, (ch.N_DOF, ch.N_DOF)),
+        ("command", np.float64, (ch.N_DOF,)),
+        ("wind_force", np.float64, (ch.N_DOF,)),
+    ]
+)
+
+
+@nb.njit(cache=True)
+def apply_structure(controller_state, lhs_inverse, current_term, previous_term, velocity_scale: float) -> None:
+    """Switch the target structure (Eq. 2.5 matrices) and scale its current velocity.
+
+    Scaling the velocity by w_old/w_new when the stiffness changes keeps the amplitude of an
+    undamped oscillation: a^2 = x^2 + (v/w)^2 is unchanged (the sine sweep's frequency steps).
+    """
+    ctrl = controller_state[0]
+    for r in range(ch.N_DOF):
+        for c in range(ch.N_DOF):
+            ctrl.lhs_inverse[r, c] = lhs_inverse[r, c]
+            ctrl.current_term[r, c] = current_term[r, c]
+            ctrl.previous_term[r, c] = previous_term[r, c]
+        step = ctrl.x_current[r] - ctrl.x_previous[r]
+        ctrl.x_previous[r] = ctrl.x_current[r] - velocity_scale * step
+
+
+@nb.njit(cache=True)
+def tick(controller_state, compensators, guard_state, measurement, prescribed_next, integrate: bool, out) -> None:
+    """Advance the controller one tick; ``out`` receives the recorded controller channels.
+
+    ``prescribed_next`` is the plan's target for the next tick, used while ``integrate`` is false
+    (before release) and for DOFs the structure does not integrate. The state arguments are the
+    one-element record arrays held by ``Controller``.
+    """
+    ctrl = controller_state[0]
+    guard = guard_state[0]
+    i = ctrl.tick
+    if ctrl.status == STATUS_RUNNING and safety.check_measurement(guard, measurement, i):
+        ctrl.status = STATUS_RAMPING
+        safety.start_ramp(guard, ctrl.command)
+
+    ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
+    ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
+
+    target_now = ctrl.x_current.copy()
+    if ctrl.status == STATUS_RUNNING:
+        x_next = prescribed_next.copy()
+        if integrate:
+            force = np.zeros(ch.N_DOF)
+            if ctrl.force_feedback:
+                force[:] = ctrl.wind_force
+            if ctrl.feedback_measured:
+                fed_now = measurement[: ch.N_DOF].copy()
+                fed_before = ctrl.measured_previous.copy()
+            else:
+                fed_now = ctrl.x_current.copy()
+                fed_before = ctrl.x_previous.copy()
+            integrated = np.empty(ch.N_DOF)
+            cdm_step(fed_now, fed_before, force, ctrl.dt_s, ctrl.lhs_inverse, ctrl.current_term, ctrl.previous_term, integrated)
+            for d in range(ch.N_DOF):
+                if ctrl.integrate_dof[d]:
+                    x_next[d] = integrated[d]
+        command = np.empty(ch.N_DOF)
+        for d in range(ch.N_DOF):
+            command[d] = compensate(compensators[d], x_next[d], ctrl.x_current[d], measurement[d])
+        if safety.check_command(guard, command, ctrl.command, i):
+            ctrl.status = STATUS_RAMPING
+            safety.start_ramp(guard, ctrl.command)
+        else:
+            for d in range(ch.N_DOF):
+                ctrl.x_previous[d] = ctrl.x_current[d]
+                ctrl.x_current[d] = x_next[d]
+                ctrl.command[d] = command[d]
+    if ctrl.status == STATUS_RAMPING:
+        if safety.ramp_command(guard, ctrl.command):
+            ctrl.status = STATUS_STOPPED
+
+    for d in range(ch.N_DOF):
+        ctrl.measured_previous[d] = measurement[d]
+        out[ch.OUT_TARGET + d] = target_now[d]
+        out[ch.OUT_COMMAND + d] = ctrl.command[d]
+        out[ch.OUT_WIND_FORCE + d] = ctrl.wind_force[d]
+        out[ch.OUT_ALPHA + d] = compensators[d].alpha_es + compensators[d].d_alpha
+        out[ch.OUT_GAIN + d] = compensators[d].k_est + compensators[d].d_k
+    out[ch.OUT_STATUS] = ctrl.status
+    ctrl.tick = i + 1
+
+
+class Controller:
+    """The real-time controller of one run: state arrays plus the compiled ``tick``.
+
+    ``tick`` is a pure state update (measurement in, command out); the caller paces it.
+    """
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        *,
+        experimental_mass: tuple[float, float],
+        integrate_dof: tuple[bool, bool],
+        force_feedback: bool,
+        stroke_m: float,
+        load_cell_range_n: float,
+        accelerometer_range_ms2: float,
+        support_arm_m: float,
+    ) -> None:
+        self.config = config
+        self.state = np.zeros(1, dtype=CONTROLLER_DTYPE)
+        s = self.state[0]
+        s["dt_s"] = config.dt_s
+        s["feedback_measured"] = config.feedback == "measured"
+        s["force_feedback"] = force_feedback
+        s["experimental_mass"] = experimental_mass
+        s["integrate_dof"] = integrate_dof
+        self.compensators = new_compensators(config.compensation, config.dt_s, ch.N_DOF)
+        self.guard = np.zeros(1, dtype=safety.SAFETY_DTYPE)
+        g = self.guard[0]
+        g["stroke_m"] = stroke_m
+        g["load_cell_range_n"] = load_cell_range_n
+        g["accelerometer_range_ms2"] = accelerometer_range_ms2
+        g["command_jump_m"] = config.safety.command_jump_mm * 1e-3
+        g["support_arm_m"] = support_arm_m
+        g["ramp_ticks"] = max(1, int(round(config.safety.ramp_to_rest_s / config.dt_s)))
+        self._out = np.zeros(ch.N_OUT)
+
+    def set_structure(self, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, velocity_scale: float = 1.0) -> None:
+        """Install target M, C, K (Eq. 2.5 matrices), scaling the current velocity."""
+        apply_structure(self.state, *cdm_matrices(mass, damping, stiffness, self.config.dt_s), velocity_scale)
+
+    def set_initial_target(self, x_previous: np.ndarray, x_current: np.ndarray) -> None:
+        """The targets of the two ticks before the first one (the CDM's starting values)."""
+        self.state[0]["x_previous"] = x_previous
+        self.state[0]["x_current"] = x_current
+        self.state[0]["command"] = x_current
+        self.state[0]["measured_previous"] = x_current
+
+    def tick(self, measurement: np.ndarray, prescribed_next: np.ndarray, integrate: bool) -> np.ndarray:
+        """One tick; returns the recorded controller channels (layout ``channels.OUT_*``)."""
+        tick(self.state, self.compensators, self.guard, measurement, prescribed_next, integrate, self._out)
+        return self._out
+
+    @property
+    def command(self) -> np.ndarray:
+        return self.state[0]["command"].copy()
+
+    @property
+    def status(self) -> int:
+        return int(self.state[0]["status"])
+
+    def trip_reason(self) -> str:
+        g = self.guard[0]
+        return safety.describe_trip(int(g["rule"]), int(g["trip_tick"]), float(g["trip_value"]), float(g["trip_limit"]), self.config.dt_s)
+
+    def trip_rule(self) -> str:
+        rule = int(self.guard[0]["rule"])
+        return safety.RULES[rule][0] if rule else ""

@@ -1,0 +1,51 @@
+"""The Rig protocol: the only interface between the controller loop and hardware.
+
+A rig is stepped in ticks of ``dt_s``. Each tick the loop calls ``read()`` once, computes, and
+calls ``command()`` once; a simulated rig advances its physics by one tick inside ``command()``
+(simulated time is explicit), a hardware rig sends the set point and the loop waits for the next
+2 ms boundary. Procedures and the controller never see more of a rig than this.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from rtahs.channels import Channel
+
+
+@dataclass(frozen=True)
+class RigLimits:
+    """Hardware limits the controller's safety layer enforces, and the specimen it must know."""
+
+    stroke_m: float
+    load_cell_range_n: float
+    accelerometer_range_ms2: float
+    support_arm_m: float
+    experimental_mass_kg: float
+    experimental_inertia_kgm2: float
+
+
+@runtime_checkable
+class Rig(Protocol):
+    """What every rig offers: simulated, conventional, replay or hardware."""
+
+    kind: str
+    dt_s: float
+    channels: tuple[Channel, ...]
+    limits: RigLimits
+
+    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray, external_force: np.ndarray | None = None) -> None:
+        """Bring the rig to rest at ``initial_position`` (heave m, pitch rad) before tick 0.
+
+        ``external_force`` (n_ticks x 3: drag N, lift N, moment N m) is the wind load a
+        simulated tunnel applies; hardware rigs ignore it (the wind is real).
+        """
+
+    def read(self) -> np.ndarray:
+        """The measurement of the current tick (layout ``rtahs.channels.MEAS_*``)."""
+
+    def command(self, command: np.ndarray) -> None:
+        """Send the set point (heave m, pitch rad) and let the tick pass."""

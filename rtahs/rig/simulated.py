@@ -1,0 +1,258 @@
+"""The simulated rig: motors and drivers, specimen kinematics, load cells and accelerometer.
+
+Physics per tick (all of it compiled, state in one record array):
+
+* motors: ``rtahs.rig.servo`` (exact discretisation, transport delay, interpolated set points);
+  four motors at chordwise +-e, z = h -+ e theta, encoders quantised to their resolution;
+* specimen: rigid, mass M_E and inertia I_E, moved by the motors; the wind load acts on it;
+* load cells: the force through the supports, F_W - M_E a (and M_W - I_E theta''), delayed by the
+  load cell's ``delay_ms`` with white noise per axis (four 2-axis cells summed);
+* accelerometer: the specimen's accelerations delayed by its ``delay_ms``, with white noise;
+* every reading is rounded to float32, as a 32-bit acquisition delivers it.
+
+Noise comes from a numpy ``Generator`` seeded per run, drawn before the run: same seed, same
+bytes, whether the run is stepped from Python or inside the compiled loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from rtahs import channels as ch
+from rtahs.config import RigConfig
+from rtahs.rig.base import RigLimits
+from rtahs.rig.servo import ServoGains, transition
+
+COMMAND_RING = 128
+SENSOR_RING = 64
+N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
+TRUE_DRAG, TRUE_LIFT, TRUE_MOMENT, TRUE_ACCEL_HEAVE, TRUE_ACCEL_PITCH = range(N_TRUE)
+
+RIG_DTYPE = np.dtype(
+    [
+        ("dt_s", np.float64),
+        ("tick", np.int64),
+        ("delay_ticks", np.int64),
+        ("delay_fraction_s", np.float64),
+        ("first_part", np.float64, (3, 6)),
+        ("second_part", np.float64, (3, 6)),
+        ("state_matrix", np.float64, (3, 3)),
+        ("input_vector", np.float64, (3,)),
+        ("inverse_mass", np.float64, (ch.N_DOF,)),
+        ("servo", np.float64, (ch.N_DOF, 3)),
+        ("commands", np.float64, (COMMAND_RING, ch.N_DOF)),
+        ("history", np.float64, (SENSOR_RING, N_TRUE)),
+        ("load_cell_delay_ticks", np.float64),
+        ("accelerometer_delay_ticks", np.float64),
+        ("noise_std", np.float64, (N_TRUE,)),
+        ("encoder_resolution_m", np.float64),
+        ("support_arm_m", np.float64),
+        ("specimen_mass_kg", np.float64),
+        ("specimen_inertia_kgm2", np.float64),
+    ]
+)
+
+
+@nb.njit(cache=True)
+def _command(rig, j: int, d: int) -> float:
+    """Set point sent at tick j (before tick 0: the initial position)."""
+    return rig.commands[max(j, -1) % COMMAND_RING, d]
+
+
+@nb.njit(cache=True)
+def _reference_now(rig, d: int) -> float:
+    """Interpolated, delayed reference u(t_i) seen by the driver of DOF d."""
+    i = rig.tick
+    n = rig.delay_ticks
+    if rig.delay_fraction_s > 0.0:
+        j = i - n - 1
+        share = (rig.dt_s - rig.delay_fraction_s) / rig.dt_s
+    else:
+        j = i - n
+        share = 0.0
+    before = _command(rig, j - 1, d)
+    return before + (_command(rig, j, d) - before) * share
+
+
+@nb.njit(cache=True)
+def _delayed(rig, channel: int, delay_ticks: float) -> float:
+    """A true channel ``delay_ticks`` ago, linearly interpolated between ticks."""
+    whole = int(math.floor(delay_ticks))
+    fraction = delay_ticks - whole
+    newer = max(rig.tick - whole, 0)
+    older = max(rig.tick - whole - 1, 0)
+    return (1.0 - fraction) * rig.history[newer % SENSOR_RING, channel] + fraction * rig.history[older % SENSOR_RING, channel]
+
+
+@nb.njit(cache=True)
+def sense(rig_state, noise, external_force, measurement) -> None:
+    """Fill ``measurement`` (``channels.MEAS_*``) for the current tick."""
+    rig = rig_state[0]
+    accel = np.empty(ch.N_DOF)
+    for d in range(ch.N_DOF):
+        u = _reference_now(rig, d)
+        acc = rig.input_vector[1] * u + external_force[1 + d] * rig.inverse_mass[d]
+        for k in range(3):
+            acc += rig.state_matrix[1, k] * rig.servo[d, k]
+        accel[d] = acc
+    slot = rig.tick % SENSOR_RING
+    rig.history[slot, TRUE_DRAG] = external_force[0]
+    rig.history[slot, TRUE_LIFT] = external_force[1] - rig.specimen_mass_kg * accel[0]
+    rig.history[slot, TRUE_MOMENT] = external_force[2] - rig.specimen_inertia_kgm2 * accel[1]
+    rig.history[slot, TRUE_ACCEL_HEAVE] = accel[0]
+    rig.history[slot, TRUE_ACCEL_PITCH] = accel[1]
+    if rig.tick == 0:
+        for k in range(SENSOR_RING):
+            for c in range(N_TRUE):
+                rig.history[k, c] = rig.history[0, c]
+
+    e = rig.support_arm_m
+    q = rig.encoder_resolution_m
+    z_front = rig.servo[0, 0] - e * rig.servo[1, 0]
+    z_back = rig.servo[0, 0] + e * rig.servo[1, 0]
+    if q > 0.0:
+        z_front = q * round(z_front / q)
+        z_back = q * round(z_back / q)
+    measurement[ch.MEAS_HEAVE_M] = np.float32(0.5 * (z_front + z_back))
+    measurement[ch.MEAS_PITCH_RAD] = np.float32((z_back - z_front) / (2.0 * e))
+    measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(abs(z_front), abs(z_back)))
+
+    values = np.empty(N_TRUE)
+    for c in range(N_TRUE):
+        delay = rig.load_cell_delay_ticks if c <= TRUE_MOMENT else rig.accelerometer_delay_ticks
+        values[c] = np.float32(_delayed(rig, c, delay) + rig.noise_std[c] * noise[c])
+    measurement[ch.MEAS_DRAG_N] = values[TRUE_DRAG]
+    measurement[ch.MEAS_LIFT_N] = values[TRUE_LIFT]
+    measurement[ch.MEAS_MOMENT_NM] = values[TRUE_MOMENT]
+    measurement[ch.MEAS_ACCEL_HEAVE_MS2] = values[TRUE_ACCEL_HEAVE]
+    measurement[ch.MEAS_ACCEL_PITCH_RADS2] = values[TRUE_ACCEL_PITCH]
+    cell_vertical = 0.25 * abs(values[TRUE_LIFT]) + abs(values[TRUE_MOMENT]) / (4.0 * e)
+    measurement[ch.MEAS_LOAD_CELL_ABS_MAX_N] = np.float32(max(cell_vertical, 0.25 * abs(values[TRUE_DRAG])))
+
+
+@nb.njit(cache=True)
+def _integrate(rig, part, d: int, u_start: float, slope: float, force: float) -> None:
+    x = rig.servo[d].copy()
+    for r in range(3):
+        acc = part[r, 3] * u_start + part[r, 4] * slope + part[r, 5] * force * rig.inverse_mass[d]
+        for k in range(3):
+            acc += part[r, k] * x[k]
+        rig.servo[d, r] = acc
+
+
+@nb.njit(cache=True)
+def send_and_advance(rig_state, command, external_force) -> None:
+    """Store this tick's set point, then integrate the servos exactly to the next tick."""
+    rig = rig_state[0]
+    i = rig.tick
+    for d in range(ch.N_DOF):
+        rig.commands[i % COMMAND_RING, d] = command[d]
+    n = rig.delay_ticks
+    for d in range(ch.N_DOF):
+        force = external_force[1 + d]
+        if rig.delay_fraction_s > 0.0:
+            j = i - n - 1
+            slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
+            _integrate(rig, rig.first_part, d, _reference_now(rig, d), slope, force)
+        j = i - n
+        slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
+        _integrate(rig, rig.second_part, d, _command(rig, j - 1, d), slope, force)
+    rig.tick = i + 1
+
+
+class SimulatedRig:
+    """A virtual lab that behaves like the thesis's rig (DESIGN.md section 5)."""
+
+    kind = "simulated"
+    channels = ch.MEASUREMENT_CHANNELS
+
+    def __init__(self, config: RigConfig, dt_s: float) -> None:
+        self.config = config
+        self.dt_s = dt_s
+        spec = config.specimen
+        self.limits = RigLimits(
+            stroke_m=config.motor.stroke_mm * 1e-3,
+            load_cell_range_n=config.load_cell.range_n,
+            accelerometer_range_ms2=config.accelerometer.range_ms2,
+            support_arm_m=spec.support_arm_m,
+            experimental_mass_kg=spec.mass_kg,
+            experimental_inertia_kgm2=spec.inertia_kgm2,
+        )
+        self.state = np.zeros(1, dtype=RIG_DTYPE)
+        self._noise = np.zeros((1, N_TRUE))
+        self._force = np.zeros((1, 3))
+        self._measurement = np.zeros(ch.N_MEAS)
+
+    def _configure(self) -> None:
+        cfg, dt = self.config, self.dt_s
+        s = self.state[0]
+        delay_s = cfg.motor.transport_delay_ms * 1e-3
+        delay_ticks = int(math.floor(delay_s / dt + 1e-9))
+        if delay_ticks + 3 > COMMAND_RING:
+            raise ValueError(f"transport delay {cfg.motor.transport_delay_ms} ms exceeds {COMMAND_RING - 3} ticks")
+        fraction = max(0.0, delay_s - delay_ticks * dt)
+        if fraction < 1e-12:
+            fraction = 0.0
+        gains = ServoGains.from_config(cfg.motor)
+        a, b_u, _ = gains.matrices()
+        spec, e = cfg.specimen, cfg.specimen.support_arm_m
+        s["dt_s"] = dt
+        s["delay_ticks"] = delay_ticks
+        s["delay_fraction_s"] = fraction
+        s["first_part"] = transition(gains, fraction)
+        s["second_part"] = transition(gains, dt - fraction)
+        s["state_matrix"] = a
+        s["input_vector"] = b_u
+        s["inverse_mass"] = (
+            1.0 / (4 * cfg.motor.carriage_mass_kg + spec.mass_kg),
+            1.0 / (4 * cfg.motor.carriage_mass_kg * e**2 + spec.inertia_kgm2),
+        )
+        lc_delay, acc_delay = cfg.load_cell.delay_ms * 1e-3 / dt, cfg.accelerometer.delay_ms * 1e-3 / dt
+        if max(lc_delay, acc_delay) + 2 > SENSOR_RING:
+            raise ValueError(f"sensor delays beyond {SENSOR_RING - 2} ticks are not supported")
+        s["load_cell_delay_ticks"] = lc_delay
+        s["accelerometer_delay_ticks"] = acc_delay
+        cell = cfg.load_cell.noise_n
+        acc = cfg.accelerometer.noise_ms2
+        # four cells summed: lift and drag 2 sigma, moment e * 2 sigma; pitch from two accelerometers at +-e
+        s["noise_std"] = (2 * cell, 2 * cell, 2 * cell * e, acc, acc * math.sqrt(2) / (2 * e))
+        s["encoder_resolution_m"] = cfg.motor.encoder_resolution_um * 1e-6
+        s["support_arm_m"] = e
+        s["specimen_mass_kg"] = spec.mass_kg
+        s["specimen_inertia_kgm2"] = spec.inertia_kgm2
+
+    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray, external_force: np.ndarray | None = None) -> None:
+        self.state[0] = np.zeros((), dtype=RIG_DTYPE)
+        self._configure()
+        s = self.state[0]
+        position = np.asarray(initial_position, dtype=np.float64)
+        for d in range(ch.N_DOF):
+            s["servo"][d, 0] = position[d]
+        s["commands"][:] = position
+        self._noise = np.random.default_rng(seed).standard_normal((n_ticks, N_TRUE))
+        self._force = np.zeros((n_ticks, 3)) if external_force is None else np.ascontiguousarray(external_force, dtype=np.float64)
+        if self._force.shape != (n_ticks, 3):
+            raise ValueError(f"external_force must be ({n_ticks}, 3), got {self._force.shape}")
+
+    @property
+    def noise(self) -> np.ndarray:
+        return self._noise
+
+    @property
+    def external_force(self) -> np.ndarray:
+        return self._force
+
+    @property
+    def tick(self) -> int:
+        return int(self.state[0]["tick"])
+
+    def read(self) -> np.ndarray:
+        i = self.tick
+        sense(self.state, self._noise[i], self._force[i], self._measurement)
+        return self._measurement.copy()
+
+    def command(self, command: np.ndarray) -> None:
+        send_and_advance(self.state, np.asarray(command, dtype=np.float64), self._force[self.tick])

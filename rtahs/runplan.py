@@ -1,0 +1,89 @@
+"""What a procedure prepares for one run, before any rig is touched.
+
+A ``RunPlan`` says, tick by tick, where the target comes from (a prescribed signal until
+``release_tick``, the numerical substructure after it), which target structures govern which part
+of the run, whether measured forces feed back, and what wind the tunnel blows. The execution
+loops consume it unchanged on a simulated rig, in the compiled free run, or on hardware.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rtahs import channels as ch
+
+
+@dataclass(frozen=True)
+class StructureSegment:
+    """Target M, C, K (DOF space: heave, pitch) from ``start_tick`` on.
+
+    ``velocity_scale`` multiplies the integrator's velocity when the segment starts (w_old/w_new
+    keeps an undamped oscillation's amplitude through a stiffness step).
+    """
+
+    start_tick: int
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    velocity_scale: float = 1.0
+
+
+def sdof_structure(mass_kg: float, frequency_hz: float, damping_ratio: float, dof: int = ch.HEAVE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K of a single mode in ``dof`` (the other DOF gets unit mass and no stiffness).
+
+    K = M (2 pi f)^2 and C = 2 zeta sqrt(K M) (thesis Eq. 4.7's normalisation).
+    """
+    omega = 2 * np.pi * frequency_hz
+    mass = np.eye(ch.N_DOF)
+    damping = np.zeros((ch.N_DOF, ch.N_DOF))
+    stiffness = np.zeros((ch.N_DOF, ch.N_DOF))
+    mass[dof, dof] = mass_kg
+    stiffness[dof, dof] = mass_kg * omega**2
+    damping[dof, dof] = 2 * damping_ratio * mass_kg * omega
+    return mass, damping, stiffness
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run's inputs for the real-time loop (all arrays in SI, DOF order heave, pitch).
+
+    ``prescribed_target`` has ``n_ticks + 1`` rows: row k is the target x_t^k for tick k. Targets
+    before ``release_tick`` and, always, those of the DOFs not in ``integrate_dof`` are prescribed;
+    from ``release_tick`` on the CDM integrates, starting from x_t^{r-1} and x_t^{r-2} (with
+    ``target_before_start`` as x_t^{-1}: a release at tick 1 starts from x_t^0 with velocity
+    (x_t^0 - x_t^{-1})/dt). ``external_force`` (n_ticks x 3: drag, lift, moment) is the tunnel's
+    load on the specimen.
+    """
+
+    n_ticks: int
+    dt_s: float
+    prescribed_target: np.ndarray
+    release_tick: int
+    integrate_dof: tuple[bool, bool]
+    segments: tuple[StructureSegment, ...]
+    force_feedback: bool
+    target_before_start: np.ndarray | None = None
+    external_force: np.ndarray | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.prescribed_target.shape != (self.n_ticks + 1, ch.N_DOF):
+            raise ValueError(f"prescribed_target must be ({self.n_ticks + 1}, {ch.N_DOF}), got {self.prescribed_target.shape}")
+        if self.segments and self.segments[0].start_tick > self.release_tick:
+            raise ValueError("the first structure segment must start at or before release")
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_ticks * self.dt_s
+
+    @property
+    def previous_target(self) -> np.ndarray:
+        """x_t^{-1}: the target one tick before the start (at rest: the initial position)."""
+        return self.prescribed_target[0].copy() if self.target_before_start is None else np.asarray(self.target_before_start, dtype=float)
+
+    @property
+    def initial_position(self) -> np.ndarray:
+        return self.prescribed_target[0].copy()
