@@ -20,7 +20,7 @@ from rtahs import channels as ch
 class StructureSegment:
     """Target M, C, K (DOF space: heave, pitch) from ``start_tick`` on.
 
-    ``velocity_scale`` multiplies the integrator's velocity when the segment starts (w_old/w_new
+    ``velocity_scale`` multiplies the integrator's velocity when the segment starts (w_new/w_old
     keeps an undamped oscillation's amplitude through a stiffness step).
     """
 

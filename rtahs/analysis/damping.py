@@ -16,6 +16,7 @@ from scipy import fft, signal
 __all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
 
 _MIN_FFT_POINTS = 2**18
+_PEAK_TOP_FRACTION = 0.9  # bins within 10 % of the spectral peak refine its frequency
 # Half-width of the least-squares parabola that refines each peak, as a fraction of a period.
 # One sixteenth of a period (+-22.5 deg) keeps cos(theta) close to a parabola (the residual
 # quartic term is < 1e-3 of the amplitude and nearly the same fraction at every peak, so it
@@ -30,7 +31,9 @@ class DecayFit:
     ``damping_ratio`` [-] and ``damping_pct`` [%] (the same number x 100);
     ``log_decrement`` [-] per cycle; ``n_cycles``: whole cycles between the first and last peak
     used; ``amplitude_start`` / ``amplitude_end``: refined amplitudes of those peaks (unit of x);
-    ``t_start_s`` / ``t_end_s`` [s]: their (refined) times.
+    ``t_start_s`` / ``t_end_s`` [s]: their (refined) times; ``frequency_hz`` [Hz]: the damped
+    frequency from a least-squares line through the peak times vs cycle number (a cross-check
+    on the FFT peak, free of spectral leakage).
     """
 
     damping_ratio: float
@@ -41,19 +44,33 @@ class DecayFit:
     amplitude_end: float
     t_start_s: float
     t_end_s: float
+    frequency_hz: float
 
 
 def peak_frequency_hz(
-    x: ArrayLike, fs_hz: float, f_min_hz: float = 0.2, f_max_hz: float | None = None
+    x: ArrayLike,
+    fs_hz: float,
+    f_min_hz: float = 0.2,
+    f_max_hz: float | None = None,
+    window: str = "hann",
 ) -> float:
     """Frequency [Hz] of the largest spectral peak of ``x`` in ``[f_min_hz, f_max_hz]``.
 
     Inputs: 1-D record ``x`` (any unit) sampled at ``fs_hz`` [Hz]; band limits [Hz]
-    (``f_max_hz`` defaults to Nyquist).
-    Method: remove the mean, apply a Hann window, ``rfft`` zero-padded to at least 2^18 points
-    (0.0019 Hz bins at 500 Hz), then refine the largest bin with a parabola through the
-    log-magnitudes of it and its two neighbours. For a free decay this is the damped frequency
-    ``f_n sqrt(1 - zeta^2)``; a 60 s record at 500 Hz resolves it to ~1e-4 Hz.
+    (``f_max_hz`` defaults to Nyquist); ``window``: a ``scipy.signal.get_window`` name.
+    Method: remove the mean, apply the window, ``rfft`` zero-padded to at least 2^18 points
+    (0.0019 Hz bins at 500 Hz), then refine the largest bin by a least-squares parabola through
+    the log-magnitudes of the bins around it that stay within 10 % of the peak (at least the bin
+    and its two neighbours; a 3-bin parabola on the broad peak of a well-damped decay is at the
+    mercy of the noise). A steady sine in a 60 s record at 500 Hz comes out within ~1e-5 Hz.
+
+    Window: Hann (default) suits steady responses. A free decay that dies out within the record
+    is self-windowing, and a Hann window over the whole record multiplies its first seconds --
+    where all the energy is -- by ~0, so that with 2 % damping at 5 Hz and 0.1 % noise the peak
+    wanders by ~0.01 Hz: pass ``window="boxcar"`` for decays. The boxcar peak of a decay with
+    damping ratio zeta lies within ~0.6 f zeta^2 of the damped frequency f sqrt(1 - zeta^2)
+    (between resonance and natural frequency, depending on the initial phase): 1e-3 Hz at 5 Hz
+    and 2 %.
     Raises ValueError for fewer than 4 samples, a bad band or a record with no power in the band.
     """
     y = np.asarray(x, dtype=float)
@@ -66,20 +83,33 @@ def peak_frequency_hz(
     if not 0 <= f_min_hz < f_hi <= nyquist:
         raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
     n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
-    windowed = (y - y.mean()) * signal.windows.hann(y.size, sym=False)
+    windowed = (y - y.mean()) * signal.get_window(window, y.size, fftbins=True)
     magnitude = np.abs(fft.rfft(windowed, n=n_fft))
     freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
     band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_hi))
     if band.size == 0 or not np.any(magnitude[band] > 0):
         raise ValueError(f"x has no spectral power in [{f_min_hz}, {f_hi}] Hz")
     k = int(band[np.argmax(magnitude[band])])
-    if band[0] < k < band[-1] and magnitude[k - 1] > 0 and magnitude[k + 1] > 0:
-        lm, l0, lp = np.log(magnitude[k - 1 : k + 2])
-        curvature = lm - 2.0 * l0 + lp
-        if curvature < 0:
-            shift = 0.5 * (lm - lp) / curvature  # vertex of the parabola, in bins, within (-0.5, 0.5]
-            return float((k + shift) * fs_hz / n_fft)
-    return float(freqs[k])
+    lo, hi = int(band[0]), int(band[-1])
+    if not lo < k < hi:
+        return float(freqs[k])  # peak on the band edge: nothing to interpolate
+    top = magnitude >= _PEAK_TOP_FRACTION * magnitude[k]
+    left = k - 1
+    while left > lo and top[left - 1]:
+        left -= 1
+    right = k + 1
+    while right < hi and top[right + 1]:
+        right += 1
+    half = min(k - left, right - k)  # symmetric about the peak bin
+    offsets = np.arange(-half, half + 1)
+    values = magnitude[k + offsets]
+    if np.any(values <= 0):
+        return float(freqs[k])
+    c2, c1, _ = np.polyfit(offsets, np.log(values), 2)
+    if not c2 < 0:
+        return float(freqs[k])
+    shift = float(np.clip(-c1 / (2.0 * c2), -half, half))  # vertex of the parabola, in bins
+    return float((k + shift) * fs_hz / n_fft)
 
 
 def _refine_peaks(x: NDArray[np.float64], idx: NDArray[np.intp], half: int) -> tuple[NDArray, NDArray]:
@@ -109,7 +139,8 @@ def log_decrement(
 
     Inputs: uniformly sampled times ``t_s`` [s] and displacement ``x`` (any unit, decaying about
     zero: remove any sensor offset first); ``frequency_hz`` [Hz] sets the peak spacing (default:
-    :func:`peak_frequency_hz` of ``x``); ``0 < end_fraction < start_fraction <= 1``.
+    :func:`peak_frequency_hz` of ``x`` with a boxcar window; only the peak spacing
+    depends on it); ``0 < end_fraction < start_fraction <= 1``.
 
     Method:
       1. initial amplitude A0 = the largest |x| sample within the first period;
@@ -142,7 +173,8 @@ def log_decrement(
     if not dt > 0:
         raise ValueError("t_s must be increasing")
     fs_hz = 1.0 / dt
-    f_hz = peak_frequency_hz(y, fs_hz) if frequency_hz is None else float(frequency_hz)
+    # a decay is self-windowing: see peak_frequency_hz
+    f_hz = peak_frequency_hz(y, fs_hz, window="boxcar") if frequency_hz is None else float(frequency_hz)
     if not 0 < f_hz < fs_hz / 2:
         raise ValueError(f"frequency_hz must be in (0, {fs_hz / 2}) Hz, got {f_hz}")
     period_samples = fs_hz / f_hz
@@ -183,6 +215,7 @@ def log_decrement(
     if np.any(np.diff(cycles) <= 0):
         raise ValueError("two peaks fall in the same cycle: the record is too noisy to count cycles")
     slope = np.polyfit(cycles, np.log(used_a), 1)[0]
+    period_fit_s = np.polyfit(cycles, used_t, 1)[0]
     delta = float(-slope)  # logarithmic decrement per cycle, delta = ln(A_i / A_{i+n}) / n
     zeta = delta / np.sqrt(4.0 * np.pi**2 + delta**2)
     return DecayFit(
@@ -194,6 +227,7 @@ def log_decrement(
         amplitude_end=float(used_a[-1]),
         t_start_s=float(used_t[0]),
         t_end_s=float(used_t[-1]),
+        frequency_hz=float(1.0 / period_fit_s),
     )
 
 

@@ -23,11 +23,13 @@ motor overshoots and ``dk = -(kp_k AI + ki_k int AI)`` lowers the gain: a pure g
 dk to 1/gain - k_est, a pure lag drives d_alpha to the lag in ticks.
 
 Units of the gains: TI and AI are areas. For a sine of amplitude a the adaptation rate of alpha is
-about g kp with g = 2 pi^2 f^2 (a/unit)^2 dt per second. With the thesis's kp = 0.4 and
-displacements in metres (unit = 1 m) g kp ~ 1e-5/s: alpha never moves. In millimetres
-(unit = 1e-3 m) a 10 mm sine at 1-4 Hz gives g kp = 1.6-25 /s: converged within a few cycles and,
-with the 18 ms loop delay, stable (phase margin > 60 deg at the largest rate). That is the unit the
-thesis's gains were tuned in (its Table 3.1 and Fig 3.6 follow from it); it is the default.
+about g kp with g = 2 pi^2 f^2 (a/unit)^2 dt per second (and of k about the same through kp_k).
+With the thesis's kp = 0.4 and displacements in metres (unit = 1 m) g kp ~ 1e-5/s: alpha never
+moves. In millimetres a 10 mm sine at 3 Hz gives g kp ~ 14/s and, with kp_k = 2, the amplitude
+loop ~ 35/s: against the 18 ms loop delay that is too fast, and the adaptation diverges at the
+sweep's 3 Hz step. ``indicator_unit_m = 2 mm`` (4x slower) reproduces and betters the thesis's
+Table 3.1 and Fig 3.6 on the simulated rig; ``rtahs.config.CompensationConfig`` lists the
+measured alternatives and the stability envelope.
 """
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ CONTROLLER_DTYPE = np.dtype(
 def apply_structure(controller_state, lhs_inverse, current_term, previous_term, velocity_scale: float) -> None:
     """Switch the target structure (Eq. 2.5 matrices) and scale its current velocity.
 
-    Scaling the velocity by w_old/w_new when the stiffness changes keeps the amplitude of an
+    Scaling the velocity by w_new/w_old when the stiffness changes keeps the amplitude of an
     undamped oscillation: a^2 = x^2 + (v/w)^2 is unchanged (the sine sweep's frequency steps).
     """
     ctrl = controller_state[0]

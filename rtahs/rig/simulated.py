@@ -8,6 +8,11 @@ Physics per tick (all of it compiled, state in one record array):
 * load cells: the force through the supports, F_W - M_E a (and M_W - I_E theta''), delayed by the
   load cell's ``delay_ms`` with white noise per axis (four 2-axis cells summed);
 * accelerometer: the specimen's accelerations delayed by its ``delay_ms``, with white noise;
+* anti-aliasing: both sensors average over the last tick (the mean acceleration over a tick is
+  the velocity change over it, exactly). The set points are interpolated linearly, so the true
+  acceleration ripples at the tick rate; a point sample would alias that ripple into a ~10 %
+  error. The average is centred half a tick back, so a sensor's ``delay_ms`` (its total delay)
+  is at least half a tick;
 * every reading is rounded to float32, as a 32-bit acquisition delivers it.
 
 Noise comes from a numpy ``Generator`` seeded per run, drawn before the run: same seed, same
@@ -39,10 +44,9 @@ RIG_DTYPE = np.dtype(
         ("delay_fraction_s", np.float64),
         ("first_part", np.float64, (3, 6)),
         ("second_part", np.float64, (3, 6)),
-        ("state_matrix", np.float64, (3, 3)),
-        ("input_vector", np.float64, (3,)),
         ("inverse_mass", np.float64, (ch.N_DOF,)),
         ("servo", np.float64, (ch.N_DOF, 3)),
+        ("velocity_previous", np.float64, (ch.N_DOF,)),
         ("commands", np.float64, (COMMAND_RING, ch.N_DOF)),
         ("history", np.float64, (SENSOR_RING, N_TRUE)),
         ("load_cell_delay_ticks", np.float64),
@@ -79,7 +83,7 @@ def _reference_now(rig, d: int) -> float:
 
 @nb.njit(cache=True)
 def _delayed(rig, channel: int, delay_ticks: float) -> float:
-    """A true channel ``delay_ticks`` ago, linearly interpolated between ticks."""
+    """A tick-averaged channel ``delay_ticks`` behind its newest value, interpolated between ticks."""
     whole = int(math.floor(delay_ticks))
     fraction = delay_ticks - whole
     newer = max(rig.tick - whole, 0)
@@ -93,11 +97,9 @@ def sense(rig_state, noise, external_force, measurement) -> None:
     rig = rig_state[0]
     accel = np.empty(ch.N_DOF)
     for d in range(ch.N_DOF):
-        u = _reference_now(rig, d)
-        acc = rig.input_vector[1] * u + external_force[1 + d] * rig.inverse_mass[d]
-        for k in range(3):
-            acc += rig.state_matrix[1, k] * rig.servo[d, k]
-        accel[d] = acc
+        velocity = rig.servo[d, 1]
+        accel[d] = (velocity - rig.velocity_previous[d]) / rig.dt_s  # mean over the last tick
+        rig.velocity_previous[d] = velocity
     slot = rig.tick % SENSOR_RING
     rig.history[slot, TRUE_DRAG] = external_force[0]
     rig.history[slot, TRUE_LIFT] = external_force[1] - rig.specimen_mass_kg * accel[0]
@@ -197,20 +199,21 @@ class SimulatedRig:
         if fraction < 1e-12:
             fraction = 0.0
         gains = ServoGains.from_config(cfg.motor)
-        a, b_u, _ = gains.matrices()
         spec, e = cfg.specimen, cfg.specimen.support_arm_m
         s["dt_s"] = dt
         s["delay_ticks"] = delay_ticks
         s["delay_fraction_s"] = fraction
         s["first_part"] = transition(gains, fraction)
         s["second_part"] = transition(gains, dt - fraction)
-        s["state_matrix"] = a
-        s["input_vector"] = b_u
         s["inverse_mass"] = (
             1.0 / (4 * cfg.motor.carriage_mass_kg + spec.mass_kg),
             1.0 / (4 * cfg.motor.carriage_mass_kg * e**2 + spec.inertia_kgm2),
         )
-        lc_delay, acc_delay = cfg.load_cell.delay_ms * 1e-3 / dt, cfg.accelerometer.delay_ms * 1e-3 / dt
+        # the tick average is centred half a tick back: the rest of a sensor's delay is interpolated
+        lc_delay, acc_delay = cfg.load_cell.delay_ms * 1e-3 / dt - 0.5, cfg.accelerometer.delay_ms * 1e-3 / dt - 0.5
+        if min(lc_delay, acc_delay) < -1e-9:
+            raise ValueError(f"sensor delays must be at least half a tick ({500 * dt:g} ms): the anti-alias filter averages over one tick")
+        lc_delay, acc_delay = max(lc_delay, 0.0), max(acc_delay, 0.0)
         if max(lc_delay, acc_delay) + 2 > SENSOR_RING:
             raise ValueError(f"sensor delays beyond {SENSOR_RING - 2} ticks are not supported")
         s["load_cell_delay_ticks"] = lc_delay

@@ -29,7 +29,9 @@ def test_noise_free_decay(frequency_hz, damping_ratio):
     assert 0.9 * 0.01 * np.exp(-fit.log_decrement) < fit.amplitude_start <= 0.9 * 0.01
     assert 0.2 * 0.01 * np.exp(-fit.log_decrement) < fit.amplitude_end <= 0.2 * 0.01
     assert fit.t_end_s - fit.t_start_s == pytest.approx(fit.n_cycles / f_d, abs=1e-4)
-    assert peak_frequency_hz(x, FS_HZ) == pytest.approx(f_d, abs=0.002)
+    assert peak_frequency_hz(x, FS_HZ, window="boxcar") == pytest.approx(f_d, abs=0.002)
+    assert peak_frequency_hz(x, FS_HZ) == pytest.approx(f_d, abs=0.002)  # Hann, noise-free
+    assert fit.frequency_hz == pytest.approx(f_d, abs=1e-5)
 
 
 @pytest.mark.parametrize(("frequency_hz", "damping_ratio"), CASES)
@@ -39,7 +41,9 @@ def test_noisy_decay(frequency_hz, damping_ratio):
     noisy = x + 1e-3 * 0.01 * rng.standard_normal(x.size)  # white noise, 1e-3 of the amplitude
     fit = log_decrement(T_S, noisy)
     assert fit.damping_pct == pytest.approx(100 * damping_ratio, abs=0.01)
-    assert peak_frequency_hz(noisy, FS_HZ) == pytest.approx(f_d, abs=0.002)
+    # a decay is self-windowing: a Hann window would bury its first seconds (see the docstring)
+    assert peak_frequency_hz(noisy, FS_HZ, window="boxcar") == pytest.approx(f_d, abs=0.002)
+    assert fit.frequency_hz == pytest.approx(f_d, abs=0.002)  # std 3.4e-4 Hz at 5 Hz, 2 % (12 peaks)
 
 
 def test_given_frequency_gives_the_same_answer():
@@ -94,7 +98,7 @@ def test_bad_fractions_raise():
 def test_peak_frequency_of_a_steady_sine_between_bins():
     # 3.0007 Hz lies between 2^18-point bins (0.0019 Hz): the parabola puts it back
     x = np.sin(2 * np.pi * 3.0007 * T_S + 0.3) + 0.5
-    assert peak_frequency_hz(x, FS_HZ) == pytest.approx(3.0007, abs=2e-4)
+    assert peak_frequency_hz(x, FS_HZ) == pytest.approx(3.0007, abs=2e-5)
 
 
 def test_peak_frequency_band_limits():

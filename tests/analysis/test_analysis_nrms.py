@@ -17,7 +17,8 @@ def test_delayed_sine_matches_analytic_nrms(frequency_hz, delay_s):
     target = np.sin(2 * np.pi * frequency_hz * t)
     measured = np.sin(2 * np.pi * frequency_hz * (t - delay_s))
     expected_pct = 100.0 * 2.0 * abs(np.sin(np.pi * frequency_hz * delay_s))
-    assert nrms_pct(target, measured) == pytest.approx(expected_pct, rel=1e-3)
+    # over whole periods the discrete sums are exact: only rounding separates the two
+    assert nrms_pct(target, measured) == pytest.approx(expected_pct, rel=1e-9)
     assert pure_delay_nrms(frequency_hz, delay_s) * 100.0 == pytest.approx(expected_pct, rel=1e-12)
 
 

@@ -1,0 +1,173 @@
+"""A user's mistake in a campaign, as one line naming where, the field, the value and what is allowed.
+
+``CampaignError`` is the only exception the campaign front end (loader, overrides, schema, plan)
+lets through for bad input; the CLI prints ``str(error)`` and exits 2 (DESIGN.md section 7)::
+
+    campaigns/x.yaml:12: steps.0.params.mass_kg = -3.0: must be > 0
+    --set rig.motr.x=1: rig.motr: unknown field; allowed: kind, motor, load_cell, ...
+
+``from_validation`` turns the first error of a pydantic ``ValidationError`` into one, given a
+function that maps the error's location to the place in the user's files that supplied it.
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from pydantic import BaseModel, ValidationError
+
+
+class _NoValue:
+    def __repr__(self) -> str:
+        return "NO_VALUE"
+
+
+NO_VALUE: Any = _NoValue()
+"""Marks an error without a value to show (an unknown or missing field, broken YAML)."""
+
+MAX_VALUE_CHARS = 60
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where a value came from: a file and line (``line`` None if unknown), or a ``--set`` entry.
+
+    ``field`` is the dotted path of the value in that document (``steps.0.params.mass_kg``);
+    ``entry`` is the ``KEY=VALUE`` text of the ``--set`` that supplied it (file ``"--set"``).
+    """
+
+    file: str
+    line: int | None
+    field: str
+    entry: str = ""
+
+
+class CampaignError(Exception):
+    """Invalid campaign input. ``str()`` is one line: ``file:line: field = value: allowed``.
+
+    ``line`` may be None, ``field`` may be empty (broken YAML) and ``value`` may be ``NO_VALUE``;
+    the parts that are missing are left out of the line. ``allowed`` says what is allowed (or what
+    went wrong, when nothing more specific can be said).
+    """
+
+    def __init__(self, file: str, line: int | None, field: str, value: Any = NO_VALUE, allowed: str = "", *, entry: str = "") -> None:
+        self.file = file
+        self.line = line
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        self.entry = entry
+        super().__init__(str(self))
+
+    @classmethod
+    def at(cls, location: Location, value: Any = NO_VALUE, allowed: str = "") -> "CampaignError":
+        return cls(location.file, location.line, location.field, value, allowed, entry=location.entry)
+
+    def __str__(self) -> str:
+        where = self.file + (f":{self.line}" if self.line is not None else "") + (f" {self.entry}" if self.entry else "")
+        subject = self.field + (f" = {format_value(self.value)}" if self.value is not NO_VALUE else "")
+        return ": ".join(part for part in (where, subject, self.allowed) if part)
+
+
+def format_value(value: Any) -> str:
+    """A value as it appears in an error line: one line, at most ``MAX_VALUE_CHARS`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 3] + "..."
+
+
+def type_name(value: Any) -> str:
+    """The YAML-facing name of a value's type: 'a number', 'a string', 'a mapping', ..."""
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+             dict: "a mapping", type(None): "null"}
+    return names.get(type(value), type(value).__name__)
+
+
+_EXPECTED = {
+    "float_type": "a number", "float_parsing": "a number", "int_type": "an integer", "int_from_float": "an integer",
+    "int_parsing": "an integer", "string_type": "a string", "bool_type": "true or false", "list_type": "a list",
+    "tuple_type": "a list", "dict_type": "a mapping", "model_type": "a mapping", "model_attributes_type": "a mapping",
+    "dataclass_type": "a mapping",
+}
+_BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="), "less_than": ("lt", "<"),
+           "less_than_equal": ("le", "<=")}
+
+
+def describe(error: dict[str, Any], allowed_fields: list[str] | None) -> str:
+    """What a pydantic error (one item of ``ValidationError.errors()``) says is allowed."""
+    kind, ctx = error["type"], error.get("ctx") or {}
+    if kind == "extra_forbidden":
+        return "unknown field" + (f"; allowed: {', '.join(allowed_fields)}" if allowed_fields else "")
+    if kind == "missing":
+        return "required field missing"
+    if kind in _EXPECTED:
+        return f"expected {_EXPECTED[kind]}, got {type_name(error['input'])}"
+    if kind in _BOUNDS:
+        key, op = _BOUNDS[kind]
+        return f"must be {op} {ctx[key]}"
+    if kind == "literal_error":
+        return f"must be one of {ctx['expected']}"
+    if kind == "string_pattern_mismatch":
+        return f"must match {ctx['pattern']}"
+    if kind == "too_short":
+        return "must not be empty" if ctx.get("min_length") == 1 else f"needs at least {ctx['min_length']} items"
+    if kind == "too_long":
+        return f"allows at most {ctx['max_length']} items"
+    if kind in ("value_error", "assertion_error") and "error" in ctx:
+        return str(ctx["error"])
+    return error["msg"][0].lower() + error["msg"][1:]
+
+
+Loc = tuple[str, ...]
+
+
+def loc_path(loc: tuple[Any, ...]) -> Loc:
+    """A pydantic error location as path parts, without pydantic's own tags (``[key]``)."""
+    return tuple(str(part) for part in loc if part != "[key]")
+
+
+def from_validation(exc: ValidationError, model: type[BaseModel], locate: Callable[[Loc], Location]) -> CampaignError:
+    """The first error of ``exc`` (raised validating ``model``) at the location ``locate`` gives."""
+    error = exc.errors()[0]
+    loc = loc_path(error["loc"])
+    if error["type"] == "extra_forbidden":
+        return CampaignError.at(locate(loc), NO_VALUE, describe(error, fields_at(model, loc[:-1])))
+    value = NO_VALUE if error["type"] == "missing" else error["input"]
+    return CampaignError.at(locate(loc), value, describe(error, None))
+
+
+def fields_at(model: type[BaseModel], loc: Loc) -> list[str] | None:
+    """Field names of the model found at ``loc`` inside ``model`` (None if it is not a model)."""
+    annotation: Any = model
+    for part in loc:
+        annotation = _unwrap(annotation)
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            field = annotation.model_fields.get(part)
+            if field is None:
+                return None
+            annotation = field.annotation
+        elif typing.get_origin(annotation) in (list, dict, tuple):
+            annotation = typing.get_args(annotation)[-1] if typing.get_args(annotation) else Any
+        else:
+            return None
+    annotation = _unwrap(annotation)
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return list(annotation.model_fields)
+    return None
+
+
+def _unwrap(annotation: Any) -> Any:
+    """The model inside ``Annotated[...]`` and ``X | None``, else the annotation itself."""
+    while True:
+        origin = typing.get_origin(annotation)
+        if origin is typing.Annotated:
+            annotation = typing.get_args(annotation)[0]
+        elif origin in (typing.Union, types.UnionType):
+            members = [a for a in typing.get_args(annotation) if a is not type(None)]
+            if len(members) != 1:
+                return annotation
+            annotation = members[0]
+        else:
+            return annotation

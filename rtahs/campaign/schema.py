@@ -1,0 +1,154 @@
+"""The campaign document and the procedure-definition document, as validated models.
+
+A campaign (``campaigns/*.yaml``)::
+
+    name: sine_sweep                 # [a-z0-9_-]+, the results folder results/<name>/
+    description: "..."
+    seed: 20210201                   # int >= 0 (default 0)
+    rig: {...}                       # partial RigConfig, merged over the defaults
+    controller: {...}                # partial ControllerConfig
+    reference: {...}                 # free-form: the thesis's values for the report
+    steps:                           # non-empty, unique names
+      - name: sweep                  # [a-z0-9_]+
+        procedure: sine_sweep        # procedures/<procedure>.yaml
+        params: {...}                # over that file's defaults
+        rig: {...}                   # per-step rig overrides
+        controller: {...}
+        grid:
+          product: {key: [values]}   # cartesian product, keys in the given order
+          zip: {key: [values]}       # equal lengths; combined as product x zip
+        replicates: 1                # > 1 adds params.replicate = 0..n-1
+
+A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunnel.wind_speed_ms``,
+``controller.compensation.method``); a key that starts with none of these sections is a parameter
+(``mass_kg`` is ``params.mass_kg``). The ``rig``/``controller``/``params`` blocks stay plain
+mappings here: the plan validates each run's merged values against the real models.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Annotated, Any, TypeVar
+
+from pydantic import BaseModel, Field, ValidationError
+
+from rtahs.campaign.errors import NO_VALUE, from_validation
+from rtahs.campaign.loader import Document, join
+from rtahs.config import Model
+
+CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
+IDENTIFIER = r"^[a-z0-9_]+$"
+SECTIONS = ("params", "rig", "controller")
+
+NonEmptyList = Annotated[list[Any], Field(min_length=1)]
+
+
+@dataclass(frozen=True)
+class GridValue:
+    """One value a grid point gives one input: ``section`` (params/rig/controller) at ``path``.
+
+    ``key`` is the canonical dotted key (``params.mass_kg``); ``source`` is the value's document
+    path relative to its step (``grid.product.mass_kg.2``).
+    """
+
+    key: str
+    section: str
+    path: tuple[str, ...]
+    value: Any
+    source: str
+
+
+def grid_key(key: str) -> tuple[str, tuple[str, ...]]:
+    """(section, path in the section) of a grid key; a key without a section is a parameter."""
+    parts = tuple(key.split("."))
+    if len(parts) > 1 and parts[0] in SECTIONS:
+        return parts[0], parts[1:]
+    return "params", parts
+
+
+class GridSpec(Model):
+    product: dict[str, NonEmptyList] = {}
+    zip: dict[str, NonEmptyList] = {}
+
+    def points(self) -> list[tuple[GridValue, ...]]:
+        """Every grid point in order: the product's keys vary slowest-first, zipped values innermost."""
+        product = [_axis("product", key, values) for key, values in self.product.items()]
+        zipped = list(zip(*(_axis("zip", key, values) for key, values in self.zip.items()))) or [()]
+        return [p + z for p in itertools.product(*product) for z in zipped]
+
+
+def _axis(kind: str, key: str, values: list[Any]) -> list[GridValue]:
+    section, path = grid_key(key)
+    return [GridValue(join(section, *path), section, path, v, join("grid", kind, key, j)) for j, v in enumerate(values)]
+
+
+class StepSpec(Model):
+    name: Annotated[str, Field(pattern=IDENTIFIER)]
+    procedure: Annotated[str, Field(pattern=IDENTIFIER)]
+    params: dict[str, Any] = {}
+    rig: dict[str, Any] = {}
+    controller: dict[str, Any] = {}
+    grid: GridSpec = GridSpec()
+    replicates: Annotated[int, Field(ge=1)] = 1
+
+
+class CampaignSpec(Model):
+    name: Annotated[str, Field(pattern=CAMPAIGN_NAME)]
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 0
+    rig: dict[str, Any] = {}
+    controller: dict[str, Any] = {}
+    reference: dict[str, Any] = {}
+    steps: Annotated[list[StepSpec], Field(min_length=1)]
+
+
+class ProcedureSpec(Model):
+    """A procedure definition (``procedures/<name>.yaml``): a kind and its protocol's defaults."""
+
+    procedure: Annotated[str, Field(min_length=1)]
+    description: str = ""
+    params: dict[str, Any] = {}
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def validate_document(model: type[M], document: Document) -> M:
+    """``document``'s data as ``model``; the first problem as a ``CampaignError`` at its line."""
+    try:
+        return model.model_validate(document.data)
+    except ValidationError as exc:
+        raise from_validation(exc, model, lambda loc: document.locate(join(*loc))) from None
+
+
+def validate_campaign(document: Document) -> CampaignSpec:
+    """The campaign in ``document``: the schema, unique step names and well-formed grids."""
+    campaign = validate_document(CampaignSpec, document)
+    first_with: dict[str, int] = {}
+    for i, step in enumerate(campaign.steps):
+        if step.name in first_with:
+            raise document.error(f"steps.{i}.name", step.name, f"duplicate step name (step {first_with[step.name]} has it)")
+        first_with[step.name] = i
+        _check_grid(document, f"steps.{i}.grid", step.grid)
+    return campaign
+
+
+def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
+    seen: dict[str, str] = {}
+    for kind, axes in (("product", grid.product), ("zip", grid.zip)):
+        for key in axes:
+            where = join(path, kind, key)
+            if not all(key.split(".")):
+                raise document.error(where, NO_VALUE, "a grid key is a dotted path like params.mass_kg or rig.tunnel.wind_speed_ms")
+            section, parts = grid_key(key)
+            canonical = join(section, *parts)
+            if canonical in seen:
+                raise document.error(where, NO_VALUE, f"varies {canonical} again (already varied by {seen[canonical]})")
+            seen[canonical] = join(kind, key)
+    lengths = {key: len(values) for key, values in grid.zip.items()}
+    first = next(iter(lengths), None)
+    for key, n in lengths.items():
+        if n != lengths[first]:
+            raise document.error(join(path, "zip", key), NO_VALUE,
+                                 f"has {n} values; zipped lists must have equal lengths ({first} has {lengths[first]})")

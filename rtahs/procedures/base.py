@@ -1,0 +1,94 @@
+"""What every procedure is: parameters, prepare (no rig), analyze (no rig), summary, figures.
+
+The ARTIQ contract (DESIGN.md section 8): ``prepare`` turns parameters into a ``RunPlan``
+without touching a rig; the runner executes the plan on the rig; ``analyze`` reads only the
+``Recording`` (stored data) and returns the run's metrics; ``summarize`` turns a step's runs into
+the thesis-shaped tables; ``figures`` draws them. All of it is deterministic.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import pandas as pd
+
+from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.recording import Recording
+from rtahs.runplan import RunPlan
+
+
+COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
+
+
+class PlanError(ValueError):
+    """A parameter set that cannot run: names the field, its value and what is allowed."""
+
+    def __init__(self, field: str, value: Any, allowed: str) -> None:
+        super().__init__(f"{field} = {value!r}: {allowed}")
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+
+
+@dataclass
+class RunAnalysis:
+    """A run's scalar metrics (one row of runs.parquet) and its per-run tables (e.g. an FRF)."""
+
+    metrics: dict[str, float | str]
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+
+
+@dataclass
+class StepResults:
+    """Everything the summary and figures of one step may use, all read from stored data."""
+
+    name: str
+    runs: pd.DataFrame  # one row per run: run_id, status, parameters (params.*), metrics
+    tables: dict[str, dict[str, pd.DataFrame]]  # run_id -> table name -> table
+    load_recording: Any  # callable run_id -> Recording
+    reference: dict[str, Any] = field(default_factory=dict)  # the thesis's values, if given
+
+
+@dataclass(frozen=True)
+class Figure:
+    path: Path
+    caption: str
+
+
+class Procedure(ABC):
+    """A thesis test protocol. Subclasses set ``name``, ``description`` and ``Params``."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    Params: ClassVar[type[Model]]
+
+    def rig_for_run(self, params: Model, rig: RigConfig) -> RigConfig:
+        """The rig configuration this run needs (e.g. the tunnel's wind speed); default unchanged."""
+        return rig
+
+    def controller_for_run(self, params: Model, controller: ControllerConfig) -> ControllerConfig:
+        """The controller configuration this run needs (e.g. its compensation); default unchanged."""
+        return controller
+
+    @abstractmethod
+    def prepare(self, params: Model, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        """The run's plan. Raises ``PlanError`` for parameters that cannot run on this rig."""
+
+    @abstractmethod
+    def analyze(self, recording: Recording, params: Model) -> RunAnalysis:
+        """Metrics of one run from its recording alone."""
+
+    @abstractmethod
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        """Tables of a step: the key ``""`` is ``summary/<step>.csv``; others ``<step>_<key>.csv``."""
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        """Ours beside the thesis: rows of (quantity, condition, ours, thesis) from ``step.reference``."""
+        return pd.DataFrame(columns=COMPARISON_COLUMNS)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        """PNG figures of a step written into ``out_dir``; none by default."""
+        return []

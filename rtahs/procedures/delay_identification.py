@@ -1,0 +1,126 @@
+"""Random-signal delay identification (thesis section 3.1.1, Figs 3.1-3.2, Eq. 3.1).
+
+A band-limited random target (0.1-10 Hz, 1 mm peak, 60 s at 500 Hz) drives the motors without
+compensation. The frequency response measured/target comes from the H1 estimator with its
+coherence; the delay is the least-squares phase slope through the origin over the coherent band
+(Eq. 3.1: phase = -6.578 f deg, ~18 ms). The delay is measured, never assumed: change the motor
+and the identified delay follows.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from rtahs import channels as ch
+from rtahs.analysis.frf import delay_from_phase, frequency_response
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.recording import Recording
+from rtahs.report import plots
+from rtahs.runplan import RunPlan
+from rtahs.signals import band_limited_random
+
+
+class DelayIdentificationParams(Model):
+    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
+    f_min_hz: Annotated[float, Field(gt=0)] = 0.1
+    f_max_hz: Annotated[float, Field(gt=0)] = 10.0
+    peak_amplitude_mm: Annotated[float, Field(gt=0)] = 1.0
+    taper_s: Annotated[float, Field(ge=0)] = 1.0
+    signal_seed: Annotated[int, Field(ge=0)] = 1
+    dof: Literal["heave", "pitch"] = "heave"
+    compensation: CompensationMethod = "none"
+    segment_ticks: Annotated[int, Field(ge=64)] = 4096
+    min_coherence: Annotated[float, Field(gt=0, lt=1)] = 0.9
+    replicate: Annotated[int, Field(ge=0)] = 0
+
+
+class DelayIdentification(Procedure):
+    name = "delay_identification"
+    description = "Random-signal delay identification: H1 frequency response and phase-slope delay (Eq. 3.1)"
+    Params = DelayIdentificationParams
+
+    def controller_for_run(self, params: DelayIdentificationParams, controller: ControllerConfig) -> ControllerConfig:
+        compensation = controller.compensation.model_copy(update={"method": params.compensation})
+        return controller.model_copy(update={"compensation": compensation})
+
+    def prepare(self, params: DelayIdentificationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        dt = controller.dt_s
+        if params.f_max_hz >= 0.5 / dt:
+            raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
+        if params.f_min_hz >= params.f_max_hz:
+            raise PlanError("params.f_min_hz", params.f_min_hz, f"must be below f_max_hz = {params.f_max_hz}")
+        if params.peak_amplitude_mm >= rig.motor.stroke_mm:
+            raise PlanError("params.peak_amplitude_mm", params.peak_amplitude_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
+        n_ticks = int(round(params.duration_s / dt))
+        if n_ticks < 2 * params.segment_ticks:
+            raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt:g} s)")
+        dof = ch.DOF_NAMES.index(params.dof)
+        unit = 1e-3 if dof == ch.HEAVE else 1e-3 / rig.specimen.support_arm_m  # mm at the supports
+        target = np.zeros((n_ticks + 1, ch.N_DOF))
+        rng = np.random.default_rng(params.signal_seed)
+        target[:, dof] = band_limited_random(n_ticks + 1, dt, params.f_min_hz, params.f_max_hz, params.peak_amplitude_mm * unit, params.taper_s, rng)
+        return RunPlan(
+            n_ticks=n_ticks, dt_s=dt, prescribed_target=target, release_tick=n_ticks + 1,
+            integrate_dof=(False, False), segments=(), force_feedback=False,
+            metadata={"dof": params.dof},
+        )
+
+    def analyze(self, recording: Recording, params: DelayIdentificationParams) -> RunAnalysis:
+        dof = params.dof
+        unit = "m" if dof == "heave" else "rad"
+        target = recording[f"target_{dof}_{unit}"].astype(float)
+        measured = recording[f"measured_{dof}_{unit}"].astype(float)
+        frf = frequency_response(target, measured, 1.0 / recording.dt_s, params.segment_ticks)
+        fit = delay_from_phase(frf, params.f_min_hz, params.f_max_hz, params.min_coherence)
+        shown = frf.frequency_hz <= 2 * params.f_max_hz
+        table = pd.DataFrame({
+            "frequency_hz": frf.frequency_hz[shown], "magnitude": frf.magnitude[shown],
+            "phase_deg": frf.phase_deg[shown], "coherence": frf.coherence[shown],
+        })
+        metrics = {
+            "delay_ms": fit.delay_ms, "phase_slope_deg_per_hz": fit.phase_slope_deg_per_hz,
+            "magnitude_mean": fit.magnitude_mean, "coherent_bins": float(fit.n_points),
+        }
+        return RunAnalysis(metrics, {"frf": table})
+
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        columns = ["run_id", "delay_ms", "phase_slope_deg_per_hz", "magnitude_mean"]
+        frf = pd.concat([tables["frf"].assign(run_id=run_id) for run_id, tables in step.tables.items() if "frf" in tables], ignore_index=True)
+        return {"": step.runs[columns], "frf": frf}
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        finished = step.runs[step.runs["status"] == "finished"]
+        rows = [(quantity, "random signal, no compensation", float(finished[quantity].mean()), step.reference[quantity])
+                for quantity in ("delay_ms", "phase_slope_deg_per_hz", "magnitude_mean") if quantity in step.reference and not finished.empty]
+        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        finished = step.runs[step.runs["status"] == "finished"]
+        if finished.empty:
+            return []
+        run_id = finished["run_id"].iloc[0]
+        recording = step.load_recording(run_id)
+        dof = recording.metadata.get("dof", "heave")
+        unit, scale = ("m", 1e3) if dof == "heave" else ("rad", 1e3)
+        t = recording.time_s
+        series = {"target": recording[f"target_{dof}_{unit}"] * scale, "measured": recording[f"measured_{dof}_{unit}"] * scale}
+        zoom = (10.0, 12.0) if t[-1] > 12 else (t[-1] / 2, t[-1] / 2 + 2)
+        fig1 = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t, series, [zoom],
+                                           "Target and measured displacement without compensation (cf. thesis Fig 3.1)",
+                                           "heave (mm)" if dof == "heave" else "pitch (mrad)")
+        frf = step.tables[run_id]["frf"]
+        slope = float(finished["phase_slope_deg_per_hz"].iloc[0])
+        f = frf["frequency_hz"].to_numpy()
+        fig2 = plots.line_panels(out_dir / f"{step.name}_bode.png", [
+            ("phase (deg)", {"measured": (f, frf["phase_deg"].to_numpy()), f"fit: {slope:.3f} f": (f, slope * f),
+                             "thesis Eq. 3.1: -6.578 f": (f, -6.578 * f)}),
+            ("magnitude", {"measured": (f, frf["magnitude"].to_numpy())}),
+        ], "frequency (Hz)", "Bode plot of the rig, target to measured (cf. thesis Fig 3.2)")
+        return [Figure(fig1, "Target and measured displacement of the random-signal test (cf. Fig 3.1)"),
+                Figure(fig2, f"Bode plot; identified delay {finished['delay_ms'].iloc[0]:.2f} ms (cf. Fig 3.2, Eq. 3.1)")]

@@ -1,0 +1,17 @@
+"""The procedure kinds rtahs knows, by name (``procedure:`` in procedures/*.yaml)."""
+
+from __future__ import annotations
+
+from rtahs.procedures.base import Procedure
+from rtahs.procedures.delay_identification import DelayIdentification
+from rtahs.procedures.sine_sweep import SineSweep
+
+PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep())}
+
+
+def get_procedure(kind: str) -> Procedure:
+    """The procedure of that kind; KeyError names the known kinds."""
+    try:
+        return PROCEDURES[kind]
+    except KeyError:
+        raise KeyError(f"unknown procedure kind {kind!r}; known: {', '.join(sorted(PROCEDURES))}") from None

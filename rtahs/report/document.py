@@ -1,0 +1,113 @@
+"""The campaign report, rebuilt from a results folder alone: report.md and a self-contained index.html.
+
+Reads only what the runner stored (DESIGN.md section 4): ``campaign.yaml`` (resolved),
+``runs.parquet``, ``summary/*.csv``, ``runs/<run_id>/*.csv`` and the Parquet time series. For each
+step it shows the thesis's values beside ours (``Procedure.compare``), the step's tables and the
+procedure's figures. Deterministic: same folder, same bytes.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from rtahs.procedures.base import StepResults
+from rtahs.procedures.registry import get_procedure
+
+FLOAT_FORMAT = "{:.4g}".format
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def load_step(results_dir: Path, step_name: str, runs: pd.DataFrame, reference: dict) -> StepResults:
+    """A step's stored runs, per-run tables and recordings, as the procedures expect them."""
+    from rtahs.campaign.store import read_timeseries  # the store owns the Parquet layout
+
+    step_runs = runs[runs["step"] == step_name].reset_index(drop=True)
+    tables: dict[str, dict[str, pd.DataFrame]] = {}
+    for run_id in step_runs["run_id"]:
+        run_dir = results_dir / "runs" / run_id
+        tables[run_id] = {p.stem: pd.read_csv(p) for p in sorted(run_dir.glob("*.csv"))}
+    return StepResults(step_name, step_runs, tables, lambda run_id: read_timeseries(results_dir / "runs" / run_id / "timeseries.parquet"),
+                       reference.get(step_name, {}))
+
+
+def _markdown_table(df: pd.DataFrame) -> str:
+    if df.empty:
+        return "_(no rows)_\n"
+    cells = [[FLOAT_FORMAT(v) if isinstance(v, float) else str(v) for v in row] for row in df.itertuples(index=False)]
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(row) + " |" for row in cells]
+    return "\n".join(lines) + "\n"
+
+
+def _html_table(df: pd.DataFrame) -> str:
+    return df.to_html(index=False, float_format=FLOAT_FORMAT, border=0, classes="t") if not df.empty else "<p><em>(no rows)</em></p>"
+
+
+def build_report(results_dir: Path) -> Path:
+    """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html."""
+    results_dir = Path(results_dir)
+    campaign = yaml.safe_load((results_dir / "campaign.yaml").read_text())
+    runs = pd.read_parquet(results_dir / "runs.parquet")
+    reference = campaign.get("reference") or {}
+    out = results_dir / "report"
+    out.mkdir(parents=True, exist_ok=True)
+
+    title = f"rtahs campaign: {campaign['name']}"
+    counts = runs["status"].value_counts().to_dict()
+    status_line = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
+    md = [f"# {title}\n", f"{campaign.get('description', '')}\n", f"Runs: {len(runs)} ({status_line}).\n"]
+    body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(campaign.get('description', ''))}</p>",
+            f"<p>Runs: {len(runs)} ({html.escape(status_line)}).</p>"]
+
+    failed = runs[runs["status"] != "finished"]
+    if not failed.empty:
+        table = failed[["step", "run_id", "status", "reason"]]
+        md += ["## Runs that did not finish\n", _markdown_table(table)]
+        body += ["<h2>Runs that did not finish</h2>", _html_table(table)]
+
+    for step in campaign["steps"]:
+        name = step["name"]
+        step_runs = runs[runs["step"] == name]
+        if step_runs.empty:
+            continue
+        procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
+        results = load_step(results_dir, name, runs, reference)
+        md.append(f"## Step `{name}`: {procedure.description}\n")
+        body.append(f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>")
+        comparison = procedure.compare(results)
+        if not comparison.empty:
+            md += ["### Ours beside the thesis\n", _markdown_table(comparison)]
+            body += ["<h3>Ours beside the thesis</h3>", _html_table(comparison)]
+        for csv in sorted((results_dir / "summary").glob(f"{name}*.csv")):
+            suffix = csv.stem[len(name):].lstrip("_")
+            if suffix and not csv.stem.startswith(f"{name}_"):
+                continue
+            table = pd.read_csv(csv)
+            label = f"summary/{csv.name}"
+            md += [f"### {label}\n", _markdown_table(table.head(200))]
+            body += [f"<h3>{html.escape(label)}</h3>", _html_table(table.head(200))]
+        for figure in procedure.figures(results, out):
+            md.append(f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n")
+            encoded = base64.b64encode(figure.path.read_bytes()).decode()
+            body.append(f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
+                        f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
+
+    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
+             "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
+             "img{max-width:100%}figcaption{font-size:90%;color:#444}")
+    page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body>{''.join(body)}</body></html>"
+    _atomic_write(out / "report.md", "\n".join(md).encode())
+    index = out / "index.html"
+    _atomic_write(index, page.encode())
+    return index

@@ -1,0 +1,64 @@
+"""Figure helpers shared by the procedures: time series with zooms, and line charts.
+
+Headless (Agg), deterministic (no timestamps in the PNG metadata), one function per kind of
+figure; the procedures decide what to plot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+PNG_METADATA = {"Software": None}
+STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"})
+
+
+def save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, metadata=PNG_METADATA)
+    plt.close(fig)
+    return path
+
+
+def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, np.ndarray], zooms: Sequence[tuple[float, float]],
+                          title: str, ylabel: str) -> Path:
+    """Panel (a): the whole record; panels (b), (c)...: the zoom windows (thesis Figs 3.1, 3.4, 3.5)."""
+    n = 1 + len(zooms)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), squeeze=False)
+    windows = [(float(time_s[0]), float(time_s[-1]))] + list(zooms)
+    for k, (ax, (t0, t1)) in enumerate(zip(axes[:, 0], windows)):
+        sel = (time_s >= t0) & (time_s <= t1)
+        for (label, values), style in zip(series.items(), STYLES):
+            ax.plot(time_s[sel], values[sel], label=label, **style)
+        ax.set_xlim(t0, t1)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"({chr(97 + k)}) {t0:g}-{t1:g} s", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
+                markers: bool = False) -> Path:
+    """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})]."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.8 * len(panels)), squeeze=False)
+    for k, (ax, (ylabel, lines)) in enumerate(zip(axes[:, 0], panels)):
+        for (label, (x, y)), style in zip(lines.items(), STYLES):
+            ax.plot(x, y, label=label, marker="o" if markers else None, ms=4, **style)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)

@@ -1,0 +1,57 @@
+"""Excitation signals and initial conditions, as arrays sampled at the controller's tick.
+
+Pure functions of their arguments (a ``numpy.random.Generator`` where randomness is needed), so
+a seed fixes every signal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def band_limited_random(n_samples: int, dt_s: float, f_min_hz: float, f_max_hz: float, peak: float,
+                        taper_s: float, rng: np.random.Generator) -> np.ndarray:
+    """Random signal with a flat spectrum between ``f_min_hz`` and ``f_max_hz`` (thesis Fig 3.1).
+
+    Synthesised in the frequency domain (unit magnitude, uniformly random phase in the band, zero
+    outside), scaled so that its largest absolute value is ``peak``, with half-cosine tapers of
+    ``taper_s`` at both ends so that the motors start and end at rest.
+    """
+    frequency = np.fft.rfftfreq(n_samples, dt_s)
+    band = (frequency >= f_min_hz) & (frequency <= f_max_hz)
+    if not band.any():
+        raise ValueError(f"no frequency bin between {f_min_hz} and {f_max_hz} Hz for {n_samples} samples")
+    spectrum = np.zeros(frequency.size, dtype=complex)
+    spectrum[band] = np.exp(2j * np.pi * rng.random(int(band.sum())))
+    signal = np.fft.irfft(spectrum, n_samples) * taper(n_samples, dt_s, taper_s)
+    return signal * (peak / np.abs(signal).max())
+
+
+def taper(n_samples: int, dt_s: float, taper_s: float) -> np.ndarray:
+    """Window rising from 0 to 1 over ``taper_s`` (half cosine) and falling likewise at the end."""
+    window = np.ones(n_samples)
+    n_taper = min(int(round(taper_s / dt_s)), n_samples // 2)
+    if n_taper > 0:
+        rise = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_taper) / n_taper)
+        window[:n_taper] = rise
+        window[n_samples - n_taper :] = rise[::-1]
+    return window
+
+
+def smooth_ramp(n_samples: int, start: float, end: float) -> np.ndarray:
+    """Half-cosine move from ``start`` to ``end`` over ``n_samples`` with zero end velocities."""
+    if n_samples <= 1:
+        return np.full(max(n_samples, 0), end, dtype=float)
+    shape = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_samples) / (n_samples - 1))
+    return start + (end - start) * shape
+
+
+def cdm_sine_start(amplitude: float, frequency_hz: float, dt_s: float) -> float:
+    """x_{-1} that makes the undamped CDM recursion from x_0 = 0 a sine of exactly ``amplitude``.
+
+    The CDM oscillates at w_num = (2/dt) asin(w dt/2), and x_k = A sin(w_num k dt) solves it.
+    """
+    omega_numerical = 2.0 / dt_s * math.asin(2 * math.pi * frequency_hz * dt_s / 2.0)
+    return -amplitude * math.sin(omega_numerical * dt_s)
