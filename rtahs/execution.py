@@ -70,7 +70,7 @@ def _segment_arrays(plan: RunPlan, dt_s: float) -> tuple[np.ndarray, ...]:
 
 
 @nb.njit(cache=True)
-def _free_run(controller_state, compensators, guard_state, rig_state, noise, force, prescribed, release_tick,
+def _free_run(controller_state, compensators, guard_state, rig_state, noise, force, prescribed, applied, release_tick,
               segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, record) -> int:
     """Every tick of a run in compiled code; returns the number of ticks done."""
     n_ticks = record.shape[0]
@@ -82,7 +82,7 @@ def _free_run(controller_state, compensators, guard_state, rig_state, noise, for
             apply_structure(controller_state, segment_lhs[k], segment_current[k], segment_previous[k], segment_scale[k])
             k += 1
         sense(rig_state, noise[i], force[i], measurement)
-        tick(controller_state, compensators, guard_state, measurement, prescribed[i + 1], i + 1 >= release_tick, out)
+        tick(controller_state, compensators, guard_state, measurement, prescribed[i + 1], applied[i], i + 1 >= release_tick, out)
         record[i, : ch.N_MEAS] = measurement
         record[i, ch.N_MEAS :] = out
         send_and_advance(rig_state, controller_state[0].command, force[i])
@@ -103,7 +103,7 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
     record = np.zeros((plan.n_ticks, ch.N_RECORD))
     started = time.perf_counter()
     n_done = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.noise, rig.external_force,
-                       plan.prescribed_target, plan.release_tick, *_segment_arrays(plan, config.dt_s), record)
+                       plan.prescribed_target, plan.applied_force_array(), plan.release_tick, *_segment_arrays(plan, config.dt_s), record)
     wall_s = time.perf_counter() - started
     return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s, "mode": 0.0})
 
@@ -118,6 +118,7 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
     controller = build_controller(config, rig, plan)
     ticks, lhs, current, previous, scale = _segment_arrays(plan, config.dt_s)
     record = np.zeros((plan.n_ticks, ch.N_RECORD))
+    applied = plan.applied_force_array()
     compute_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     late_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     dt_ns = int(round(config.dt_s * 1e9))
@@ -135,7 +136,7 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
             apply_structure(controller.state, lhs[k], current[k], previous[k], scale[k])
             k += 1
         measurement = rig.read()
-        out = controller.tick(measurement, plan.prescribed_target[i + 1], i + 1 >= plan.release_tick)
+        out = controller.tick(measurement, plan.prescribed_target[i + 1], applied[i], i + 1 >= plan.release_tick)
         rig.command(controller.command)
         compute_ns[i] = time.perf_counter_ns() - began
         record[i, : ch.N_MEAS] = measurement

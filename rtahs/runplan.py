@@ -54,8 +54,9 @@ class RunPlan:
     before ``release_tick`` and, always, those of the DOFs not in ``integrate_dof`` are prescribed;
     from ``release_tick`` on the CDM integrates, starting from x_t^{r-1} and x_t^{r-2} (with
     ``target_before_start`` as x_t^{-1}: a release at tick 1 starts from x_t^0 with velocity
-    (x_t^0 - x_t^{-1})/dt). ``external_force`` (n_ticks x 3: drag, lift, moment) is the tunnel's
-    load on the specimen.
+    (x_t^0 - x_t^{-1})/dt). ``applied_force`` (n_ticks x 2, DOF space) is a numerical load on the
+    target structure, added to the measured F_W in Eq. 2.5. ``external_force`` (n_ticks x 3: drag,
+    lift, moment) is the tunnel's load on the physical specimen.
     """
 
     n_ticks: int
@@ -66,6 +67,7 @@ class RunPlan:
     segments: tuple[StructureSegment, ...]
     force_feedback: bool
     target_before_start: np.ndarray | None = None
+    applied_force: np.ndarray | None = None
     external_force: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
 
@@ -78,6 +80,12 @@ class RunPlan:
     @property
     def duration_s(self) -> float:
         return self.n_ticks * self.dt_s
+
+    def applied_force_array(self) -> np.ndarray:
+        """``applied_force`` as an (n_ticks, 2) array (zeros when there is none)."""
+        if self.applied_force is None:
+            return np.zeros((self.n_ticks, ch.N_DOF))
+        return np.ascontiguousarray(self.applied_force, dtype=np.float64)
 
     @property
     def previous_target(self) -> np.ndarray:

@@ -67,6 +67,12 @@ def grid_key(key: str) -> tuple[str, tuple[str, ...]]:
     return "params", parts
 
 
+def canonical_key(key: str) -> str:
+    """A grid key with its section spelled out (``mass_kg`` -> ``params.mass_kg``)."""
+    section, path = grid_key(key)
+    return join(section, *path)
+
+
 class GridSpec(Model):
     product: dict[str, NonEmptyList] = {}
     zip: dict[str, NonEmptyList] = {}
@@ -80,7 +86,7 @@ class GridSpec(Model):
 
 def _axis(kind: str, key: str, values: list[Any]) -> list[GridValue]:
     section, path = grid_key(key)
-    return [GridValue(join(section, *path), section, path, v, join("grid", kind, key, j)) for j, v in enumerate(values)]
+    return [GridValue(canonical_key(key), section, path, v, join("grid", kind, key, j)) for j, v in enumerate(values)]
 
 
 class StepSpec(Model):
@@ -141,8 +147,7 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
             where = join(path, kind, key)
             if not all(key.split(".")):
                 raise document.error(where, NO_VALUE, "a grid key is a dotted path like params.mass_kg or rig.tunnel.wind_speed_ms")
-            section, parts = grid_key(key)
-            canonical = join(section, *parts)
+            canonical = canonical_key(key)
             if canonical in seen:
                 raise document.error(where, NO_VALUE, f"varies {canonical} again (already varied by {seen[canonical]})")
             seen[canonical] = join(kind, key)

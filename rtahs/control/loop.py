@@ -73,12 +73,14 @@ def apply_structure(controller_state, lhs_inverse, current_term, previous_term, 
 
 
 @nb.njit(cache=True)
-def tick(controller_state, compensators, guard_state, measurement, prescribed_next, integrate: bool, out) -> None:
+def tick(controller_state, compensators, guard_state, measurement, prescribed_next, applied_force, integrate: bool, out) -> None:
     """Advance the controller one tick; ``out`` receives the recorded controller channels.
 
     ``prescribed_next`` is the plan's target for the next tick, used while ``integrate`` is false
-    (before release) and for DOFs the structure does not integrate. The state arguments are the
-    one-element record arrays held by ``Controller``.
+    (before release) and for DOFs the structure does not integrate. ``applied_force`` is a
+    numerical load on the target structure (e.g. the force that holds a free-vibration test at its
+    initial displacement), added to the measured F_W. The state arguments are the one-element
+    record arrays held by ``Controller``.
     """
     ctrl = controller_state[0]
     guard = guard_state[0]
@@ -94,9 +96,9 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
     if ctrl.status == STATUS_RUNNING:
         x_next = prescribed_next.copy()
         if integrate:
-            force = np.zeros(ch.N_DOF)
+            force = applied_force.copy()
             if ctrl.force_feedback:
-                force[:] = ctrl.wind_force
+                force += ctrl.wind_force
             if ctrl.feedback_measured:
                 fed_now = measurement[: ch.N_DOF].copy()
                 fed_before = ctrl.measured_previous.copy()
@@ -182,9 +184,9 @@ class Controller:
         self.state[0]["command"] = x_current
         self.state[0]["measured_previous"] = x_current
 
-    def tick(self, measurement: np.ndarray, prescribed_next: np.ndarray, integrate: bool) -> np.ndarray:
+    def tick(self, measurement: np.ndarray, prescribed_next: np.ndarray, applied_force: np.ndarray, integrate: bool) -> np.ndarray:
         """One tick; returns the recorded controller channels (layout ``channels.OUT_*``)."""
-        tick(self.state, self.compensators, self.guard, measurement, prescribed_next, integrate, self._out)
+        tick(self.state, self.compensators, self.guard, measurement, prescribed_next, applied_force, integrate, self._out)
         return self._out
 
     @property

@@ -1,5 +1,10 @@
 """Figures and documents built from stored results."""
 
-from rtahs.report.document import build_report
+from pathlib import Path
 
-__all__ = ["build_report"]
+
+def build_report(results_dir: Path) -> Path:
+    """Rebuild a results folder's report (see ``rtahs.report.document``)."""
+    from rtahs.report.document import build_report as build  # late: the document needs the procedures, which need plots
+
+    return build(results_dir)

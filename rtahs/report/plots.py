@@ -62,3 +62,19 @@ def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.nd
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save(fig, path)
+
+
+def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str, ylabel: str, title: str, limit: float) -> Path:
+    """Points against the 1:1 line (thesis Fig 4.4)."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.plot([0, limit], [0, limit], color="gray", lw=1, ls="--", label="1:1")
+    ax.scatter(x, y, s=14, color="black", label="runs")
+    ax.set_xlim(0, limit)
+    ax.set_ylim(0, limit)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)

@@ -1,0 +1,100 @@
+"""Procedure definitions: ``procedures/<name>.yaml``, the thesis's protocols with their defaults.
+
+Each file names a procedure kind (a key of ``rtahs.procedures.registry.PROCEDURES``), describes
+the protocol and sets defaults for the kind's ``Params``; campaign steps refer to it by file
+name. The directory is ``<campaign dir>/../procedures`` when that exists, else ``./procedures``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rtahs.campaign.errors import CampaignError
+from rtahs.campaign.loader import Document, load_document
+from rtahs.campaign.schema import ProcedureSpec, validate_document
+from rtahs.procedures import registry
+from rtahs.procedures.base import Procedure
+
+PROCEDURES_DIR = "procedures"
+
+# Unit of a parameter from its name's suffix (DESIGN.md section 7); longest suffixes first.
+_UNITS = (
+    ("_deg_per_hz", "deg/Hz"), ("_speed_ms", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"), ("_rads2", "rad/s^2"),
+    ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"), ("_um", "um"),
+    ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
+)
+
+
+@dataclass(frozen=True)
+class ProcedureDefinition:
+    """One procedures/*.yaml: its file name, validated content, document (for lines) and kind."""
+
+    name: str
+    spec: ProcedureSpec
+    document: Document
+    procedure: Procedure
+
+
+@dataclass(frozen=True)
+class ParameterRow:
+    name: str
+    unit: str
+    default: Any  # the definition's default, else the kind's; REQUIRED if neither
+    description: str
+
+
+REQUIRED = "(required)"
+
+
+def find_procedures_dir(campaign_file: Path, override: Path | None = None) -> Path:
+    """``override``, else ``<campaign dir>/../procedures`` if it is a directory, else ``./procedures``."""
+    if override is not None:
+        return override
+    beside = campaign_file.resolve().parent.parent / PROCEDURES_DIR
+    if beside.is_dir():
+        try:
+            return beside.relative_to(Path.cwd())
+        except ValueError:
+            return beside
+    return Path(PROCEDURES_DIR)
+
+
+def available(directory: Path) -> list[str]:
+    """Names of the definitions in ``directory`` (file names without ``.yaml``), sorted."""
+    return sorted(p.stem for p in directory.glob("*.yaml") if p.is_file())
+
+
+def load_definition(directory: Path, name: str) -> ProcedureDefinition:
+    """``directory/<name>.yaml``, validated, with its kind looked up in the registry."""
+    document = load_document(directory / f"{name}.yaml")
+    spec = validate_document(ProcedureSpec, document)
+    procedure = registry.PROCEDURES.get(spec.procedure)
+    if procedure is None:
+        raise document.error("procedure", spec.procedure, f"unknown procedure kind; allowed: {', '.join(sorted(registry.PROCEDURES))}")
+    return ProcedureDefinition(name, spec, document, procedure)
+
+
+def unit_of(name: str) -> str:
+    """The unit a parameter's name declares by its suffix (``amplitude_mm`` -> mm), or ''."""
+    return next((unit for suffix, unit in _UNITS if name.endswith(suffix)), "")
+
+
+def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:
+    """Every parameter of the definition's kind with its unit and effective default."""
+    rows = []
+    for name, field in definition.procedure.Params.model_fields.items():
+        if name in definition.spec.params:
+            default = definition.spec.params[name]
+        else:
+            default = REQUIRED if field.is_required() else field.get_default(call_default_factory=True)
+        rows.append(ParameterRow(name, unit_of(name), default, field.description or ""))
+    return rows
+
+
+def load_all(directory: Path) -> list[ProcedureDefinition]:
+    """Every definition in ``directory``; a broken one raises ``CampaignError``."""
+    if not directory.is_dir():
+        raise CampaignError(str(directory), None, "", allowed="no procedures directory")
+    return [load_definition(directory, name) for name in available(directory)]

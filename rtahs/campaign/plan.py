@@ -1,0 +1,185 @@
+"""From a campaign file to the list of runs, every one validated and prepared before anything runs.
+
+Resolution of each run's inputs (later wins)::
+
+    rig:        RigConfig defaults <- campaign.rig <- step.rig <- grid rig.*, then procedure.rig_for_run
+    controller: ControllerConfig defaults <- campaign.controller <- step.controller <- grid controller.*,
+                then procedure.controller_for_run
+    params:     Params defaults <- procedures/<name>.yaml params <- step.params <- grid params.* <- replicate
+
+Each resolved model is validated and ``procedure.prepare`` is called once per run, so that every
+mistake, down to a physics limit the procedure checks (``PlanError``), is a ``CampaignError`` at
+the line that supplied the value before any folder exists. ``run_id`` hashes a run's resolved
+inputs, so a resumed campaign recognises finished runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from pydantic_core import to_jsonable_python
+
+from rtahs.campaign.definitions import ProcedureDefinition, available, find_procedures_dir, load_definition
+from rtahs.campaign.errors import CampaignError
+from rtahs.campaign.layers import Layered
+from rtahs.campaign.loader import Document, find_campaign, join, load_document
+from rtahs.campaign.overrides import apply_overrides
+from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign
+from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.procedures.base import PlanError
+
+RUN_ID_HEX = 16
+REPLICATE = "replicate"
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign: its spec, its document (for error lines) and its procedure definitions."""
+
+    spec: CampaignSpec
+    document: Document
+    definitions: dict[str, ProcedureDefinition]  # by procedure file name (step.procedure)
+    file: Path
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run's resolved inputs. ``grid`` holds the values its step varies (canonical keys)."""
+
+    run_id: str
+    step: str
+    index: int
+    procedure: str  # the procedure kind (registry key)
+    params: Model
+    rig: RigConfig
+    controller: ControllerConfig
+    seed: int
+    grid: dict[str, Any]
+
+
+def canonical_json(value: Any) -> str:
+    """JSON with sorted keys and no whitespace: the text run ids and seeds are hashed from."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"))
+
+
+def _sha256(value: Any) -> bytes:
+    return hashlib.sha256(canonical_json(value).encode()).digest()
+
+
+def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir: Path | None = None) -> Campaign:
+    """Find, read, override (``--set``) and validate a campaign and load the procedures it uses."""
+    file = find_campaign(path)
+    document = apply_overrides(load_document(file), sets)
+    spec = validate_campaign(document)
+    directory = find_procedures_dir(file, procedures_dir)
+    names = available(directory)
+    definitions: dict[str, ProcedureDefinition] = {}
+    for i, step in enumerate(spec.steps):
+        if step.procedure not in names:
+            raise document.error(f"steps.{i}.procedure", step.procedure,
+                                 f"no {directory / step.procedure}.yaml; allowed: {', '.join(names) or 'none'}")
+        if step.procedure not in definitions:
+            definitions[step.procedure] = load_definition(directory, step.procedure)
+    return Campaign(spec, document, definitions, file)
+
+
+def plan_runs(campaign: Campaign) -> list[Run]:
+    """Every run of the campaign in order (steps, grid points, replicates), validated and prepared."""
+    runs: list[Run] = []
+    first_with: dict[str, Run] = {}
+    for i, step in enumerate(campaign.spec.steps):
+        definition = campaign.definitions[step.procedure]
+        if step.replicates > 1 and REPLICATE not in definition.procedure.Params.model_fields:
+            raise campaign.document.error(f"steps.{i}.replicates", step.replicates,
+                                          f"procedure kind {definition.spec.procedure!r} has no 'replicate' parameter; must be 1")
+        replicates = range(step.replicates) if step.replicates > 1 else [None]
+        for index, (point, replicate) in enumerate(itertools.product(step.grid.points(), replicates)):
+            run = _resolve(campaign, i, index, definition, point, replicate)
+            if run.run_id in first_with:
+                twin = first_with[run.run_id]
+                raise campaign.document.error(f"steps.{i}", step.name,
+                                              f"run {index} has the same inputs as run {twin.index} of step {twin.step!r}")
+            first_with[run.run_id] = run
+            runs.append(run)
+    return runs
+
+
+def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefinition,
+             point: tuple[GridValue, ...], replicate: int | None) -> Run:
+    document, step = campaign.document, campaign.spec.steps[i]
+    here = f"steps.{i}"
+    layers = {section: Layered((document, join(here, section))) for section in SECTIONS}
+    layers["rig"].overlay(campaign.spec.rig, document, "rig")
+    layers["rig"].overlay(step.rig, document, join(here, "rig"))
+    layers["controller"].overlay(campaign.spec.controller, document, "controller")
+    layers["controller"].overlay(step.controller, document, join(here, "controller"))
+    layers["params"].overlay(definition.spec.params, definition.document, "params")
+    layers["params"].overlay(step.params, document, join(here, "params"))
+    grid = {}
+    for value in point:
+        layers[value.section].put(value.path, value.value, document, join(here, value.source))
+        grid[value.key] = value.value
+    if replicate is not None:
+        layers["params"].put((REPLICATE,), replicate, document, join(here, "replicates"))
+        grid[join("params", REPLICATE)] = replicate
+    procedure = definition.procedure
+    params = layers["params"].validate(procedure.Params)
+    rig = layers["rig"].validate(RigConfig)
+    controller = layers["controller"].validate(ControllerConfig)
+    try:
+        rig = layers["rig"].validate(RigConfig, procedure.rig_for_run(params, rig).model_dump())
+        controller = layers["controller"].validate(ControllerConfig, procedure.controller_for_run(params, controller).model_dump())
+        procedure.prepare(params, rig, controller)
+    except PlanError as exc:
+        raise _located(exc, layers) from None
+    params_json = params.model_dump(mode="json")
+    seed = int.from_bytes(_sha256([campaign.spec.seed, step.name, params_json]), "big") % 2**32
+    inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
+              "controller": controller.model_dump(mode="json"), "seed": seed}
+    run_id = _sha256(inputs).hex()[:RUN_ID_HEX]
+    return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid)
+
+
+def _located(exc: PlanError, layers: dict[str, Layered]) -> CampaignError:
+    """A ``PlanError`` (field ``params.x``, ``rig.motor.y`` or a bare parameter) at its source."""
+    section, _, rest = exc.field.partition(".")
+    if section not in SECTIONS or not rest:
+        section, rest = "params", exc.field
+    return CampaignError.at(layers[section].locate(tuple(rest.split("."))), exc.value, exc.allowed)
+
+
+def resolved_document(campaign: Campaign) -> dict[str, Any]:
+    """The campaign with every default and override applied: what ``campaign.yaml`` stores.
+
+    It is itself a valid campaign: planned again (with the same procedure definitions) it gives
+    the same runs.
+    """
+    spec, document = campaign.spec, campaign.document
+    rig = Layered((document, "rig"), RigConfig().model_dump(mode="json"))
+    rig.overlay(spec.rig, document, "rig")
+    controller = Layered((document, "controller"), ControllerConfig().model_dump(mode="json"))
+    controller.overlay(spec.controller, document, "controller")
+    return {
+        "name": spec.name, "description": spec.description, "seed": spec.seed,
+        "rig": rig.tree, "controller": controller.tree, "reference": spec.reference,
+        "steps": [_resolved_step(campaign, i, step, rig.tree, controller.tree) for i, step in enumerate(spec.steps)],
+    }
+
+
+def _resolved_step(campaign: Campaign, i: int, step: StepSpec, rig: dict, controller: dict) -> dict[str, Any]:
+    document, definition = campaign.document, campaign.definitions[step.procedure]
+    here = f"steps.{i}"
+    fields = definition.procedure.Params.model_fields
+    defaults = {name: to_jsonable_python(f.get_default(call_default_factory=True)) for name, f in fields.items() if not f.is_required()}
+    layers = {"params": Layered((document, ""), defaults), "rig": Layered((document, ""), rig), "controller": Layered((document, ""), controller)}
+    layers["params"].overlay(definition.spec.params, definition.document, "params")
+    for section in SECTIONS:
+        layers[section].overlay(getattr(step, section), document, join(here, section))
+    grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
+    return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
+            "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates}

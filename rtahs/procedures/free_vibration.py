@@ -1,0 +1,172 @@
+"""Free vibration with force feedback, no wind (thesis section 4.1, Table 4.1, Figs 4.2-4.4).
+
+The model is brought smoothly to the initial displacement and held there by a numerical force
+K x_0 on the target structure, which is then let go over ``release_s`` (a half-cosine, short
+against the period): a sudden release would turn the step in the target's acceleration into a
+step in the compensated command's velocity (the inverse compensation leads by ~16 ms), a jolt of
+~20 m/s^2 at 4 Hz and 10 mm that trips the +-2 g accelerometer. From the release on the
+numerical substructure (target M, zeta_t, f_t in heave) is driven by the measured force
+after inertial-force removal (Eq. 2.2), with Improved AIC on the motors. There is no wind, so
+the net force is only what the sensors' skew leaves of the specimen's inertia: the load cell lags
+the accelerometer, the residual is in phase with the velocity and adds the damping of Eq. 4.7,
+zeta_eq = 0.5 (sin(w t_load) - sin(w t_acc)) M_E / M. Frequency from the FFT peak, damping from
+the logarithmic decrement between 90 % and 20 % of the initial amplitude (section 4.1.1).
+
+Thesis erratum (DESIGN.md section 6): the initial displacements "0.01 mm" and "0.005 mm" are
+10 mm and 5 mm.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from rtahs import channels as ch
+from rtahs.analysis.damping import equivalent_damping_ratio, log_decrement, peak_frequency_hz
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.control.integrator import cdm_stability_ratio
+from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.recording import Recording
+from rtahs.report import plots
+from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
+from rtahs.signals import smooth_ramp
+
+
+class FreeVibrationParams(Model):
+    mass_kg: Annotated[float, Field(gt=0)] = 60.0
+    frequency_hz: Annotated[float, Field(gt=0)] = 3.0
+    damping_pct: Annotated[float, Field(ge=0, lt=100)] = 0.2
+    initial_displacement_mm: Annotated[float, Field(gt=0)] = 10.0
+    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
+    lead_in_s: Annotated[float, Field(gt=0)] = 2.0
+    hold_s: Annotated[float, Field(ge=0)] = 0.5
+    release_s: Annotated[float, Field(ge=0)] = 0.04
+    force_feedback: bool = True
+    compensation: CompensationMethod = "improved_aic"
+    start_fraction: Annotated[float, Field(gt=0, le=1)] = 0.9
+    end_fraction: Annotated[float, Field(gt=0, lt=1)] = 0.2
+    replicate: Annotated[int, Field(ge=0)] = 0
+
+
+def predicted_damping_pct(params: FreeVibrationParams, rig: RigConfig) -> float:
+    """Target damping plus the sensor skew's Eq. 4.7, from the rig's configured sensor delays."""
+    extra = equivalent_damping_ratio(params.frequency_hz, rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3,
+                                     rig.specimen.mass_kg, params.mass_kg) if params.force_feedback else 0.0
+    return params.damping_pct + 100 * extra
+
+
+class FreeVibration(Procedure):
+    name = "free_vibration"
+    description = "Free vibration with force feedback and inertial-force removal (Table 4.1, Figs 4.2-4.4)"
+    Params = FreeVibrationParams
+
+    def controller_for_run(self, params: FreeVibrationParams, controller: ControllerConfig) -> ControllerConfig:
+        compensation = controller.compensation.model_copy(update={"method": params.compensation})
+        return controller.model_copy(update={"compensation": compensation})
+
+    def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        dt = controller.dt_s
+        if params.initial_displacement_mm >= rig.motor.stroke_mm:
+            raise PlanError("params.initial_displacement_mm", params.initial_displacement_mm,
+                            f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
+        if params.end_fraction >= params.start_fraction:
+            raise PlanError("params.end_fraction", params.end_fraction, f"must be below start_fraction = {params.start_fraction}")
+        mass, damping, stiffness = sdof_structure(params.mass_kg, params.frequency_hz, params.damping_pct / 100)
+        ratio = cdm_stability_ratio(mass, stiffness, dt)
+        if ratio >= 1 / math.pi:
+            raise PlanError("params.frequency_hz", params.frequency_hz, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt):.1f} Hz")
+        ramp = max(2, int(round(params.lead_in_s / dt)))
+        release = ramp + int(round(params.hold_s / dt))
+        n_ticks = release + int(round(params.duration_s / dt))
+        target = np.zeros((n_ticks + 1, ch.N_DOF))
+        x0 = params.initial_displacement_mm * 1e-3
+        target[:ramp, ch.HEAVE] = smooth_ramp(ramp, 0.0, x0)
+        target[ramp:release, ch.HEAVE] = x0
+        holding = np.zeros((n_ticks, ch.N_DOF))
+        n_release = int(round(params.release_s / dt))
+        holding[: release - 1, ch.HEAVE] = stiffness[ch.HEAVE, ch.HEAVE] * x0
+        holding[release - 1 : release - 1 + n_release, ch.HEAVE] = smooth_ramp(n_release, stiffness[ch.HEAVE, ch.HEAVE] * x0, 0.0)
+        return RunPlan(
+            n_ticks=n_ticks, dt_s=dt, prescribed_target=target, release_tick=release,
+            integrate_dof=(True, False), segments=(StructureSegment(release - 1, mass, damping, stiffness),),
+            force_feedback=params.force_feedback, applied_force=holding,
+            metadata={"release_time_s": (release - 1) * dt, "damping_predicted_pct": predicted_damping_pct(params, rig)},
+        )
+
+    def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
+        t = recording.time_s - recording.metadata["release_time_s"]
+        free = t >= 0
+        measured = recording["measured_heave_m"][free].astype(float)
+        t_free = t[free]
+        fs = 1.0 / recording.dt_s
+        frequency = peak_frequency_hz(measured, fs, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz, window="boxcar")
+        decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
+        metrics = {
+            "mass_kg": params.mass_kg, "frequency_target_hz": params.frequency_hz, "damping_target_pct": params.damping_pct,
+            "replicate": float(params.replicate), "frequency_measured_hz": frequency, "damping_measured_pct": decay.damping_pct,
+            "damping_predicted_pct": recording.metadata["damping_predicted_pct"],
+            "damping_additional_pct": decay.damping_pct - params.damping_pct, "decay_cycles": float(decay.n_cycles),
+        }
+        return RunAnalysis(metrics)
+
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        columns = ["mass_kg", "frequency_target_hz", "damping_target_pct", "replicate", "frequency_measured_hz",
+                   "damping_measured_pct", "damping_predicted_pct", "damping_additional_pct", "run_id"]
+        rows = step.runs[step.runs["status"] == "finished"][columns].sort_values(columns[:4], ascending=[False, True, True, True])
+        means = (rows.groupby(["frequency_target_hz", "damping_target_pct", "mass_kg"], as_index=False)
+                 [["frequency_measured_hz", "damping_measured_pct", "damping_predicted_pct"]].mean())
+        return {"": rows.reset_index(drop=True), "table_4_1": means.sort_values(["frequency_target_hz", "damping_target_pct", "mass_kg"],
+                                                                                  ascending=[True, True, False]).reset_index(drop=True)}
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        """Table 4.1 cell by cell: zeta_m per (f_t, zeta_t, M) and f_m per (f_t, M), means of replicates."""
+        damping = step.reference.get("damping_measured_pct", {})
+        frequency = step.reference.get("frequency_measured_hz", {})
+        means = self.summarize(step)["table_4_1"]
+        rows = []
+        for _, row in means.iterrows():
+            f_t, zeta_t, mass = row["frequency_target_hz"], row["damping_target_pct"], row["mass_kg"]
+            key = f"{f_t:g}Hz_{zeta_t:g}pct_{mass:g}kg"
+            if key in damping:
+                rows.append(("zeta_m (%)", f"f_t {f_t:g} Hz, zeta_t {zeta_t:g} %, M {mass:g} kg", row["damping_measured_pct"], damping[key]))
+        for (f_t, mass), group in means.groupby(["frequency_target_hz", "mass_kg"], sort=False):
+            key = f"{f_t:g}Hz_{mass:g}kg"
+            if key in frequency:
+                rows.append(("f_m (Hz)", f"f_t {f_t:g} Hz, M {mass:g} kg", group["frequency_measured_hz"].mean(), frequency[key]))
+        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        finished = step.runs[step.runs["status"] == "finished"]
+        if finished.empty:
+            return []
+        figures = []
+        pick = finished.sort_values(["mass_kg", "damping_target_pct", "frequency_target_hz", "replicate"], ascending=[False, True, True, True]).iloc[0]
+        recording = step.load_recording(pick["run_id"])
+        t = recording.time_s - recording.metadata["release_time_s"]
+        path = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t,
+                                           {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3},
+                                           [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, zeta_t = {pick['damping_target_pct']:g} %, "
+                                           f"f_t = {pick['frequency_target_hz']:g} Hz (cf. thesis Fig 4.2)", "heave (mm)")
+        figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2)"))
+        means = self.summarize(step)["table_4_1"]
+        lowest = means[means["frequency_target_hz"] == means["frequency_target_hz"].min()]
+        if not lowest.empty:
+            lines = {f"M = {m:g} kg": (g["damping_target_pct"].to_numpy(), (g["damping_measured_pct"] - g["damping_target_pct"]).to_numpy())
+                     for m, g in lowest.groupby("mass_kg")}
+            f_low = lowest["frequency_target_hz"].iloc[0]
+            path = plots.line_panels(out_dir / f"{step.name}_additional_damping.png", [("additional damping (%)", lines)],
+                                     "target damping ratio (%)", f"Additional damping at {f_low:g} Hz (cf. thesis Fig 4.3)", markers=True)
+            figures.append(Figure(path, f"Additional damping ratio of the {f_low:g} Hz tests (cf. Fig 4.3)"))
+        measured = (finished["damping_measured_pct"] - finished["damping_target_pct"]).to_numpy()
+        predicted = (finished["damping_predicted_pct"] - finished["damping_target_pct"]).to_numpy()
+        top = float(max(measured.max(), predicted.max(), 0.01)) * 1.1
+        path = plots.scatter_with_identity(out_dir / f"{step.name}_apparent_vs_predicted.png", predicted, measured,
+                                           "additional damping predicted by Eq. 4.7 (%)", "apparent additional damping (%)",
+                                           "Apparent vs calculated additional damping (cf. thesis Fig 4.4)", top)
+        figures.append(Figure(path, "Apparent additional damping against Eq. 4.7 with the rig's sensor delays (cf. Fig 4.4)"))
+        return figures
