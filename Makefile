@@ -5,15 +5,17 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: help install test bench delay-identification sine-sweep \
-        report-delay-identification report-sine-sweep clean
+CAMPAIGNS := delay-identification sine-sweep free-vibration
+REPORTS   := $(addprefix report-,$(CAMPAIGNS))
+
+.PHONY: help install test bench clean $(CAMPAIGNS) $(REPORTS)
 
 help:
 	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
 	@echo "make test             set up .venv and run the tests"
 	@echo "make bench            speed benchmark -> results/bench/bench.json"
-	@echo "make delay-identification | sine-sweep          run a campaign"
-	@echo "make report-delay-identification | report-sine-sweep   rebuild its report from stored data"
+	@echo "make <campaign>        run a campaign: $(CAMPAIGNS)"
+	@echo "make report-<campaign> rebuild a campaign's report from stored data"
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,12 +32,12 @@ test: $(STAMP)
 	exit $$rc
 
 bench: $(STAMP)
-	$(BIN)/python -m bench.run --out $(RESULTS)/bench
+	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench
 
-delay-identification sine-sweep: $(STAMP)
+$(CAMPAIGNS): $(STAMP)
 	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS)
 
-report-delay-identification report-sine-sweep: $(STAMP)
+$(REPORTS): $(STAMP)
 	$(BIN)/rtahs report $(RESULTS)/$(subst -,_,$(patsubst report-%,%,$@))
 
 clean:
