@@ -125,10 +125,9 @@ def procedures_command(
     except CampaignError as error:
         _invalid(error)
     for definition in definitions:
-        table = Table(title=f"{definition.name} ({definition.spec.procedure}): {definition.spec.description or definition.procedure.description}",
-                      title_justify="left")
-        for column in ("parameter", "unit", "default", "description"):
-            table.add_column(column, overflow="fold")
+        console.print(f"\n{definition.name} (kind {definition.spec.procedure}): "
+                      f"{definition.spec.description or definition.procedure.description}", markup=False)
+        table = Table("parameter", "unit", "default", "description")
         for row in parameter_rows(definition):
-            table.add_row(row.name, row.unit, row.default if row.default == REQUIRED else format_value(row.default), row.description)
+            table.add_row(row.name, row.unit, row.default if row.default is REQUIRED else format_value(row.default), row.description)
         console.print(table)

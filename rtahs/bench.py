@@ -1,0 +1,136 @@
+"""Speed benchmark (``make bench``): ratios, not absolute times, on this machine.
+
+Measures, each as simulated seconds per wall second where that applies:
+
+* one 60 s free-vibration run in the compiled free run (median of repeats);
+* the controller tick alone, called from Python once per tick (p50/p99/max in microseconds), and
+  a whole stepped loop tick (read + tick + command);
+* the 108-case free-vibration campaign through the CLI, storage and report included, with
+  ``--jobs 1`` and ``--jobs 2``: wall time, simulated-time ratio, peak memory, bytes on disk.
+
+Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machines here are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rtahs.config import ControllerConfig, RigConfig
+from rtahs.execution import build_controller, execute, run_stepped
+from rtahs.procedures.registry import get_procedure
+from rtahs.rig.simulated import SimulatedRig
+
+PROJECT = Path(__file__).resolve().parent.parent
+
+
+def _free_vibration_plan():
+    procedure = get_procedure("free_vibration")
+    params = procedure.Params(mass_kg=15.0, frequency_hz=3.0, damping_pct=0.4)
+    rig = RigConfig()
+    controller = procedure.controller_for_run(params, ControllerConfig())
+    return procedure.prepare(params, rig, controller), rig, controller
+
+
+def single_run(repeats: int = 7) -> dict[str, float]:
+    plan, rig_config, controller = _free_vibration_plan()
+    rig = SimulatedRig(rig_config, controller.dt_s)
+    execute(plan, rig, controller, seed=1)  # compile / load the cache
+    walls = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        execute(plan, rig, controller, seed=1)
+        walls.append(time.perf_counter() - started)
+    wall = float(np.median(walls))
+    return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
+
+
+def tick_timing() -> dict[str, float]:
+    plan, rig_config, controller_config = _free_vibration_plan()
+    rig = SimulatedRig(rig_config, controller_config.dt_s)
+    stepped = run_stepped(plan, rig, controller_config, seed=1)
+    measurements = stepped.record[:, : len(rig.channels)].copy()
+    controller = build_controller(controller_config, rig, plan)
+    controller.set_structure(plan.segments[0].mass, plan.segments[0].damping, plan.segments[0].stiffness)
+    applied = plan.applied_force_array()
+    durations = np.empty(plan.n_ticks, dtype=np.int64)
+    for i in range(plan.n_ticks):
+        started = time.perf_counter_ns()
+        controller.tick(measurements[i], plan.prescribed_target[i + 1], applied[i], i + 1 >= plan.release_tick)
+        durations[i] = time.perf_counter_ns() - started
+    return {
+        "tick_p50_us": float(np.percentile(durations, 50) / 1e3),
+        "tick_p99_us": float(np.percentile(durations, 99) / 1e3),
+        "tick_max_us": float(durations.max() / 1e3),
+        "loop_step_p50_us": stepped.timing["compute_p50_us"],
+        "loop_step_p99_us": stepped.timing["compute_p99_us"],
+    }
+
+
+def _disk_bytes(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def campaign(jobs: int, workdir: Path) -> dict[str, float]:
+    out = workdir / f"jobs{jobs}"
+    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(PROJECT / "campaigns" / "free_vibration.yaml"),
+               "--out", str(out), "--fresh", "--jobs", str(jobs)]
+    started = time.perf_counter()
+    completed = subprocess.run(command, capture_output=True, text=True, cwd=PROJECT)
+    wall = time.perf_counter() - started
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if completed.returncode != 0:
+        raise RuntimeError(f"campaign with --jobs {jobs} exited {completed.returncode}: {completed.stderr[-2000:]}")
+    results = out / "free_vibration"
+    import pandas as pd
+
+    runs = pd.read_parquet(results / "runs.parquet")
+    simulated = 0.0
+    for run_id in runs["run_id"]:
+        meta = json.loads((results / "runs" / run_id / "run.json").read_text())
+        simulated += float(meta.get("simulated_s", meta.get("duration_s", 0.0)))
+    return {
+        "jobs": jobs, "runs": len(runs), "wall_s": wall, "simulated_s": simulated,
+        "realtime_ratio": simulated / wall if wall else float("nan"),
+        "peak_memory_mb_children": usage.ru_maxrss / 1024,
+        "disk_mb": _disk_bytes(results) / 1e6,
+        "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated if simulated else float("nan"),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
+    parser.add_argument("--skip-campaign", action="store_true")
+    args = parser.parse_args()
+    report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    report["single_run"] = single_run()
+    report["tick"] = tick_timing()
+    if not args.skip_campaign:
+        workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
+        try:
+            report["campaign_jobs1"] = campaign(1, workdir)
+            report["campaign_jobs2"] = campaign(2, workdir)
+        finally:
+            shutil.rmtree(workdir, ignore_errors=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bench.json").write_text(json.dumps(report, indent=2) + "\n")
+    print(f"{'measure':44s} value")
+    for section, values in report.items():
+        for key, value in values.items():
+            print(f"{section + '.' + key:44s} {value:.4g}" if isinstance(value, float) else f"{section + '.' + key:44s} {value}")
+    print(f"written {args.out / 'bench.json'}")
+
+
+if __name__ == "__main__":
+    main()
