@@ -108,15 +108,35 @@ class CoefficientTable(Model):
         return self
 
 
+class VivConfig(Model):
+    """Vortex-induced vibration (``rtahs.rig.tunnel``): Ehsan-Scanlan self-excited lift.
+
+    Calibrated for the thesis's B/D = 5 section (section 4.2): lock-in centred at the reduced
+    velocity U/(f D) = 10 (1.8 m/s for a 3 Hz heave mode, D = 60 mm; the thesis saw 1.5-2.1 m/s),
+    and an amplitude that falls with the Scruton number over Sc = 68-214 (Table 4.2).
+    """
+
+    enabled: bool = True
+    y1_peak: Positive = 500.0
+    lock_in_reduced_velocity: Positive = 10.0
+    lock_in_width: Positive = 0.9
+    epsilon: Positive = 420.0
+    shedding_lift_coefficient: NonNegative = 0.02
+    frequency_averaging_s: Positive = 2.0
+
+
 class TunnelConfig(Model):
     """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
 
     wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 0.0
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
     turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = 0.005
+    turbulence_length_scale_m: Positive = 0.2
     air_density: Positive = 1.225
     strouhal: Positive = 0.11
+    shedding_coherence_s: Positive = 2.0
     coefficients: CoefficientTable = CoefficientTable()
+    viv: VivConfig = VivConfig()
 
 
 class RigConfig(Model):

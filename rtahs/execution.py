@@ -70,7 +70,7 @@ def _segment_arrays(plan: RunPlan, dt_s: float) -> tuple[np.ndarray, ...]:
 
 
 @nb.njit(cache=True)
-def _free_run(controller_state, compensators, guard_state, rig_state, noise, force, prescribed, applied, release_tick,
+def _free_run(controller_state, compensators, guard_state, rig_state, viv_state, noise, wind_load, prescribed, applied, release_tick,
               segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, record) -> int:
     """Every tick of a run in compiled code; returns the number of ticks done."""
     n_ticks = record.shape[0]
@@ -81,11 +81,11 @@ def _free_run(controller_state, compensators, guard_state, rig_state, noise, for
         while k < segment_ticks.shape[0] and segment_ticks[k] <= i:
             apply_structure(controller_state, segment_lhs[k], segment_current[k], segment_previous[k], segment_scale[k])
             k += 1
-        sense(rig_state, noise[i], force[i], measurement)
+        sense(rig_state, viv_state, noise[i], wind_load[i], measurement)
         tick(controller_state, compensators, guard_state, measurement, prescribed[i + 1], applied[i], i + 1 >= release_tick, out)
         record[i, : ch.N_MEAS] = measurement
         record[i, ch.N_MEAS :] = out
-        send_and_advance(rig_state, controller_state[0].command, force[i])
+        send_and_advance(rig_state, controller_state[0].command)
         if controller_state[0].status == STATUS_STOPPED:
             return i + 1
     return n_ticks
@@ -98,11 +98,11 @@ def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: floa
 
 def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int) -> RunOutcome:
     """The whole run in one compiled loop on a simulated rig (no wall clock)."""
-    rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position, external_force=plan.external_force)
+    rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
     record = np.zeros((plan.n_ticks, ch.N_RECORD))
     started = time.perf_counter()
-    n_done = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.noise, rig.external_force,
+    n_done = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, rig.noise, rig.wind_load,
                        plan.prescribed_target, plan.applied_force_array(), plan.release_tick, *_segment_arrays(plan, config.dt_s), record)
     wall_s = time.perf_counter() - started
     return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s, "mode": 0.0})
@@ -114,7 +114,7 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
     Records each tick's compute time (read to command) and, when paced, its lateness against the
     2 ms schedule; ``timing`` holds their p50/p99/max (microseconds) and the missed deadlines.
     """
-    rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position, external_force=plan.external_force)
+    rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
     ticks, lhs, current, previous, scale = _segment_arrays(plan, config.dt_s)
     record = np.zeros((plan.n_ticks, ch.N_RECORD))

@@ -55,8 +55,7 @@ class RunPlan:
     from ``release_tick`` on the CDM integrates, starting from x_t^{r-1} and x_t^{r-2} (with
     ``target_before_start`` as x_t^{-1}: a release at tick 1 starts from x_t^0 with velocity
     (x_t^0 - x_t^{-1})/dt). ``applied_force`` (n_ticks x 2, DOF space) is a numerical load on the
-    target structure, added to the measured F_W in Eq. 2.5. ``external_force`` (n_ticks x 3: drag,
-    lift, moment) is the tunnel's load on the physical specimen.
+    target structure, added to the measured F_W in Eq. 2.5. The wind is the rig's (its tunnel).
     """
 
     n_ticks: int
@@ -68,7 +67,6 @@ class RunPlan:
     force_feedback: bool
     target_before_start: np.ndarray | None = None
     applied_force: np.ndarray | None = None
-    external_force: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

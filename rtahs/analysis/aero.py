@@ -138,3 +138,12 @@ def va_curve(wind_speed_ms: ArrayLike, amplitude: ArrayLike, threshold_fraction:
         threshold_fraction=float(threshold_fraction),
         lock_in_closed=closed,
     )
+
+
+def interpolate_coefficients(table_angles_deg: ArrayLike, cd: ArrayLike, cl: ArrayLike, cm: ArrayLike,
+                             attack_angle_deg: float) -> tuple[float, float, float]:
+    """C_D, C_L, C_M at an attack angle: shape-preserving (PCHIP) interpolation of a table."""
+    from scipy.interpolate import PchipInterpolator
+
+    angles = np.asarray(table_angles_deg, dtype=float)
+    return tuple(float(PchipInterpolator(angles, np.asarray(c, dtype=float), extrapolate=True)(attack_angle_deg)) for c in (cd, cl, cm))

@@ -106,7 +106,8 @@ def describe(error: dict[str, Any], allowed_fields: list[str] | None) -> str:
         return f"expected {_EXPECTED[kind]}, got {type_name(error['input'])}"
     if kind in _BOUNDS:
         key, op = _BOUNDS[kind]
-        return f"must be {op} {ctx[key]}"
+        bound = ctx[key]
+        return f"must be {op} {format(bound, 'g') if isinstance(bound, float) else bound}"
     if kind == "literal_error":
         return f"must be one of {ctx['expected']}"
     if kind == "string_pattern_mismatch":

@@ -162,7 +162,7 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                     simulated_s += record["simulated_s"]
                     wall_s += record["timing"]["run_wall_s"]
                     if record["status"] != "finished":
-                        console.print(f"{step} [{run.index}] {run.run_id} {record['status']}: {record['reason']}", markup=False)
+                        console.print(f"{step} [{run.index}] {run.run_id} {record['status']}: {record['reason']}", markup=False, soft_wrap=True)
                 done.append(run.run_id)
                 if bar:
                     bar.update(task, advance=1, rate=f"{simulated_s / wall_s:,.0f} sim-s/s" if wall_s > 0 else "")
@@ -172,7 +172,7 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
     if not result.interrupted:
         result.problems += _build_report(out_dir)
     for problem in result.problems:
-        console.print(problem, markup=False)
+        console.print(problem, markup=False, soft_wrap=True)
     return result
 
 

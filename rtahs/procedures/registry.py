@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from rtahs.procedures.base import Procedure
 from rtahs.procedures.delay_identification import DelayIdentification
+from rtahs.procedures.force_balance import ForceBalance
 from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.procedures.sine_sweep import SineSweep
 
-PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), FreeVibration())}
+PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration())}
 
 
 def get_procedure(kind: str) -> Procedure:

@@ -37,11 +37,10 @@ class Rig(Protocol):
     channels: tuple[Channel, ...]
     limits: RigLimits
 
-    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray, external_force: np.ndarray | None = None) -> None:
+    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
         """Bring the rig to rest at ``initial_position`` (heave m, pitch rad) before tick 0.
 
-        ``external_force`` (n_ticks x 3: drag N, lift N, moment N m) is the wind load a
-        simulated tunnel applies; hardware rigs ignore it (the wind is real).
+        ``seed`` fixes every random number of a simulated rig (sensor noise, turbulence).
         """
 
     def read(self) -> np.ndarray:

@@ -30,6 +30,7 @@ from rtahs import channels as ch
 from rtahs.config import RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
+from rtahs.rig.tunnel import Tunnel, viv_lift
 
 COMMAND_RING = 128
 SENSOR_RING = 64
@@ -47,6 +48,8 @@ RIG_DTYPE = np.dtype(
         ("inverse_mass", np.float64, (ch.N_DOF,)),
         ("servo", np.float64, (ch.N_DOF, 3)),
         ("velocity_previous", np.float64, (ch.N_DOF,)),
+        ("external_now", np.float64, (3,)),
+        ("wind_speed_ms", np.float64),
         ("commands", np.float64, (COMMAND_RING, ch.N_DOF)),
         ("history", np.float64, (SENSOR_RING, N_TRUE)),
         ("load_cell_delay_ticks", np.float64),
@@ -92,9 +95,18 @@ def _delayed(rig, channel: int, delay_ticks: float) -> float:
 
 
 @nb.njit(cache=True)
-def sense(rig_state, noise, external_force, measurement) -> None:
-    """Fill ``measurement`` (``channels.MEAS_*``) for the current tick."""
+def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
+    """Fill ``measurement`` (``channels.MEAS_*``) for the current tick.
+
+    ``wind_load`` is the tunnel's motion-independent load of this tick (drag, lift, moment); the
+    self-excited VIV lift is added from the specimen's motion. The total acts on the servos until
+    the next tick (``send_and_advance``).
+    """
     rig = rig_state[0]
+    external_force = rig.external_now
+    external_force[0] = wind_load[0]
+    external_force[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_ms, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
+    external_force[2] = wind_load[2]
     accel = np.empty(ch.N_DOF)
     for d in range(ch.N_DOF):
         velocity = rig.servo[d, 1]
@@ -146,9 +158,10 @@ def _integrate(rig, part, d: int, u_start: float, slope: float, force: float) ->
 
 
 @nb.njit(cache=True)
-def send_and_advance(rig_state, command, external_force) -> None:
+def send_and_advance(rig_state, command) -> None:
     """Store this tick's set point, then integrate the servos exactly to the next tick."""
     rig = rig_state[0]
+    external_force = rig.external_now
     i = rig.tick
     for d in range(ch.N_DOF):
         rig.commands[i % COMMAND_RING, d] = command[d]
@@ -183,9 +196,11 @@ class SimulatedRig:
             experimental_mass_kg=spec.mass_kg,
             experimental_inertia_kgm2=spec.inertia_kgm2,
         )
+        self.tunnel = Tunnel(config.tunnel, config.specimen)
         self.state = np.zeros(1, dtype=RIG_DTYPE)
+        self.viv_state = self.tunnel.viv_state()
         self._noise = np.zeros((1, N_TRUE))
-        self._force = np.zeros((1, 3))
+        self._wind_load = np.zeros((1, 3))
         self._measurement = np.zeros(ch.N_MEAS)
 
     def _configure(self) -> None:
@@ -226,27 +241,28 @@ class SimulatedRig:
         s["support_arm_m"] = e
         s["specimen_mass_kg"] = spec.mass_kg
         s["specimen_inertia_kgm2"] = spec.inertia_kgm2
+        s["wind_speed_ms"] = cfg.tunnel.wind_speed_ms
 
-    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray, external_force: np.ndarray | None = None) -> None:
+    def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
         self.state[0] = np.zeros((), dtype=RIG_DTYPE)
         self._configure()
+        self.viv_state = self.tunnel.viv_state()
         s = self.state[0]
         position = np.asarray(initial_position, dtype=np.float64)
         for d in range(ch.N_DOF):
             s["servo"][d, 0] = position[d]
         s["commands"][:] = position
-        self._noise = np.random.default_rng(seed).standard_normal((n_ticks, N_TRUE))
-        self._force = np.zeros((n_ticks, 3)) if external_force is None else np.ascontiguousarray(external_force, dtype=np.float64)
-        if self._force.shape != (n_ticks, 3):
-            raise ValueError(f"external_force must be ({n_ticks}, 3), got {self._force.shape}")
+        sensor_rng, wind_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
+        self._noise = sensor_rng.standard_normal((n_ticks, N_TRUE))
+        self._wind_load = self.tunnel.motion_independent_load(n_ticks, self.dt_s, wind_rng)
 
     @property
     def noise(self) -> np.ndarray:
         return self._noise
 
     @property
-    def external_force(self) -> np.ndarray:
-        return self._force
+    def wind_load(self) -> np.ndarray:
+        return self._wind_load
 
     @property
     def tick(self) -> int:
@@ -254,8 +270,8 @@ class SimulatedRig:
 
     def read(self) -> np.ndarray:
         i = self.tick
-        sense(self.state, self._noise[i], self._force[i], self._measurement)
+        sense(self.state, self.viv_state, self._noise[i], self._wind_load[i], self._measurement)
         return self._measurement.copy()
 
     def command(self, command: np.ndarray) -> None:
-        send_and_advance(self.state, np.asarray(command, dtype=np.float64), self._force[self.tick])
+        send_and_advance(self.state, np.asarray(command, dtype=np.float64))

@@ -1,0 +1,112 @@
+"""Force balance: the model held still in the wind (thesis section 3.2, Tables 3.2-3.3, Fig 3.9).
+
+The motors hold the section at rest at each attack angle; the tunnel blows at 10 m/s (Ti < 1 %);
+the load cells' drag, and the lift and moment after inertial-force removal (Eq. 2.2), are
+averaged over 60 s at 500 Hz and normalised by Eq. 3.3 (B for drag and lift, B^2 for the moment,
+per unit span).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from rtahs import channels as ch
+from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
+from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.recording import Recording
+from rtahs.report import plots
+from rtahs.runplan import RunPlan
+
+COEFFICIENTS = ("cd", "cl", "cm")
+
+
+class ForceBalanceParams(Model):
+    wind_speed_ms: Annotated[float, Field(gt=0, le=23)] = 10.0
+    attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
+    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
+    settle_s: Annotated[float, Field(ge=0)] = 1.0
+    replicate: Annotated[int, Field(ge=0)] = 0
+
+
+class ForceBalance(Procedure):
+    name = "force_balance"
+    description = "Force balance: mean aerodynamic coefficients of the held model (Tables 3.2-3.3, Fig 3.9)"
+    Params = ForceBalanceParams
+
+    def rig_for_run(self, params: ForceBalanceParams, rig: RigConfig) -> RigConfig:
+        tunnel = rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms, "attack_angle_deg": params.attack_angle_deg})
+        return rig.model_copy(update={"tunnel": tunnel})
+
+    def controller_for_run(self, params: ForceBalanceParams, controller: ControllerConfig) -> ControllerConfig:
+        compensation = controller.compensation.model_copy(update={"method": "none"})
+        return controller.model_copy(update={"compensation": compensation})
+
+    def prepare(self, params: ForceBalanceParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        dt = controller.dt_s
+        if params.settle_s >= params.duration_s:
+            raise PlanError("params.settle_s", params.settle_s, f"must be shorter than duration_s = {params.duration_s}")
+        n_ticks = int(round(params.duration_s / dt))
+        return RunPlan(n_ticks=n_ticks, dt_s=dt, prescribed_target=np.zeros((n_ticks + 1, ch.N_DOF)), release_tick=n_ticks + 1,
+                       integrate_dof=(False, False), segments=(), force_feedback=False,
+                       metadata={"width_m": rig.specimen.width_m, "span_m": rig.specimen.span_m, "air_density": rig.tunnel.air_density,
+                                 "configured": dict(zip(COEFFICIENTS, _configured(rig, params.attack_angle_deg)))})
+
+    def analyze(self, recording: Recording, params: ForceBalanceParams) -> RunAnalysis:
+        meta = recording.metadata
+        window = recording.time_s >= params.settle_s
+        drag = float(np.mean(recording["force_drag_n"][window], dtype=np.float64))
+        lift = float(np.mean(recording["wind_force_lift_n"][window], dtype=np.float64))  # Eq. 2.2
+        moment = float(np.mean(recording["wind_force_moment_nm"][window], dtype=np.float64))  # Eq. 2.2
+        cd, cl, cm = force_coefficients(drag, lift, moment, params.wind_speed_ms, meta["width_m"], meta["span_m"], meta["air_density"])
+        metrics: dict[str, float | str] = {"wind_speed_ms": params.wind_speed_ms, "attack_angle_deg": params.attack_angle_deg,
+                                            "cd": float(cd), "cl": float(cl), "cm": float(cm)}
+        for name in COEFFICIENTS:
+            metrics[f"{name}_configured"] = float(meta["configured"][name])
+        return RunAnalysis(metrics)
+
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        columns = ["wind_speed_ms", "attack_angle_deg", *COEFFICIENTS, *(f"{c}_configured" for c in COEFFICIENTS), "run_id"]
+        finished = step.runs[step.runs["status"] == "finished"]
+        return {"": finished[columns].sort_values(["wind_speed_ms", "attack_angle_deg"]).reset_index(drop=True)}
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        rows = []
+        table = self.summarize(step)[""]
+        for source in ("rtahs", "conventional"):
+            thesis = step.reference.get(source, {})
+            angles = thesis.get("attack_angle_deg", [])
+            for name in COEFFICIENTS:
+                for angle, value in zip(angles, thesis.get(name, [])):
+                    ours = table.loc[np.isclose(table["attack_angle_deg"], angle), name]
+                    if not ours.empty:
+                        label = "Table 3.2 (RTAHS)" if source == "rtahs" else "Table 3.3 (conventional)"
+                        rows.append((name.upper().replace("C", "C_", 1), f"{angle:g} deg vs {label}", float(ours.iloc[0]), value))
+        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        table = self.summarize(step)[""]
+        if table.empty:
+            return []
+        panels = []
+        for name in COEFFICIENTS:
+            lines = {"ours (simulated RTAHS)": (table["attack_angle_deg"].to_numpy(), table[name].to_numpy())}
+            for source, label in (("rtahs", "thesis RTAHS (Table 3.2)"), ("conventional", "thesis conventional (Table 3.3)")):
+                thesis = step.reference.get(source, {})
+                if name in thesis:
+                    lines[label] = (np.asarray(thesis["attack_angle_deg"], dtype=float), np.asarray(thesis[name], dtype=float))
+            panels.append((name.upper().replace("C", "C_", 1), lines))
+        path = plots.line_panels(out_dir / f"{step.name}_coefficients.png", panels, "attack angle (deg)",
+                                 "Aerodynamic coefficients (cf. thesis Fig 3.9)", markers=True)
+        return [Figure(path, "Measured aerodynamic coefficients against the thesis's (cf. Fig 3.9)")]
+
+
+def _configured(rig: RigConfig, attack_angle_deg: float) -> tuple[float, float, float]:
+    """The coefficients the campaign configured for the tunnel at this angle (what we should measure)."""
+    table = rig.tunnel.coefficients
+    return interpolate_coefficients(table.attack_angle_deg, table.cd, table.cl, table.cm, attack_angle_deg)

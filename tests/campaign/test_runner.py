@@ -1,0 +1,100 @@
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from rtahs.campaign import runner
+from rtahs.campaign.plan import load_campaign, plan_runs
+from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.store import read_json, read_timeseries
+from rtahs.campaign.tables import rebuild_from_store
+
+
+@pytest.fixture
+def planned(project, write_campaign, basic):
+    campaign = load_campaign(write_campaign(basic))
+    return campaign, plan_runs(campaign)
+
+
+def test_results_folder(project, planned):
+    campaign, runs = planned
+    out = project / "results" / "basic"
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.exit_code == 0 and set(result.statuses.values()) == {"finished"}
+    assert yaml.safe_load((out / "campaign.yaml").read_text())["steps"][0]["params"]["duration_s"] == 0.4
+    record = read_json(out / "runs" / runs[0].run_id / "run.json")
+    assert record["status"] == "finished" and record["run_id"] == runs[0].run_id and record["seed"] == runs[0].seed
+    assert record["params"]["mass_kg"] == 10.0 and record["rig"]["motor"]["stroke_mm"] == 35.0
+    assert record["versions"]["rtahs"] and "numba" in record["versions"] and "git_revision" in record["versions"]
+    assert record["simulated_s"] == pytest.approx(0.4) and record["timing"]["run_wall_s"] > 0
+    assert read_timeseries(out / "runs" / runs[0].run_id / "timeseries.parquet").n_ticks == 200
+    table = pd.read_parquet(out / "runs.parquet")
+    assert list(table["run_id"]) == [r.run_id for r in runs]
+    assert {"step", "procedure", "status", "reason", "rig.load_cell.noise_n", "params.mass_kg", "peak_mm", "label"} <= set(table.columns)
+    assert table["peak_mm"].iloc[0] == pytest.approx(5.0, rel=1e-3)
+    assert pd.read_csv(out / "summary" / "free.csv")["params.mass_kg"].tolist() == [10.0, 10.0, 20.0, 20.0]
+    assert len(pd.read_csv(out / "summary" / "free_traces.csv")) == 4 * 5
+    assert (out / "summary" / "other.csv").is_file()
+
+
+def test_resume_skips_finished_runs_and_fresh_starts_over(project, planned):
+    campaign, runs = planned
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs, out, progress=False)
+    marker = out / "runs" / runs[0].run_id / "run.json"
+    stamp = marker.stat().st_mtime_ns
+    again = run_campaign(campaign, runs, out, progress=False)
+    assert again.skipped == len(runs) and again.exit_code == 0
+    assert marker.stat().st_mtime_ns == stamp
+    stale = out / "runs" / "0000000000000000"
+    stale.mkdir()
+    fresh = run_campaign(campaign, runs, out, resume=False, progress=False)
+    assert fresh.skipped == 0 and not stale.exists() and marker.stat().st_mtime_ns != stamp
+
+
+def test_a_failing_analysis_marks_only_that_run(project, write_campaign, basic, capsys):
+    campaign = load_campaign(write_campaign(basic), sets=["steps.other.params.fail_analysis=true"])
+    runs = plan_runs(campaign)
+    out = project / "results" / "basic"
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.exit_code == 1
+    assert list(result.statuses.values()) == ["finished"] * 4 + ["failed"]
+    record = read_json(out / "runs" / runs[-1].run_id / "run.json")
+    assert record["reason"] == "analysis failed: RuntimeError: analysis exploded [on purpose]"
+    assert "Traceback" in record["error"]
+    assert "other [0] " in capsys.readouterr().out
+    assert run_campaign(campaign, runs, out, progress=False).skipped == 4  # the failed run is retried
+
+
+def test_an_aborted_run_keeps_its_trip_reason(project, write_campaign, basic, capsys):
+    campaign = load_campaign(write_campaign(basic), sets=["rig.load_cell.range_n=0.001"])
+    result = run_campaign(campaign, plan_runs(campaign), project / "results" / "basic", progress=False)
+    assert "aborted" in result.statuses.values() and result.exit_code == 1
+    printed = capsys.readouterr().out
+    assert "aborted: " in printed
+
+
+def test_ctrl_c_keeps_what_finished(project, planned, monkeypatch):
+    campaign, runs = planned
+    real = runner.execute_run
+    calls = []
+
+    def interrupted_second(run, directory, **kwargs):
+        calls.append(run.run_id)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(run, directory, **kwargs)
+
+    monkeypatch.setattr(runner, "execute_run", interrupted_second)
+    out = project / "results" / "basic"
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.interrupted and result.exit_code == 130
+    assert list(pd.read_parquet(out / "runs.parquet")["run_id"]) == [runs[0].run_id]
+    assert not (out / "runs" / runs[1].run_id / "run.json").exists()
+    assert rebuild_from_store(out) == []
+
+
+def test_progress_bar_runs(project, planned):
+    campaign, runs = planned
+    assert run_campaign(campaign, runs[:1], Path("results") / "basic", progress=True).exit_code == 0

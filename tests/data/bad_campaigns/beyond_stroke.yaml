@@ -1,0 +1,11 @@
+# expect: steps.0.grid.product.initial_mm.1 = 45: must be inside the stroke (< 40.0 mm)
+# line: 10
+name: bad
+steps:
+  - name: s
+    procedure: fake
+    grid:
+      product:
+        initial_mm:
+          - 5
+          - 45

@@ -1,0 +1,9 @@
+# expect: steps.0.controller.compensation.method = 'smart': must be one of 'none', 'inverse', 'aic' or 'improved_aic'
+# line: 9
+name: bad
+steps:
+  - name: s
+    procedure: fake
+    controller:
+      compensation:
+        method: smart
