@@ -142,7 +142,7 @@ class TunnelConfig(Model):
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
 
-    kind: Literal["simulated"] = "simulated"
+    kind: Literal["simulated", "conventional"] = "simulated"
     motor: MotorConfig = MotorConfig()
     load_cell: LoadCellConfig = LoadCellConfig()
     accelerometer: AccelerometerConfig = AccelerometerConfig()

@@ -12,7 +12,6 @@ on the same inputs (``tests/test_execution.py``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -21,24 +20,10 @@ from rtahs import channels as ch
 from rtahs.config import ControllerConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
+from rtahs.outcome import RunOutcome
 from rtahs.rig.base import Rig
 from rtahs.rig.simulated import SimulatedRig, send_and_advance, sense
 from rtahs.runplan import RunPlan
-
-
-@dataclass
-class RunOutcome:
-    """The record of one run: channels per tick (``channels.RECORD_CHANNELS``) and how it ended."""
-
-    record: np.ndarray
-    dt_s: float
-    status: str  # finished | aborted
-    reason: str
-    trip_rule: str
-    timing: dict[str, float] = field(default_factory=dict)
-
-    def channel(self, name: str) -> np.ndarray:
-        return self.record[:, ch.RECORD_INDEX[name]]
 
 
 def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Controller:
@@ -169,7 +154,12 @@ def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: i
 
 
 def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False) -> RunOutcome:
-    """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise."""
+    """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise.
+
+    A rig without a loop (the conventional spring-supported model) solves the plan itself.
+    """
+    if rig.kind == "conventional":
+        return rig.run(plan, seed)
     if isinstance(rig, SimulatedRig) and not realtime:
         return run_free(plan, rig, config, seed)
     return run_stepped(plan, rig, config, seed, realtime=realtime)

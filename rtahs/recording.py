@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.execution import RunOutcome
+from rtahs.outcome import RunOutcome
 
 UNITS = {c.name: c.unit for c in ch.RECORD_CHANNELS} | {"time_s": "s"}
 

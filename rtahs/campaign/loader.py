@@ -64,7 +64,10 @@ def parse_document(text: str, file: str) -> Document:
         loader = yaml.SafeLoader(text)
         try:
             node = loader.get_single_node()
-            data = None if node is None else _build(loader, node, "", lines, file, set())
+            data = None
+            if node is not None:
+                lines[""] = node.start_mark.line + 1
+                data = _build(loader, node, "", lines, file, set())
         finally:
             loader.dispose()
     except yaml.MarkedYAMLError as exc:

@@ -29,7 +29,7 @@ import numpy as np
 from rtahs import channels as ch
 from rtahs.config import ControllerConfig
 from rtahs.control import safety
-from rtahs.control.compensation import COMPENSATOR_DTYPE, compensate, new_compensators
+from rtahs.control.compensation import compensate, new_compensators
 from rtahs.control.integrator import cdm_matrices, cdm_step
 
 STATUS_RUNNING, STATUS_RAMPING, STATUS_STOPPED = 0, 1, 2

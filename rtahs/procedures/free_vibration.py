@@ -1,15 +1,14 @@
 """Free vibration with force feedback, no wind (thesis section 4.1, Table 4.1, Figs 4.2-4.4).
 
-The model is brought smoothly to the initial displacement and held there by a numerical force
-K x_0 on the target structure, which is then let go over ``release_s`` (a half-cosine, short
-against the period): a sudden release would turn the step in the target's acceleration into a
-step in the compensated command's velocity (the inverse compensation leads by ~16 ms), a jolt of
-~20 m/s^2 at 4 Hz and 10 mm that trips the +-2 g accelerometer. From the release on the
-numerical substructure (target M, zeta_t, f_t in heave) is driven by the measured force
+The model is brought smoothly to the initial displacement and released
+(``rtahs.procedures.release``); from then on the numerical substructure (target M, zeta_t, f_t in heave) is driven by the measured force
 after inertial-force removal (Eq. 2.2), with Improved AIC on the motors. There is no wind, so
 the net force is only what the sensors' skew leaves of the specimen's inertia: the load cell lags
 the accelerometer, the residual is in phase with the velocity and adds the damping of Eq. 4.7,
-zeta_eq = 0.5 (sin(w t_load) - sin(w t_acc)) M_E / M. Frequency from the FFT peak, damping from
+zeta_eq = 0.5 (sin(w t_load) - sin(w t_acc)) M_E / M. With ``correct_sensor_skew`` the target
+damping is lowered by that prediction, as the thesis recommends after a preliminary test
+(section 4.1.2), so that the apparent damping is the intended one. On the conventional rig the
+same plan runs on physical springs and dampers. Frequency from the FFT peak, damping from
 the logarithmic decrement between 90 % and 20 % of the initial amplitude (section 4.1.1).
 
 Thesis erratum (DESIGN.md section 6): the initial displacements "0.01 mm" and "0.005 mm" are
@@ -18,23 +17,19 @@ Thesis erratum (DESIGN.md section 6): the initial displacements "0.01 mm" and "0
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from rtahs import channels as ch
 from rtahs.analysis.damping import equivalent_damping_ratio, log_decrement, peak_frequency_hz
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
-from rtahs.control.integrator import cdm_stability_ratio
 from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
 from rtahs.recording import Recording
 from rtahs.report import plots
-from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
-from rtahs.signals import smooth_ramp
+from rtahs.procedures.release import check_stability, released_heave_plan
+from rtahs.runplan import RunPlan
 
 
 class FreeVibrationParams(Model):
@@ -48,16 +43,22 @@ class FreeVibrationParams(Model):
     release_s: Annotated[float, Field(ge=0)] = 0.04
     force_feedback: bool = True
     compensation: CompensationMethod = "improved_aic"
+    correct_sensor_skew: bool = False
     start_fraction: Annotated[float, Field(gt=0, le=1)] = 0.9
     end_fraction: Annotated[float, Field(gt=0, lt=1)] = 0.2
     replicate: Annotated[int, Field(ge=0)] = 0
 
 
-def predicted_damping_pct(params: FreeVibrationParams, rig: RigConfig) -> float:
-    """Target damping plus the sensor skew's Eq. 4.7, from the rig's configured sensor delays."""
-    extra = equivalent_damping_ratio(params.frequency_hz, rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3,
-                                     rig.specimen.mass_kg, params.mass_kg) if params.force_feedback else 0.0
-    return params.damping_pct + 100 * extra
+def skew_damping_pct(frequency_hz: float, mass_kg: float, rig: RigConfig) -> float:
+    """Damping the sensor skew adds on this rig (Eq. 4.7, from its configured sensor delays), in %."""
+    return 100 * equivalent_damping_ratio(frequency_hz, rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3,
+                                          rig.specimen.mass_kg, mass_kg)
+
+
+def predicted_damping_pct(params: "FreeVibrationParams", rig: RigConfig) -> float:
+    """The damping the run should show: the target plus Eq. 4.7, unless that was corrected for."""
+    hybrid = rig.kind == "simulated" and params.force_feedback
+    return params.damping_pct + (skew_damping_pct(params.frequency_hz, params.mass_kg, rig) if hybrid and not params.correct_sensor_skew else 0.0)
 
 
 class FreeVibration(Procedure):
@@ -76,27 +77,15 @@ class FreeVibration(Procedure):
                             f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
         if params.end_fraction >= params.start_fraction:
             raise PlanError("params.end_fraction", params.end_fraction, f"must be below start_fraction = {params.start_fraction}")
-        mass, damping, stiffness = sdof_structure(params.mass_kg, params.frequency_hz, params.damping_pct / 100)
-        ratio = cdm_stability_ratio(mass, stiffness, dt)
-        if ratio >= 1 / math.pi:
-            raise PlanError("params.frequency_hz", params.frequency_hz, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt):.1f} Hz")
-        ramp = max(2, int(round(params.lead_in_s / dt)))
-        release = ramp + int(round(params.hold_s / dt))
-        n_ticks = release + int(round(params.duration_s / dt))
-        target = np.zeros((n_ticks + 1, ch.N_DOF))
-        x0 = params.initial_displacement_mm * 1e-3
-        target[:ramp, ch.HEAVE] = smooth_ramp(ramp, 0.0, x0)
-        target[ramp:release, ch.HEAVE] = x0
-        holding = np.zeros((n_ticks, ch.N_DOF))
-        n_release = int(round(params.release_s / dt))
-        holding[: release - 1, ch.HEAVE] = stiffness[ch.HEAVE, ch.HEAVE] * x0
-        holding[release - 1 : release - 1 + n_release, ch.HEAVE] = smooth_ramp(n_release, stiffness[ch.HEAVE, ch.HEAVE] * x0, 0.0)
-        return RunPlan(
-            n_ticks=n_ticks, dt_s=dt, prescribed_target=target, release_tick=release,
-            integrate_dof=(True, False), segments=(StructureSegment(release - 1, mass, damping, stiffness),),
-            force_feedback=params.force_feedback, applied_force=holding,
-            metadata={"release_time_s": (release - 1) * dt, "damping_predicted_pct": predicted_damping_pct(params, rig)},
-        )
+        check_stability(params.mass_kg, params.frequency_hz, dt)
+        structural_pct = params.damping_pct - (skew_damping_pct(params.frequency_hz, params.mass_kg, rig)
+                                               if params.correct_sensor_skew and rig.kind == "simulated" else 0.0)
+        if structural_pct < 0:
+            raise PlanError("params.damping_pct", params.damping_pct, "must exceed the sensor skew's added damping (Eq. 4.7) when correct_sensor_skew is set")
+        plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
+                                   params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
+        plan.metadata.update(damping_predicted_pct=predicted_damping_pct(params, rig), rig_kind=rig.kind)
+        return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
         t = recording.time_s - recording.metadata["release_time_s"]
@@ -111,6 +100,7 @@ class FreeVibration(Procedure):
             "replicate": float(params.replicate), "frequency_measured_hz": frequency, "damping_measured_pct": decay.damping_pct,
             "damping_predicted_pct": recording.metadata["damping_predicted_pct"],
             "damping_additional_pct": decay.damping_pct - params.damping_pct, "decay_cycles": float(decay.n_cycles),
+            "rig_kind": recording.metadata.get("rig_kind", "simulated"),
         }
         return RunAnalysis(metrics)
 

@@ -98,12 +98,23 @@ def fake_procedures(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(registry.PROCEDURES, "plain", PlainProcedure())
 
 
+def write_procedures(directory: Path) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, text in PROCEDURE_FILES.items():
+        (directory / f"{name}.yaml").write_text(textwrap.dedent(text))
+    return directory
+
+
+@pytest.fixture(scope="session")
+def procedures_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A procedures directory with fake.yaml and plain.yaml, shared by the session (read only)."""
+    return write_procedures(tmp_path_factory.mktemp("shared") / "procedures")
+
+
 @pytest.fixture
 def project(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    (tmp_path / "procedures").mkdir()
+    write_procedures(tmp_path / "procedures")
     (tmp_path / "campaigns").mkdir()
-    for name, text in PROCEDURE_FILES.items():
-        (tmp_path / "procedures" / f"{name}.yaml").write_text(textwrap.dedent(text))
     monkeypatch.chdir(tmp_path)
     return tmp_path
 

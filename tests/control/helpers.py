@@ -27,19 +27,19 @@ DT = 0.002
 
 
 def rig_config(*, motor: dict | None = None, load_cell: dict | None = None, accelerometer: dict | None = None,
-               quiet: bool = False) -> RigConfig:
-    """RigConfig() with overrides per block; ``quiet`` switches the sensor noise off."""
-    base = RigConfig()
-    load_cell = dict(load_cell or {})
-    accelerometer = dict(accelerometer or {})
+               tunnel: dict | None = None, viv: dict | None = None, quiet: bool = False) -> RigConfig:
+    """RigConfig() with overrides per block; ``quiet`` switches the sensor noise off.
+
+    Built through ``model_validate`` so that a misspelled field is an error, not a silent no-op.
+    """
+    data = RigConfig().model_dump()
+    for block, values in (("motor", motor), ("load_cell", load_cell), ("accelerometer", accelerometer), ("tunnel", tunnel)):
+        data[block].update(values or {})
+    data["tunnel"]["viv"].update(viv or {})
     if quiet:
-        load_cell.setdefault("noise_n", 0.0)
-        accelerometer.setdefault("noise_ms2", 0.0)
-    return base.model_copy(update={
-        "motor": base.motor.model_copy(update=motor or {}),
-        "load_cell": base.load_cell.model_copy(update=load_cell),
-        "accelerometer": base.accelerometer.model_copy(update=accelerometer),
-    })
+        data["load_cell"]["noise_n"] = 0.0
+        data["accelerometer"]["noise_ms2"] = 0.0
+    return RigConfig.model_validate(data, strict=False)
 
 
 def controller_config(method: str = "improved_aic", *, feedback: str = "target", **compensation) -> ControllerConfig:
@@ -47,14 +47,14 @@ def controller_config(method: str = "improved_aic", *, feedback: str = "target",
     return ControllerConfig(feedback=feedback, compensation=CompensationConfig(method=method, **compensation))
 
 
-def prescribed_plan(heave: np.ndarray, *, external_force: np.ndarray | None = None) -> RunPlan:
+def prescribed_plan(heave: np.ndarray) -> RunPlan:
     """A plan whose heave target is ``heave`` (n_ticks + 1 samples) throughout: nothing integrates."""
     heave = np.asarray(heave, dtype=float)
     n_ticks = heave.size - 1
     target = np.zeros((n_ticks + 1, ch.N_DOF))
     target[:, ch.HEAVE] = heave
     return RunPlan(n_ticks=n_ticks, dt_s=DT, prescribed_target=target, release_tick=n_ticks + 1,
-                   integrate_dof=(False, False), segments=(), force_feedback=False, external_force=external_force)
+                   integrate_dof=(False, False), segments=(), force_feedback=False)
 
 
 def tapered_sine(frequency_hz: float, amplitude_m: float, duration_s: float, rise_s: float = 1.0) -> np.ndarray:

@@ -1,3 +1,3 @@
 # expect: expected a mapping, got a list
-# line: 1
+# line: 3
 - name: bad

@@ -1,0 +1,24 @@
+"""What a run produced: every tick's channels and how it ended (shared by rigs and loops)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rtahs import channels as ch
+
+
+@dataclass
+class RunOutcome:
+    """The record of one run: channels per tick (``channels.RECORD_CHANNELS``) and how it ended."""
+
+    record: np.ndarray
+    dt_s: float
+    status: str  # finished | aborted
+    reason: str
+    trip_rule: str
+    timing: dict[str, float] = field(default_factory=dict)
+
+    def channel(self, name: str) -> np.ndarray:
+        return self.record[:, ch.RECORD_INDEX[name]]

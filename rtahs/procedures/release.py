@@ -1,0 +1,49 @@
+"""Bringing the model to an initial displacement and letting it go: shared by free vibration and VIV.
+
+The model is brought smoothly (half-cosine, ``lead_in_s``) to the initial displacement and held
+there by a numerical force K x_0 on the target structure, which is then let go over ``release_s``
+(a half-cosine, short against the period). A sudden release would turn the step in the target's
+acceleration into a step in the compensated command's velocity (the inverse compensation leads by
+~16 ms): a jolt of ~20 m/s^2 at 4 Hz and 10 mm that trips the +-2 g accelerometer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rtahs import channels as ch
+from rtahs.control.integrator import cdm_stability_ratio
+from rtahs.procedures.base import PlanError
+from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
+from rtahs.signals import smooth_ramp
+
+
+def check_stability(mass_kg: float, frequency_hz: float, dt_s: float) -> None:
+    """PlanError unless the CDM is stable for this mode: dt/T_n < 1/pi (Eq. 2.6)."""
+    mass, _, stiffness = sdof_structure(mass_kg, frequency_hz, 0.0)
+    ratio = cdm_stability_ratio(mass, stiffness, dt_s)
+    if ratio >= 1 / math.pi:
+        raise PlanError("params.frequency_hz", frequency_hz, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt_s):.1f} Hz")
+
+
+def released_heave_plan(mass_kg: float, frequency_hz: float, damping_pct: float, initial_displacement_mm: float, lead_in_s: float,
+                        hold_s: float, release_s: float, duration_s: float, force_feedback: bool, dt_s: float) -> RunPlan:
+    """Lead-in, hold and release of a heave SDOF target; ``metadata['release_time_s']`` marks t = 0."""
+    mass, damping, stiffness = sdof_structure(mass_kg, frequency_hz, damping_pct / 100)
+    ramp = max(2, int(round(lead_in_s / dt_s)))
+    release = ramp + int(round(hold_s / dt_s))
+    n_ticks = release + int(round(duration_s / dt_s))
+    x0 = initial_displacement_mm * 1e-3
+    target = np.zeros((n_ticks + 1, ch.N_DOF))
+    target[:ramp, ch.HEAVE] = smooth_ramp(ramp, 0.0, x0)
+    target[ramp:release, ch.HEAVE] = x0
+    holding_n = stiffness[ch.HEAVE, ch.HEAVE] * x0
+    holding = np.zeros((n_ticks, ch.N_DOF))
+    n_release = int(round(release_s / dt_s))
+    holding[: release - 1, ch.HEAVE] = holding_n
+    holding[release - 1 : release - 1 + n_release, ch.HEAVE] = smooth_ramp(n_release, holding_n, 0.0)
+    return RunPlan(n_ticks=n_ticks, dt_s=dt_s, prescribed_target=target, release_tick=release, integrate_dof=(True, False),
+                   segments=(StructureSegment(release - 1, mass, damping, stiffness),), force_feedback=force_feedback,
+                   applied_force=holding, metadata={"release_time_s": (release - 1) * dt_s})

@@ -1,0 +1,101 @@
+import re
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from rtahs.cli import app
+
+BAD = Path(__file__).parent.parent / "data" / "bad_campaigns"
+runner = CliRunner()
+
+
+def expectations(path: Path) -> tuple[str, int]:
+    text = path.read_text()
+    return re.search(r"^# expect: (.+)$", text, re.M).group(1), int(re.search(r"^# line: (\d+)$", text, re.M).group(1))
+
+
+def listing(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+@pytest.mark.parametrize("path", sorted(BAD.glob("*.yaml")), ids=lambda p: p.stem)
+def test_bad_campaign_exits_2_with_one_line_and_writes_nothing(project, path):
+    expected, line = expectations(path)
+    before = listing(project)
+    result = runner.invoke(app, ["campaign", str(path), "--out", "results", "--procedures", "procedures"])
+    assert result.exit_code == 2, result.output
+    message = result.stderr.strip()
+    assert "\n" not in message
+    assert message.startswith(f"{path}:{line}: "), message
+    assert expected in message
+    assert result.stdout == ""
+    assert listing(project) == before
+
+
+def test_bad_campaigns_cover_every_error_class():
+    names = {p.stem for p in BAD.glob("*.yaml")}
+    assert {"unknown_procedure", "misspelled_field", "negative_mass", "wrong_type", "broken_yaml", "empty_grid",
+            "duplicate_steps"} <= names
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--set", "steps.3.params.mass_kg=1"], "--set steps.3.params.mass_kg=1: steps.3: index out of range (the list has 2 items)"),
+    (["--set", "rig.motr.x=1"], "--set rig.motr.x=1: rig.motr: unknown field; allowed: kind, motor, load_cell,"),
+    (["--set", "steps.free.params.initial_mm=38"], "--set steps.free.params.initial_mm=38: steps.0.params.initial_mm = 38.0: must be inside the stroke"),
+    (["--set", "novalue"], "--set novalue: expected KEY=VALUE"),
+])
+def test_bad_set_exits_2(project, write_campaign, basic, args, expected):
+    path = write_campaign(basic)
+    before = listing(project)
+    for command in ("campaign", "validate"):
+        result = runner.invoke(app, [command, str(path), *args])
+        assert result.exit_code == 2
+        assert result.stderr.startswith(expected), result.stderr
+        assert listing(project) == before
+
+
+def test_missing_campaign(project):
+    result = runner.invoke(app, ["validate", "nonesuch.yaml"])
+    assert result.exit_code == 2 and result.stderr.startswith("nonesuch.yaml: no such campaign file")
+
+
+def test_validate_and_dry_run_print_the_runs_and_write_nothing(project, write_campaign, basic):
+    write_campaign(basic)
+    before = listing(project)
+    for args in (["validate", "test.yaml"], ["campaign", "test", "--dry-run", "--jobs", "4"]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        assert "basic: 5 runs in 2 steps" in result.stdout
+        assert "mass_kg=20.0" in result.stdout and "rig.load_cell.noise_n=0.01" in result.stdout
+    assert listing(project) == before
+
+
+def test_campaign_runs_and_resumes(project, write_campaign, basic):
+    write_campaign(basic)
+    result = runner.invoke(app, ["campaign", "test.yaml", "--out", "out", "--set", "steps.free.grid.product.mass_kg=[10]"])
+    assert result.exit_code == 0, result.output
+    assert "3 finished (0 kept from before)" in result.stdout
+    out = project / "out" / "basic"
+    assert len(pd.read_parquet(out / "runs.parquet")) == 3
+    assert (out / "campaign.yaml").is_file() and (out / "summary" / "free.csv").is_file()
+    again = runner.invoke(app, ["campaign", "test.yaml", "--out", "out", "--set", "steps.free.grid.product.mass_kg=[10]"])
+    assert again.exit_code == 0 and "3 finished (3 kept from before)" in again.stdout
+    failed = runner.invoke(app, ["campaign", "test.yaml", "--out", "out", "--fresh", "--set", "steps.other.params.fail_analysis=true",
+                                 "--set", "steps.free.grid.product.mass_kg=[10]"])
+    assert failed.exit_code == 1 and "1 failed" in failed.stdout
+
+
+def test_report_needs_a_results_folder(project):
+    result = runner.invoke(app, ["report", "results/nothing"])
+    assert result.exit_code == 2 and "not a campaign results folder" in result.stderr
+
+
+def test_procedures_lists_parameters_with_units_and_defaults(project):
+    result = runner.invoke(app, ["procedures"])
+    assert result.exit_code == 0, result.output
+    assert "fake (kind fake): fake free vibration" in result.stdout
+    row = next(line for line in result.stdout.splitlines() if "duration_s" in line)
+    assert " s " in row and "0.4" in row
+    assert re.search(r"mass_kg\s+.\s+kg\s+.\s+15\.0", result.stdout)
