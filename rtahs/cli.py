@@ -13,7 +13,7 @@ stderr, nothing written: every run is validated and prepared before any folder i
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, NoReturn, Optional
+from typing import Annotated, NoReturn
 
 import typer
 from rich.console import Console
@@ -31,9 +31,9 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Real-time aeroelastic hybrid simulation: run and report test campaigns.")
 console = Console(highlight=False)
 
-Sets = Annotated[Optional[list[str]], typer.Option("--set", metavar="KEY=VALUE",
+Sets = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
                                                    help="Override a campaign field by dotted path (repeatable), e.g. rig.motor.stroke_mm=30.")]
-ProceduresDir = Annotated[Optional[Path], typer.Option("--procedures", help="Procedures directory (default: <campaign dir>/../procedures, else ./procedures).")]
+ProceduresDir = Annotated[Path | None, typer.Option("--procedures", help="Procedures directory (default: <campaign dir>/../procedures, else ./procedures).")]
 
 
 def _invalid(error: CampaignError | str) -> NoReturn:

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
@@ -63,7 +64,7 @@ class CampaignError(Exception):
         super().__init__(str(self))
 
     @classmethod
-    def at(cls, location: Location, value: Any = NO_VALUE, allowed: str = "") -> "CampaignError":
+    def at(cls, location: Location, value: Any = NO_VALUE, allowed: str = "") -> CampaignError:
         return cls(location.file, location.line, location.field, value, allowed, entry=location.entry)
 
     def __str__(self) -> str:

@@ -10,7 +10,8 @@ user wrote (``procedures/x.yaml:7`` for a protocol default, ``--set ...`` for an
 from __future__ import annotations
 
 import copy
-from typing import Any, Mapping, TypeVar
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 

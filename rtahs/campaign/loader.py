@@ -8,9 +8,10 @@ non-scalar keys and unreadable files raise ``CampaignError`` with the line of th
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 

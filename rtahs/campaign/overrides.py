@@ -12,7 +12,8 @@ which reports them at the ``--set`` through ``Document.overrides``.
 from __future__ import annotations
 
 import copy
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import yaml
 

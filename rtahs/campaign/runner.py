@@ -20,10 +20,11 @@ import shutil
 import subprocess
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numba
 import numpy as np

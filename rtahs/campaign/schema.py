@@ -80,7 +80,7 @@ class GridSpec(Model):
     def points(self) -> list[tuple[GridValue, ...]]:
         """Every grid point in order: the product's keys vary slowest-first, zipped values innermost."""
         product = [_axis("product", key, values) for key, values in self.product.items()]
-        zipped = list(zip(*(_axis("zip", key, values) for key, values in self.zip.items()))) or [()]
+        zipped = list(zip(*(_axis("zip", key, values) for key, values in self.zip.items()), strict=True)) or [()]
         return [p + z for p in itertools.product(*product) for z in zipped]
 
 

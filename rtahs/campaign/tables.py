@@ -11,8 +11,9 @@ seed, the grid's non-parameter keys (``rig.tunnel.wind_speed_ms``), the paramete
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import pandas as pd
 import yaml

@@ -50,6 +50,7 @@ class StepResults:
     tables: dict[str, dict[str, pd.DataFrame]]  # run_id -> table name -> table
     load_recording: Any  # callable run_id -> Recording
     reference: dict[str, Any] = field(default_factory=dict)  # the thesis's values, if given
+    campaign_runs: pd.DataFrame | None = None  # every run of the campaign, for tables that join steps
 
 
 @dataclass(frozen=True)

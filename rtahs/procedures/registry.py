@@ -7,8 +7,9 @@ from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.force_balance import ForceBalance
 from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.procedures.sine_sweep import SineSweep
+from rtahs.procedures.viv import Viv
 
-PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration())}
+PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv())}
 
 
 def get_procedure(kind: str) -> Procedure:

@@ -16,7 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 PNG_METADATA = {"Software": None}
-STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"})
+STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"},
+          {"color": "tab:green", "lw": 1.0, "ls": "-."}, {"color": "tab:orange", "lw": 1.0}, {"color": "tab:purple", "lw": 1.0, "ls": "--"})
 
 
 def save(fig: plt.Figure, path: Path) -> Path:

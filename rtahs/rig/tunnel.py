@@ -115,9 +115,11 @@ def viv_lift(viv_state, wind_speed_ms: float, displacement_m: float, velocity_ms
     blend = dt_s / s.averaging_s
     s.mean_square_displacement += (displacement_m * displacement_m - s.mean_square_displacement) * blend
     s.mean_square_velocity += (velocity_ms * velocity_ms - s.mean_square_velocity) * blend
-    if s.mean_square_displacement <= 1e-30:
-        return 0.0
+    if s.mean_square_displacement <= 1e-30 or s.mean_square_velocity <= 1e-30:
+        return 0.0  # no motion yet: no response frequency, no self-excited force
     frequency_hz = math.sqrt(s.mean_square_velocity / s.mean_square_displacement) / (2.0 * math.pi)
+    if frequency_hz * s.depth_m <= 1e-12 * wind_speed_ms:
+        return 0.0  # far from any lock-in
     reduced = wind_speed_ms / (frequency_hz * s.depth_m)
     bell = math.exp(-0.5 * ((reduced - s.reduced_velocity_centre) / s.reduced_velocity_width) ** 2)
     ratio = displacement_m / s.depth_m

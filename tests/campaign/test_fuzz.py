@@ -22,14 +22,18 @@ scalars = (st.none() | st.booleans() | st.integers(-10, 300) | st.floats(allow_n
 values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(keys, inner, max_size=4), max_leaves=12)
 mappings = st.dictionaries(keys, values, max_size=4)
 set_entries = st.lists(st.from_regex(r"[a-z0-9_.]{0,16}=[a-z0-9_\[\], .-]{0,8}", fullmatch=True), max_size=3)
+FIELDS = ["mass_kg", "frequency_hz", "initial_mm", "duration_s", "replicate", "params.damping_pct", "rig.motor.stroke_mm",
+          "controller.compensation.method", "controller.dt_s", "motor", "x"]
+inputs = st.dictionaries(st.sampled_from(FIELDS) | keys, scalars | values, max_size=3)
+grids = st.dictionaries(st.sampled_from(FIELDS), st.lists(scalars, min_size=1, max_size=3), max_size=2)
+steps = st.fixed_dictionaries(
+    {"name": st.sampled_from(["s", "t"]), "procedure": st.sampled_from(["fake"] * 4 + ["plain", "nope"])},
+    optional={"params": inputs, "rig": inputs, "controller": inputs, "replicates": st.sampled_from([1, 1, 2, 3, 0]),
+              "grid": st.fixed_dictionaries({}, optional={"product": grids, "zip": grids})},
+)
 campaigns = st.fixed_dictionaries(
-    {"name": st.sampled_from(["h", "H", "h h"]), "steps": st.lists(st.fixed_dictionaries({
-        "name": st.sampled_from(["s", "t", "s"]), "procedure": st.sampled_from(["fake", "plain", "nope"]),
-        "params": mappings, "rig": mappings, "controller": mappings, "replicates": st.integers(-1, 3),
-        "grid": st.fixed_dictionaries({"product": st.dictionaries(keys, st.lists(scalars, max_size=3), max_size=2),
-                                       "zip": st.dictionaries(keys, st.lists(scalars, max_size=3), max_size=2)}),
-    }), max_size=2)},
-    optional={"seed": values, "rig": mappings, "reference": values, "extra": values},
+    {"name": st.sampled_from(["h"] * 9 + ["h h"]), "steps": st.lists(steps, min_size=1, max_size=2)},
+    optional={"seed": st.integers(0, 2**40) | values, "rig": inputs, "controller": inputs, "reference": values, "extra": values},
 )
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -4,6 +4,7 @@ import yaml
 from rtahs.campaign.errors import CampaignError
 from rtahs.campaign.plan import load_campaign, plan_runs, resolved_document
 
+
 @pytest.fixture
 def plan(write_campaign):
     return lambda text, sets=(): plan_runs(load_campaign(write_campaign(text), sets=sets))
@@ -57,7 +58,7 @@ def test_run_ids_are_stable_and_local(plan, basic):
     assert [r.run_id for r in plan(basic)] == [r.run_id for r in runs]
     assert all(len(r.run_id) == 16 and int(r.run_id, 16) >= 0 for r in runs)
     changed = plan(basic.replace("[10.0, 20.0]", "[10.0, 25.0]"))
-    differ = [a.index for a, b in zip(runs, changed) if a.run_id != b.run_id]
+    differ = [a.index for a, b in zip(runs, changed, strict=True) if a.run_id != b.run_id]
     assert differ == [2, 3]  # only the runs with mass 20 -> 25
     assert [r.seed for r in changed[:2]] == [r.seed for r in runs[:2]]
 

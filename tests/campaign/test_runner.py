@@ -49,8 +49,10 @@ def test_resume_skips_finished_runs_and_fresh_starts_over(project, planned):
     assert marker.stat().st_mtime_ns == stamp
     stale = out / "runs" / "0000000000000000"
     stale.mkdir()
+    series = [(out / "runs" / r.run_id / "timeseries.parquet").read_bytes() for r in runs]
     fresh = run_campaign(campaign, runs, out, resume=False, progress=False)
     assert fresh.skipped == 0 and not stale.exists() and marker.stat().st_mtime_ns != stamp
+    assert [(out / "runs" / r.run_id / "timeseries.parquet").read_bytes() for r in runs] == series  # same inputs, same bytes
 
 
 def test_a_failing_analysis_marks_only_that_run(project, write_campaign, basic, capsys):

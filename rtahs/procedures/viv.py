@@ -1,0 +1,155 @@
+"""Vortex-induced vibration: the VA curve on the hybrid and the conventional rig (thesis 4.2, Fig 4.7).
+
+One run per rig, damping and wind speed: the 15 kg, 3 Hz heave model is given a small initial
+displacement (to seed the oscillation, as a tunnel's turbulence would), the tunnel blows at the
+run's speed, and the amplitude is the largest |displacement| over the last ``measure_s``. On the
+hybrid rig, ``correct_sensor_skew`` lowers the target damping by the sensor skew's Eq. 4.7 so that
+its apparent damping, identified in the free-vibration pre-test, is the intended one: like is
+compared with like. The Scruton number Sc = 2 pi m zeta / (rho B D) (Eq. 4.9 with the mass per
+unit span, DESIGN.md section 6) uses the damping identified by that pre-test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from rtahs.analysis.aero import scruton_number, va_curve
+from rtahs.analysis.damping import peak_frequency_hz
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.procedures.free_vibration import skew_damping_pct
+from rtahs.procedures.release import check_stability, released_heave_plan
+from rtahs.recording import Recording
+from rtahs.report import plots
+from rtahs.runplan import RunPlan
+
+RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
+
+
+class VivParams(Model):
+    mass_kg: Annotated[float, Field(gt=0)] = 15.0
+    frequency_hz: Annotated[float, Field(gt=0)] = 3.0
+    damping_pct: Annotated[float, Field(ge=0, lt=100)] = 1.2
+    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 1.8
+    initial_displacement_mm: Annotated[float, Field(gt=0)] = 1.0
+    duration_s: Annotated[float, Field(gt=0, le=3600)] = 90.0
+    measure_s: Annotated[float, Field(gt=0)] = 20.0
+    correct_sensor_skew: bool = True
+    compensation: CompensationMethod = "improved_aic"
+    pretest_step: str = "pretest"
+    replicate: Annotated[int, Field(ge=0)] = 0
+
+
+class Viv(Procedure):
+    name = "viv"
+    description = "Vortex-induced vibration: wind-speed sweep and VA curve, hybrid and conventional (Fig 4.7, Table 4.2)"
+    Params = VivParams
+
+    def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
+        return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms})})
+
+    def controller_for_run(self, params: VivParams, controller: ControllerConfig) -> ControllerConfig:
+        compensation = controller.compensation.model_copy(update={"method": params.compensation})
+        return controller.model_copy(update={"compensation": compensation})
+
+    def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        if params.measure_s >= params.duration_s:
+            raise PlanError("params.measure_s", params.measure_s, f"must be shorter than duration_s = {params.duration_s}")
+        if params.initial_displacement_mm >= rig.motor.stroke_mm:
+            raise PlanError("params.initial_displacement_mm", params.initial_displacement_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
+        check_stability(params.mass_kg, params.frequency_hz, controller.dt_s)
+        structural_pct = params.damping_pct
+        if params.correct_sensor_skew and rig.kind == "simulated":
+            structural_pct -= skew_damping_pct(params.frequency_hz, params.mass_kg, rig)
+        plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, 1.0, 0.2, 0.04,
+                                   params.duration_s, True, controller.dt_s)
+        plan.metadata.update(rig_kind=rig.kind, span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
+                             depth_m=rig.specimen.depth_m, air_density=rig.tunnel.air_density)
+        return plan
+
+    def analyze(self, recording: Recording, params: VivParams) -> RunAnalysis:
+        t = recording.time_s
+        window = t >= t[-1] - params.measure_s
+        heave = recording["measured_heave_m"][window].astype(float)
+        fs = 1.0 / recording.dt_s
+        metrics: dict[str, float | str] = {
+            "rig": RIG_LABELS[recording.metadata["rig_kind"]], "damping_target_pct": params.damping_pct,
+            "wind_speed_ms": params.wind_speed_ms,
+            "amplitude_max_mm": float(np.abs(heave - heave.mean()).max() * 1e3),
+            "frequency_hz": peak_frequency_hz(heave, fs, f_min_hz=0.3 * params.frequency_hz, f_max_hz=3 * params.frequency_hz),
+        }
+        return RunAnalysis(metrics)
+
+    def _identified_damping(self, step: StepResults) -> dict[tuple[str, float], float]:
+        """Damping identified by the free-vibration pre-test, per (rig label, intended damping)."""
+        runs = step.campaign_runs
+        if runs is None or runs.empty or "step" not in runs:
+            return {}
+        pretest = step.runs["params.pretest_step"].iloc[0] if "params.pretest_step" in step.runs else "pretest"
+        tests = runs[(runs["step"] == pretest) & (runs["status"] == "finished")]
+        if tests.empty or "rig_kind" not in tests:
+            return {}
+        return {(RIG_LABELS[kind], float(target)): float(group["damping_measured_pct"].mean())
+                for (kind, target), group in tests.groupby(["rig_kind", "damping_target_pct"])}
+
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        finished = step.runs[step.runs["status"] == "finished"].copy()
+        identified = self._identified_damping(step)
+        meta = {"span_m": 0.75, "width_m": 0.30, "depth_m": 0.06, "air_density": 1.225}
+        if not finished.empty:
+            recording = step.load_recording(finished["run_id"].iloc[0])
+            meta = {k: recording.metadata[k] for k in meta}
+
+        def scruton(row: pd.Series) -> float:
+            zeta = identified.get((row["rig"], float(row["damping_target_pct"])), math.nan)
+            mass = float(row["params.mass_kg"]) if "params.mass_kg" in row else 15.0
+            return scruton_number(mass / meta["span_m"], zeta / 100, meta["air_density"], meta["width_m"], meta["depth_m"])
+
+        finished["damping_identified_pct"] = [identified.get((r, float(z)), math.nan) for r, z in zip(finished["rig"], finished["damping_target_pct"])]
+        finished["scruton"] = finished.apply(scruton, axis=1) if not finished.empty else []
+        columns = ["rig", "damping_target_pct", "damping_identified_pct", "scruton", "wind_speed_ms", "amplitude_max_mm", "frequency_hz", "run_id"]
+        table = finished[columns].sort_values(["rig", "damping_target_pct", "wind_speed_ms"]).reset_index(drop=True)
+        curves = []
+        for (rig, damping), group in table.groupby(["rig", "damping_target_pct"]):
+            curve = va_curve(group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+            curves.append({"rig": rig, "damping_target_pct": damping, "scruton": float(group["scruton"].iloc[0]),
+                           "peak_amplitude_mm": curve.peak_amplitude, "wind_speed_at_peak_ms": curve.wind_speed_at_peak_ms,
+                           "lock_in_lower_ms": curve.lock_in_lower_ms, "lock_in_upper_ms": curve.lock_in_upper_ms,
+                           "lock_in_closed": curve.lock_in_closed})
+        return {"": table, "va": pd.DataFrame(curves)}
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        va = self.summarize(step)["va"]
+        rows = []
+        for _, row in va.iterrows():
+            condition = f"{row['rig']}, zeta {row['damping_target_pct']:g} %"
+            thesis_sc = step.reference.get("scruton", {}).get(f"{row['damping_target_pct']:g}pct")
+            if thesis_sc is not None:
+                rows.append(("Sc (Table 4.2)", condition, row["scruton"], thesis_sc))
+            lock_in = step.reference.get("lock_in_ms")
+            if lock_in:
+                rows.append(("lock-in range (m/s)", condition, f"{row['lock_in_lower_ms']:.2f}-{row['lock_in_upper_ms']:.2f}", f"{lock_in[0]}-{lock_in[1]}"))
+        for damping, group in va.groupby("damping_target_pct"):
+            by_rig = group.set_index("rig")
+            if {"hybrid", "conventional"} <= set(by_rig.index):
+                h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
+                rows.append(("peak amplitude hybrid/conventional", f"zeta {damping:g} %", h["peak_amplitude_mm"] / c["peak_amplitude_mm"], "~1"))
+                rows.append(("lock-in edges hybrid - conventional (m/s)", f"zeta {damping:g} %",
+                             f"{h['lock_in_lower_ms'] - c['lock_in_lower_ms']:+.2f} / {h['lock_in_upper_ms'] - c['lock_in_upper_ms']:+.2f}", "same range"))
+        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        table = self.summarize(step)[""]
+        if table.empty:
+            return []
+        lines = {f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (zeta {damping:g} %)": (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+                 for (rig, damping), group in table.groupby(["rig", "damping_target_pct"])}
+        path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
+                                 "VA curve (cf. thesis Fig 4.7)", markers=True)
+        return [Figure(path, "Maximum amplitude against wind speed, hybrid and conventional rigs (cf. Fig 4.7)")]
