@@ -45,7 +45,6 @@ class MotorConfig(Model):
     damping_ratio: Positive = 0.7
     carriage_mass_kg: Positive = 1.2
     stroke_mm: Positive = 40.0
-    force_limit_n: Positive = 300.0
     encoder_resolution_um: NonNegative = 1.0
 
 

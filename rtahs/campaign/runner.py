@@ -40,10 +40,11 @@ from rtahs.execution import execute
 from rtahs.procedures import registry
 from rtahs.recording import Recording
 from rtahs.rig.base import Rig
+from rtahs.rig.conventional import ConventionalRig
 from rtahs.rig.simulated import SimulatedRig
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
-RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig}
+RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
 
 
 @dataclass

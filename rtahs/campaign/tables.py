@@ -73,21 +73,31 @@ def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any]) ->
     runs = pd.DataFrame([row_of(r) for r in records], columns=None if records else list(_BASE_COLUMNS))
     write_runs_parquet(out_dir / RUNS_TABLE, runs)
     problems = []
-    for step, group in runs.groupby("step", sort=False):
+    for step in runs["step"].drop_duplicates():
         try:
-            _summarize(out_dir, str(step), group.reset_index(drop=True), [r for r in records if r["step"] == step], reference)
+            _summarize(out_dir, step_results(out_dir, str(step), runs, reference))
         except Exception as exc:  # a procedure's summary bug must not lose the runs: report it, go on
             problems.append(f"summary of step {step!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
     return problems
 
 
-def _summarize(out_dir: Path, step: str, runs: pd.DataFrame, records: list[dict[str, Any]], reference: dict[str, Any]) -> None:
-    procedure = registry.PROCEDURES[records[0]["procedure"]]
+def step_results(out_dir: Path, step: str, runs: pd.DataFrame, reference: dict[str, Any]) -> StepResults:
+    """What a procedure's summary, comparison and figures may use of a step, from stored data only.
+
+    ``runs`` is the whole campaign's runs.parquet (a step may join another's results, as the VIV
+    sweep takes its Scruton numbers from the pre-test); ``reference`` the campaign's reference block.
+    """
+    group = runs[runs["step"] == step].reset_index(drop=True)
+    records = stored_records(out_dir, list(group["run_id"]))
     tables = {r["run_id"]: {name: read_table_csv(run_dir(out_dir, r["run_id"]) / f"{name}.csv") for name in r["tables"]}
               for r in records}
-    results = StepResults(step, runs, tables, lambda run_id: load_recording(out_dir, run_id), reference)
+    return StepResults(step, group, tables, lambda run_id: load_recording(out_dir, run_id), reference.get(step, {}), campaign_runs=runs)
+
+
+def _summarize(out_dir: Path, results: StepResults) -> None:
+    procedure = registry.PROCEDURES[str(results.runs["procedure"].iloc[0])]
     for key, table in procedure.summarize(results).items():
-        write_table_csv(out_dir / SUMMARY_DIR / (f"{step}_{key}.csv" if key else f"{step}.csv"), table)
+        write_table_csv(out_dir / SUMMARY_DIR / (f"{results.name}_{key}.csv" if key else f"{results.name}.csv"), table)
 
 
 def load_recording(out_dir: Path, run_id: str) -> Recording:

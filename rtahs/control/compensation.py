@@ -16,8 +16,8 @@ Indicators (Eq. 2.14-2.19, with the erratum of DESIGN.md section 6: Eq. 2.19 def
     B  += 0.5 (m1 - m0)^2             TB += 0.5 (t1 - t0)^2             AI = 0.5 (B - TB)
 
 with t = target, m = measured displacement divided by ``indicator_unit_m``. Sign conventions:
-A - TA = sum(t0 m1 - t1 m0) grows by pi a^2 sin(phi) per cycle when the measurement lags by phi,
-so TI > 0 for a lagging motor and ``d_alpha = +(kp TI + ki int TI)`` increases alpha. B/TB is the
+A - TA = sum(t0 m1 - t1 m0), so TI = (A - TA)/2 grows by pi a^2 sin(phi) per cycle when the
+measurement lags by phi: TI > 0 for a lagging motor and ``d_alpha = +(kp TI + ki int TI)`` increases alpha. B/TB is the
 ratio of the squared path lengths, (measured/target amplitude)^2 for any phase, so AI > 0 when the
 motor overshoots and ``dk = -(kp_k AI + ki_k int AI)`` lowers the gain: a pure gain error drives
 dk to 1/gain - k_est, a pure lag drives d_alpha to the lag in ticks.

@@ -80,7 +80,8 @@ def check_measurement(s, measurement: np.ndarray, tick: int) -> bool:
     if load > s.load_cell_range_n:
         _trip(s, RULE_LOAD_CELL, tick, load, s.load_cell_range_n)
         return True
-    accel = abs(measurement[ch.MEAS_ACCEL_HEAVE_MS2])
+    # the two accelerometers at +-e read a_h -+ e theta'': the larger one is checked
+    accel = abs(measurement[ch.MEAS_ACCEL_HEAVE_MS2]) + s.support_arm_m * abs(measurement[ch.MEAS_ACCEL_PITCH_RADS2])
     if accel > s.accelerometer_range_ms2:
         _trip(s, RULE_ACCELEROMETER, tick, accel, s.accelerometer_range_ms2)
         return True

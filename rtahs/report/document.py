@@ -10,35 +10,16 @@ from __future__ import annotations
 
 import base64
 import html
-import os
 from pathlib import Path
 
 import pandas as pd
 import yaml
 
-from rtahs.procedures.base import StepResults
+from rtahs.campaign.store import write_bytes
+from rtahs.campaign.tables import step_results
 from rtahs.procedures.registry import get_procedure
 
 FLOAT_FORMAT = "{:.4g}".format
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
-def load_step(results_dir: Path, step_name: str, runs: pd.DataFrame, reference: dict) -> StepResults:
-    """A step's stored runs, per-run tables and recordings, as the procedures expect them."""
-    from rtahs.campaign.store import read_timeseries  # the store owns the Parquet layout
-
-    step_runs = runs[runs["step"] == step_name].reset_index(drop=True)
-    tables: dict[str, dict[str, pd.DataFrame]] = {}
-    for run_id in step_runs["run_id"]:
-        run_dir = results_dir / "runs" / run_id
-        tables[run_id] = {p.stem: pd.read_csv(p) for p in sorted(run_dir.glob("*.csv"))}
-    return StepResults(step_name, step_runs, tables, lambda run_id: read_timeseries(results_dir / "runs" / run_id / "timeseries.parquet"),
-                       reference.get(step_name, {}))
 
 
 def _markdown_table(df: pd.DataFrame) -> str:
@@ -82,7 +63,7 @@ def build_report(results_dir: Path) -> Path:
         if step_runs.empty:
             continue
         procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
-        results = load_step(results_dir, name, runs, reference)
+        results = step_results(results_dir, name, runs, reference)
         md.append(f"## Step `{name}`: {procedure.description}\n")
         body.append(f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>")
         comparison = procedure.compare(results)
@@ -107,7 +88,7 @@ def build_report(results_dir: Path) -> Path:
              "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
              "img{max-width:100%}figcaption{font-size:90%;color:#444}")
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body>{''.join(body)}</body></html>"
-    _atomic_write(out / "report.md", "\n".join(md).encode())
+    write_bytes(out / "report.md", "\n".join(md).encode())
     index = out / "index.html"
-    _atomic_write(index, page.encode())
+    write_bytes(index, page.encode())
     return index

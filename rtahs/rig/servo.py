@@ -20,6 +20,7 @@ closed-loop poles (DESIGN.md section 1: same direction = heave, opposite = pitch
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -57,10 +58,12 @@ class ServoGains:
         return np.array([np.linalg.solve(si * np.eye(N_STATE) - a, b_u)[0] for si in s])
 
 
+@functools.lru_cache(maxsize=32)
 def transition(gains: ServoGains, duration_s: float) -> np.ndarray:
-    """Exact transition over ``duration_s`` of [x, u, du/dt, F/m] -> x (3 x 6 block).
+    """Exact transition over ``duration_s`` of [x, u, du/dt, F/m] -> x (3 x 6 block, read-only).
 
-    Columns: x (3), u at the start of the interval, du/dt over it, F/m over it.
+    Columns: x (3), u at the start of the interval, du/dt over it, F/m over it. Cached: every
+    run of a campaign on the same motor shares it.
     """
     a, b_u, b_f = gains.matrices()
     augmented = np.zeros((6, 6))
@@ -68,4 +71,6 @@ def transition(gains: ServoGains, duration_s: float) -> np.ndarray:
     augmented[:3, 3] = b_u
     augmented[:3, 5] = b_f
     augmented[3, 4] = 1.0
-    return expm(augmented * duration_s)[:3, :]
+    block = expm(augmented * duration_s)[:3, :]
+    block.flags.writeable = False
+    return block

@@ -98,30 +98,32 @@ def _delayed(rig, channel: int, delay_ticks: float) -> float:
 def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     """Fill ``measurement`` (``channels.MEAS_*``) for the current tick.
 
-    ``wind_load`` is the tunnel's motion-independent load of this tick (drag, lift, moment); the
-    self-excited VIV lift is added from the specimen's motion. The total acts on the servos until
-    the next tick (``send_and_advance``).
+    The load cells' tick average holds the load that acted over the last tick. Then the load of
+    the coming tick is set: ``wind_load`` (the tunnel's motion-independent drag, lift, moment) plus
+    the self-excited VIV lift of the present motion; it acts on the servos until the next tick
+    (``send_and_advance``).
     """
     rig = rig_state[0]
-    external_force = rig.external_now
-    external_force[0] = wind_load[0]
-    external_force[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_ms, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
-    external_force[2] = wind_load[2]
     accel = np.empty(ch.N_DOF)
     for d in range(ch.N_DOF):
         velocity = rig.servo[d, 1]
         accel[d] = (velocity - rig.velocity_previous[d]) / rig.dt_s  # mean over the last tick
         rig.velocity_previous[d] = velocity
+    # the supports carried, over the last tick, the load that acted then (external_now, not yet updated)
     slot = rig.tick % SENSOR_RING
-    rig.history[slot, TRUE_DRAG] = external_force[0]
-    rig.history[slot, TRUE_LIFT] = external_force[1] - rig.specimen_mass_kg * accel[0]
-    rig.history[slot, TRUE_MOMENT] = external_force[2] - rig.specimen_inertia_kgm2 * accel[1]
+    rig.history[slot, TRUE_DRAG] = rig.external_now[0]
+    rig.history[slot, TRUE_LIFT] = rig.external_now[1] - rig.specimen_mass_kg * accel[0]
+    rig.history[slot, TRUE_MOMENT] = rig.external_now[2] - rig.specimen_inertia_kgm2 * accel[1]
     rig.history[slot, TRUE_ACCEL_HEAVE] = accel[0]
     rig.history[slot, TRUE_ACCEL_PITCH] = accel[1]
     if rig.tick == 0:
         for k in range(SENSOR_RING):
             for c in range(N_TRUE):
                 rig.history[k, c] = rig.history[0, c]
+    # the load of the coming tick: the tunnel's plus the self-excited lift of the present motion
+    rig.external_now[0] = wind_load[0]
+    rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_ms, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
+    rig.external_now[2] = wind_load[2]
 
     e = rig.support_arm_m
     q = rig.encoder_resolution_m
@@ -255,6 +257,8 @@ class SimulatedRig:
         sensor_rng, wind_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
         self._noise = sensor_rng.standard_normal((n_ticks, N_TRUE))
         self._wind_load = self.tunnel.motion_independent_load(n_ticks, self.dt_s, wind_rng)
+        if n_ticks:
+            s["external_now"] = self._wind_load[0]  # the wind blows before the run starts
 
     @property
     def noise(self) -> np.ndarray:

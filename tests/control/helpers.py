@@ -69,6 +69,14 @@ def tapered_sine(frequency_hz: float, amplitude_m: float, duration_s: float, ris
     return amplitude_m * window * np.sin(2 * math.pi * frequency_hz * t)
 
 
+def step_plan(step_m: float) -> RunPlan:
+    """Smoothly to 10 mm in 2 s, hold, then a step of ``step_m`` in x_t from row 1500 (t = 3 s); 4 s."""
+    heave = np.full(2001, 0.01)
+    heave[:1000] = smooth_ramp(1000, 0.0, 0.01)
+    heave[1500:] += step_m
+    return prescribed_plan(heave)
+
+
 def free_vibration_plan(mass_kg: float = 15.0, frequency_hz: float = 3.0, damping_ratio: float = 0.005,
                         initial_m: float = 0.01, ramp_s: float = 2.0, free_s: float = 25.0,
                         force_feedback: bool = False) -> RunPlan:

@@ -20,7 +20,7 @@ from rtahs.control.loop import STATUS_RAMPING, STATUS_RUNNING, STATUS_STOPPED, C
 from rtahs.runplan import RunPlan
 from rtahs.signals import smooth_ramp
 
-from .helpers import DT, controller_config, prescribed_plan, rig_config, run
+from .helpers import DT, controller_config, prescribed_plan, rig_config, run, step_plan
 
 RAMP_TICKS = int(round(SafetyConfig().ramp_to_rest_s / DT))  # 500
 STROKE_M = rig_config().motor.stroke_mm * 1e-3
@@ -72,14 +72,6 @@ def test_command_beyond_the_stroke():
     assert outcome.channel("command_heave_m")[trip - 1] > 0.039  # the ramp starts where the motors were sent
 
 
-def step_plan(step_m: float) -> RunPlan:
-    """Smoothly to 10 mm in 2 s, hold, then a step of ``step_m`` in x_t from row 1500 (t = 3 s)."""
-    heave = np.full(2001, 0.01)
-    heave[:1000] = smooth_ramp(1000, 0.0, 0.01)
-    heave[1500:] += step_m
-    return prescribed_plan(heave)
-
-
 def test_command_jump():
     # without compensation: with alpha = 9 the 5 mm step would be a 45 mm command (the stroke rule first)
     outcome = run(step_plan(0.005), rig_config(), controller_config("none"))
@@ -116,11 +108,13 @@ def test_accelerometer_over_range():
     match = reason_pattern("accelerometer_range", "m/s^2").match(outcome.reason)
     assert match, outcome.reason
     trip = trip_tick(outcome)
-    accel = outcome.channel("accel_heave_ms2")
+    # the larger of the two accelerometers at +-e: |a_h| + e |theta''| (pitch carries only noise here)
+    accel = np.abs(outcome.channel("accel_heave_ms2")) + rig.specimen.support_arm_m * np.abs(outcome.channel("accel_pitch_rads2"))
     limit = rig.accelerometer.range_ms2
     assert float(match[2]) == limit
-    assert float(match[1]) == pytest.approx(abs(accel[trip]), rel=1e-5)  # the reading of the trip tick
-    assert np.abs(accel[:trip]).max() <= limit < abs(accel[trip])  # the first reading beyond the range
+    assert float(match[1]) == pytest.approx(accel[trip], rel=1e-5)  # the reading of the trip tick
+    assert accel[:trip].max() <= limit < accel[trip]  # the first reading beyond the range
+    assert np.abs(outcome.channel("accel_heave_ms2")[trip]) > 0.99 * limit  # and it is the heave that did it
     assert int(match[4]) == trip
     assert_ramped_to_rest(outcome, trip)
 
@@ -180,13 +174,12 @@ def test_non_finite_measurement(channel, bad):
     assert np.abs(np.diff(commands)).max() <= max(np.abs(np.diff(target)).max(), math.pi * abs(c0) / (2 * RAMP_TICKS))
 
 
-@pytest.mark.xfail(strict=True, reason="the accelerometer range check ignores pitch: the two accelerometers at +-e "
-                   "read a_h -+ e theta'' (rtahs/control/safety.py check_measurement reads only MEAS_ACCEL_HEAVE_MS2)")
 def test_accelerometer_range_covers_pitch():
     """Pitch at 8 Hz, 0.1 rad: e theta'' = 0.1 m x (2 pi 8)^2 x 0.1 = 25 m/s^2 at the accelerometers (2 g range).
 
     The simulated rig derives the pitch acceleration from two accelerometers at +-e
     (rtahs/rig/simulated.py, the noise of ``accel_pitch_rads2``); each reads a_h -+ e theta''.
+    (An earlier safety layer checked only the heave channel and let this run finish.)
     """
     t = np.arange(3001) * DT
     pitch = 0.1 * np.sin(2 * np.pi * 8.0 * t) * (0.5 - 0.5 * np.cos(np.pi * np.minimum(t / 2.0, 1.0)))
@@ -198,3 +191,7 @@ def test_accelerometer_range_covers_pitch():
     arm = rig_config().specimen.support_arm_m
     assert arm * np.abs(outcome.channel("accel_pitch_rads2")).max() > 19.6  # the accelerometers saturated...
     assert outcome.trip_rule == "accelerometer_range"  # ...and the run must stop
+    trip = trip_tick(outcome)
+    reach = np.abs(outcome.channel("accel_heave_ms2")) + arm * np.abs(outcome.channel("accel_pitch_rads2"))
+    assert reach[:trip].max() <= 19.6 < reach[trip]
+    assert_ramped_to_rest(outcome, trip, dof="pitch", unit="rad")

@@ -79,7 +79,7 @@ def test_accelerometer_reads_the_delayed_acceleration(frequency_hz, acceleromete
     expected = -omega**2 * fit.amplitude * np.sin(omega * (t - accelerometer_delay_ms * 1e-3) + fit.phase_rad)
     error = outcome.channel("accel_heave_ms2")[steady] - expected[steady]
     assert np.abs(error).max() < 0.005 * omega**2 * fit.amplitude
-    # one tick of delay more or less would not pass: it is w dt = 0.6 % (1 Hz) to 3 % (5 Hz) of the peak
+    # one tick of delay more or less would not pass: it is w dt = 1.3 % (1 Hz) to 6.3 % (5 Hz) of the peak
     wrong = -omega**2 * fit.amplitude * np.sin(omega * (t - accelerometer_delay_ms * 1e-3 - DT) + fit.phase_rad)
     assert np.abs(outcome.channel("accel_heave_ms2")[steady] - wrong[steady]).max() > 0.005 * omega**2 * fit.amplitude
 
@@ -117,7 +117,7 @@ def held_in_the_wind(rig) -> tuple[object, SimulatedRig]:
 
 
 def steady_wind(**tunnel):
-    return rig_config(tunnel=dict(wind_speed_ms=8.0, attack_angle_deg=3.0, turbulence_intensity=0.0, **tunnel),
+    return rig_config(tunnel=dict(wind_speed_ms=8.0, attack_angle_deg=3.0, turbulence_intensity=0.0) | tunnel,
                       viv=dict(enabled=False, shedding_lift_coefficient=0.0), quiet=True)
 
 
@@ -137,9 +137,6 @@ def test_load_cell_reads_the_static_wind_load():
     assert np.abs(outcome.channel("measured_heave_m")[late]).max() <= 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="rtahs/rig/simulated.py sense(): the load cell's tick average over "
-                   "[t_{i-1}, t_i] holds the external force of tick i, which only acts during [t_i, t_{i+1}] "
-                   "(send_and_advance): the wind part of F_M is one tick ahead of its inertial part")
 def test_load_cell_wind_part_has_the_inertial_parts_timing():
     """The load cell cannot tell the wind from the inertia: both parts of F_ext - M_E a share its filter.
 
@@ -148,7 +145,8 @@ def test_load_cell_wind_part_has_the_inertial_parts_timing():
     accelerometer both at the minimum delay (1 ms: the tick average alone) the inertia cancels
     exactly in Eq. 2.2, and F_W = F_M + M_E a_M at tick i must be the force that acted during
     [t_{i-1}, t_i]: the tunnel's load of tick i - 1. Buffeting (5 % turbulence) makes every tick's
-    load different.
+    load different. (An earlier rig put the load of tick i into the average over [t_{i-1}, t_i]:
+    the wind part of F_M arrived one tick before its inertial part.)
     """
     rig = steady_wind(turbulence_intensity=0.05)
     rig = rig.model_copy(update={"load_cell": rig.load_cell.model_copy(update={"delay_ms": 1.0}),
