@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
 
-CAMPAIGNS := delay-identification sine-sweep free-vibration
+CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
 
 .PHONY: help install test bench clean $(CAMPAIGNS) $(REPORTS)

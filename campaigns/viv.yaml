@@ -7,14 +7,14 @@ name: viv
 description: VIV wind-speed sweep and VA curve, hybrid and conventional rigs (thesis Table 4.2, Figs 4.6-4.7)
 seed: 2021
 steps:
-  - name: pretest
+  - name: viv_pretest
     procedure: free_vibration
     params: {mass_kg: 15.0, frequency_hz: 3.0, initial_displacement_mm: 10.0, duration_s: 40.0, correct_sensor_skew: true}
     grid:
       product:
         rig.kind: [conventional, simulated]
         damping_pct: [1.2, 2.25, 3.75]
-  - name: sweep
+  - name: viv_sweep
     procedure: viv
     grid:
       product:
@@ -22,6 +22,6 @@ steps:
         damping_pct: [1.2, 2.25, 3.75]
         wind_speed_ms: [0.5, 1.0, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.5, 3.0, 4.0, 5.0, 6.0]
 reference:
-  sweep:
+  viv_sweep:
     scruton: {1.2pct: 68, 2.25pct: 128, 3.75pct: 214}   # Table 4.2
     lock_in_ms: [1.5, 2.1]                               # "VIV has been observed at 1.5 m/s to 2.1 m/s"

@@ -12,4 +12,4 @@ params:
   measure_s: 20.0
   correct_sensor_skew: true
   compensation: improved_aic
-  pretest_step: pretest
+  pretest_step: viv_pretest

@@ -38,6 +38,12 @@ class Document:
     data: Any
     lines: Mapping[str, int]
     overrides: Mapping[str, str] = field(default_factory=dict)
+    files: Mapping[str, str] = field(default_factory=dict)  # path prefix -> file it was included from
+
+    def file_of(self, path: str) -> str:
+        """The file that supplied ``path``: an included campaign's, or this document's."""
+        prefixes = [key for key in self.files if path == key or path.startswith(key + ".")]
+        return self.files[max(prefixes, key=len)] if prefixes else self.file
 
     def locate(self, path: str) -> Location:
         """Where the value at ``path`` came from: a ``--set`` entry, its line, or its nearest parent's line."""
@@ -45,14 +51,14 @@ class Document:
         if covering:
             return Location(SET_FILE, None, path, self.overrides[max(covering, key=len)])
         if path in self.lines:
-            return Location(self.file, self.lines[path], path)
+            return Location(self.file_of(path), self.lines[path], path)
         below = [entry for key, entry in self.overrides.items() if not path or key.startswith(path + ".")]
         if below:
             return Location(SET_FILE, None, path, below[0])
         parent = path
         while parent not in self.lines:
             parent = parent.rpartition(".")[0]
-        return Location(self.file, self.lines[parent], path)
+        return Location(self.file_of(parent), self.lines[parent], path)
 
     def error(self, path: str, value: Any = NO_VALUE, allowed: str = "") -> CampaignError:
         return CampaignError.at(self.locate(path), value, allowed)
@@ -108,6 +114,71 @@ def _build(loader: yaml.SafeLoader, node: yaml.Node, path: str, lines: dict[str,
             items.append(_build(loader, item, child, lines, file, active))
         return items
     return loader.construct_object(node, deep=True)
+
+
+INCLUDE = "include"
+
+
+def compose(document: Document, directory: Path) -> Document:
+    """Splice the campaigns an ``include:`` list names (relative to ``directory``) into ``document``.
+
+    Their steps come first, in order, each carrying its campaign's ``rig:``/``controller:`` blocks
+    as step-level overrides (the step's own values win); their ``reference:`` blocks are merged
+    under the including one's. Errors keep the included file and line. Includes do not nest.
+    """
+    data = document.data
+    if not isinstance(data, dict) or INCLUDE not in data:
+        return document
+    names = data[INCLUDE]
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or not names:
+        raise document.error(INCLUDE, names, "must be a non-empty list of campaign file names")
+    steps: list[Any] = []
+    lines = {key: line for key, line in document.lines.items() if not key.startswith("steps.") and not key.startswith(INCLUDE)}
+    files: dict[str, str] = {}
+    reference: dict[str, Any] = {}
+    for k, name in enumerate(names):
+        path = directory / name
+        if not path.is_file():
+            raise document.error(join(INCLUDE, k), name, f"no such campaign file {path}")
+        sub = load_document(path)
+        if not isinstance(sub.data, dict) or not isinstance(sub.data.get("steps"), list):
+            raise sub.error("steps", sub.data.get("steps") if isinstance(sub.data, dict) else sub.data, "an included campaign must have steps")
+        if INCLUDE in sub.data:
+            raise sub.error(INCLUDE, sub.data[INCLUDE], "includes do not nest")
+        for j, step in enumerate(sub.data["steps"]):
+            index = len(steps)
+            merged = dict(step) if isinstance(step, dict) else step
+            if isinstance(merged, dict):
+                for section in ("rig", "controller"):
+                    if isinstance(sub.data.get(section), dict):
+                        merged[section] = _deep_merge(sub.data[section], merged.get(section) or {})
+            steps.append(merged)
+            old, new = f"steps.{j}", f"steps.{index}"
+            for key, line in sub.lines.items():
+                if key == old or key.startswith(old + "."):
+                    lines[new + key[len(old):]] = line
+            files[new] = sub.file
+        reference.update(sub.data.get("reference") or {})
+    own_steps = data.get("steps") or []
+    for j, step in enumerate(own_steps if isinstance(own_steps, list) else []):
+        index = len(steps)
+        steps.append(step)
+        for key, line in document.lines.items():
+            if key == f"steps.{j}" or key.startswith(f"steps.{j}."):
+                lines[f"steps.{index}" + key[len(f"steps.{j}"):]] = line
+    reference.update(data.get("reference") or {})
+    composed = {key: value for key, value in data.items() if key != INCLUDE}
+    composed["steps"] = steps
+    composed["reference"] = reference
+    lines.setdefault("steps", document.lines.get(INCLUDE, 1))
+    return Document(document.file, composed, lines, document.overrides, files)
+
+
+def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in top.items():
+        out[key] = _deep_merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
 
 
 def load_document(path: Path) -> Document:

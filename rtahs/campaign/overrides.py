@@ -32,7 +32,7 @@ def apply_overrides(document: Document, entries: Sequence[str]) -> Document:
         path = _assign(data, parts, value, entry)
         overrides = {key: e for key, e in overrides.items() if key != path and not key.startswith(path + ".")}
         overrides[path] = entry
-    return Document(document.file, data, document.lines, overrides)
+    return Document(document.file, data, document.lines, overrides, document.files)
 
 
 def _error(entry: str, field: str, allowed: str) -> CampaignError:

@@ -28,7 +28,7 @@ from pydantic_core import to_jsonable_python
 from rtahs.campaign.definitions import ProcedureDefinition, available, find_procedures_dir, load_definition
 from rtahs.campaign.errors import CampaignError
 from rtahs.campaign.layers import Layered
-from rtahs.campaign.loader import Document, find_campaign, join, load_document
+from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign
 from rtahs.config import ControllerConfig, Model, RigConfig
@@ -75,7 +75,7 @@ def _sha256(value: Any) -> bytes:
 def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir: Path | None = None) -> Campaign:
     """Find, read, override (``--set``) and validate a campaign and load the procedures it uses."""
     file = find_campaign(path)
-    document = apply_overrides(load_document(file), sets)
+    document = apply_overrides(compose(load_document(file), file.parent), sets)
     spec = validate_campaign(document)
     directory = find_procedures_dir(file, procedures_dir)
     names = available(directory)

@@ -42,7 +42,7 @@ class VivParams(Model):
     measure_s: Annotated[float, Field(gt=0)] = 20.0
     correct_sensor_skew: bool = True
     compensation: CompensationMethod = "improved_aic"
-    pretest_step: str = "pretest"
+    pretest_step: str = "viv_pretest"
     replicate: Annotated[int, Field(ge=0)] = 0
 
 
@@ -77,12 +77,14 @@ class Viv(Procedure):
         t = recording.time_s
         window = t >= t[-1] - params.measure_s
         heave = recording["measured_heave_m"][window].astype(float)
-        fs = 1.0 / recording.dt_s
+        amplitude_mm = float(np.abs(heave - heave.mean()).max() * 1e3)
+        try:
+            frequency = peak_frequency_hz(heave, 1.0 / recording.dt_s, f_min_hz=0.3 * params.frequency_hz, f_max_hz=3 * params.frequency_hz)
+        except ValueError:  # the model is at rest to the sensor's resolution: no frequency to tell
+            frequency = math.nan
         metrics: dict[str, float | str] = {
             "rig": RIG_LABELS[recording.metadata["rig_kind"]], "damping_target_pct": params.damping_pct,
-            "wind_speed_ms": params.wind_speed_ms,
-            "amplitude_max_mm": float(np.abs(heave - heave.mean()).max() * 1e3),
-            "frequency_hz": peak_frequency_hz(heave, fs, f_min_hz=0.3 * params.frequency_hz, f_max_hz=3 * params.frequency_hz),
+            "wind_speed_ms": params.wind_speed_ms, "amplitude_max_mm": amplitude_mm, "frequency_hz": frequency,
         }
         return RunAnalysis(metrics)
 
@@ -91,7 +93,7 @@ class Viv(Procedure):
         runs = step.campaign_runs
         if runs is None or runs.empty or "step" not in runs:
             return {}
-        pretest = step.runs["params.pretest_step"].iloc[0] if "params.pretest_step" in step.runs else "pretest"
+        pretest = step.runs["params.pretest_step"].iloc[0] if "params.pretest_step" in step.runs else "viv_pretest"
         tests = runs[(runs["step"] == pretest) & (runs["status"] == "finished")]
         if tests.empty or "rig_kind" not in tests:
             return {}
