@@ -10,13 +10,16 @@ def _numba_cache_dir() -> Path:
 
     numba's ``cache=True`` invalidates a function's cache only when its own file changes, not
     when a compiled function it calls (in another module) does: a stale kernel would run silently.
-    Keying the cache directory by a hash of every source file makes any change recompile.
+    Keying the cache directory by a hash of every module that compiles code makes any change to
+    them recompile everything.
     """
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parent
     for path in sorted(package.rglob("*.py")):
-        digest.update(path.relative_to(package).as_posix().encode())
-        digest.update(path.read_bytes())
+        source = path.read_bytes()
+        if b"import numba" in source:
+            digest.update(path.relative_to(package).as_posix().encode())
+            digest.update(source)
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     return base / "rtahs" / "numba" / digest.hexdigest()[:16]
 

@@ -67,7 +67,7 @@ def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
 def campaign_command(
     path: Annotated[str, typer.Argument(help="Campaign file (a bare name is also looked up in campaigns/).")],
     out: Annotated[Path, typer.Option(help="Results root: the campaign writes into <out>/<campaign name>/.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(min=1, help="Parallel runs (accepted; runs are sequential for now).")] = 1,
+    jobs: Annotated[int, typer.Option(min=1, help="Parallel runs in processes (simulated rigs; 1 in real time). Same bytes as 1.")] = 1,
     resume: Annotated[bool, typer.Option("--resume/--fresh", help="Keep finished runs, or delete the campaign's results first.")] = True,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate and print the run table; run nothing.")] = False,
     sets: Sets = None,
@@ -79,7 +79,7 @@ def campaign_command(
     if dry_run:
         _print_runs(campaign, runs)
         return
-    result = run_campaign(campaign, runs, out / campaign.spec.name, resume=resume, realtime=realtime)
+    result = run_campaign(campaign, runs, out / campaign.spec.name, resume=resume, realtime=realtime, jobs=jobs)
     counts = {s: list(result.statuses.values()).count(s) for s in ("finished", "aborted", "failed")}
     console.print(f"{campaign.spec.name}: {counts['finished']} finished ({result.skipped} kept from before), "
                   f"{counts['aborted']} aborted, {counts['failed']} failed"
@@ -131,3 +131,7 @@ def procedures_command(
         for row in parameter_rows(definition):
             table.add_row(row.name, row.unit, row.default if row.default is REQUIRED else format_value(row.default), row.description)
         console.print(table)
+
+
+if __name__ == "__main__":
+    app()

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import importlib.metadata
 import itertools
+import multiprocessing
 import platform
 import shutil
 import subprocess
 import time
 import traceback
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,11 +130,18 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, versions: dict[str
     return record
 
 
+PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
+
+
 def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resume: bool = True,
-                 realtime: bool = False, progress: bool = True) -> CampaignResult:
+                 realtime: bool = False, progress: bool = True, jobs: int = 1) -> CampaignResult:
     """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder).
 
-    ``resume`` keeps finished runs found there; otherwise the folder is deleted first.
+    ``resume`` keeps finished runs found there; otherwise the folder is deleted first. ``jobs`` > 1
+    runs a step's runs in that many processes (forked before the progress bar starts, so they
+    share the compiled code); only simulated rigs, and never in real time. Each run writes only its
+    own folder and the tables are rebuilt in run order, so the results are byte-identical to
+    ``jobs=1``.
     """
     if not resume and out_dir.exists():
         shutil.rmtree(out_dir)
@@ -140,37 +149,54 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
     result = CampaignResult(out_dir)
     console = Console(highlight=False)
     versions = environment()
+    if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
+        jobs = 1
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) if jobs > 1 else None
     done: list[str] = []
-    simulated_s = wall_s = 0.0
+    rate = {"simulated_s": 0.0, "wall_s": 0.0}
     bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
                    TimeElapsedColumn(), console=console) if progress else None
-    with bar or nullcontext():
-        task = bar.add_task("runs", total=len(runs), rate="") if bar else None
-        for step, step_runs in itertools.groupby(runs, key=lambda r: r.step):
-            for run in step_runs:
-                directory = run_dir(out_dir, run.run_id)
-                if bar:
-                    bar.update(task, description=f"{step} [{run.index}] {run.run_id}")
-                if resume and is_finished(directory):
-                    result.statuses[run.run_id] = "finished"
-                    result.skipped += 1
-                else:
-                    try:
-                        record = execute_run(run, directory, realtime=realtime, versions=versions)
-                    except KeyboardInterrupt:
-                        result.interrupted = True
-                        break
-                    result.statuses[run.run_id] = record["status"]
-                    simulated_s += record["simulated_s"]
-                    wall_s += record["timing"]["run_wall_s"]
-                    if record["status"] != "finished":
-                        console.print(f"{step} [{run.index}] {run.run_id} {record['status']}: {record['reason']}", markup=False, soft_wrap=True)
-                done.append(run.run_id)
-                if bar:
-                    bar.update(task, advance=1, rate=f"{simulated_s / wall_s:,.0f} sim-s/s" if wall_s > 0 else "")
-            result.problems = rebuild(out_dir, done, campaign.spec.reference)
-            if result.interrupted:
-                break
+
+    def finished_one(run: Run, record: dict[str, Any] | None) -> None:
+        if record is None:
+            result.statuses[run.run_id] = "finished"
+            result.skipped += 1
+        else:
+            result.statuses[run.run_id] = record["status"]
+            rate["simulated_s"] += record["simulated_s"]
+            rate["wall_s"] += record["timing"]["run_wall_s"]
+            if record["status"] != "finished":
+                console.print(f"{run.step} [{run.index}] {run.run_id} {record['status']}: {record['reason']}", markup=False, soft_wrap=True)
+        if bar:
+            speed = f"{rate['simulated_s'] / rate['wall_s'] * jobs:,.0f} sim-s/s" if rate["wall_s"] > 0 else ""
+            bar.update(task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
+
+    try:
+        with bar or nullcontext():
+            task = bar.add_task("runs", total=len(runs), rate="") if bar else None
+            for _, step_iter in itertools.groupby(runs, key=lambda r: r.step):
+                step_runs = list(step_iter)
+                todo = [run for run in step_runs if not (resume and is_finished(run_dir(out_dir, run.run_id)))]
+                for run in step_runs:
+                    if run not in todo:
+                        finished_one(run, None)
+                try:
+                    if pool is None:
+                        for run in todo:
+                            finished_one(run, execute_run(run, run_dir(out_dir, run.run_id), realtime=realtime, versions=versions))
+                    else:
+                        futures = {pool.submit(execute_run, run, run_dir(out_dir, run.run_id), realtime=False, versions=versions): run for run in todo}
+                        for future in as_completed(futures):
+                            finished_one(futures[future], future.result())
+                except KeyboardInterrupt:
+                    result.interrupted = True
+                done += [run.run_id for run in step_runs if run.run_id in result.statuses]
+                result.problems = rebuild(out_dir, done, campaign.spec.reference)
+                if result.interrupted:
+                    break
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=not result.interrupted, cancel_futures=True)
     if not result.interrupted:
         result.problems += _build_report(out_dir)
     for problem in result.problems:
