@@ -90,6 +90,10 @@ class Procedure(ABC):
         """Ours beside the thesis: rows of (quantity, condition, ours, thesis) from ``step.reference``."""
         return pd.DataFrame(columns=COMPARISON_COLUMNS)
 
+    def notes(self, step: StepResults) -> list[str]:
+        """Sentences for the report: where ours and the thesis's differ, and why, with the numbers."""
+        return []
+
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         """PNG figures of a step written into ``out_dir``; none by default."""
         return []

@@ -17,9 +17,11 @@ Thesis erratum (DESIGN.md section 6): the initial displacements "0.01 mm" and "0
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import pandas as pd
 from pydantic import Field
 
@@ -61,6 +63,14 @@ def predicted_damping_pct(params: "FreeVibrationParams", rig: RigConfig) -> floa
     return params.damping_pct + (skew_damping_pct(params.frequency_hz, params.mass_kg, rig) if hybrid and not params.correct_sensor_skew else 0.0)
 
 
+def _parse_key(key: str, frequency_hz: float) -> tuple[float | None, float]:
+    """(zeta_t, M) of a reference key like '3Hz_0.2pct_60kg' at this frequency, else (None, 0)."""
+    parts = key.split("_")
+    if len(parts) != 3 or float(parts[0].removesuffix("Hz")) != float(frequency_hz):
+        return None, 0.0
+    return float(parts[1].removesuffix("pct")), float(parts[2].removesuffix("kg"))
+
+
 class FreeVibration(Procedure):
     name = "free_vibration"
     description = "Free vibration with force feedback and inertial-force removal (Table 4.1, Figs 4.2-4.4)"
@@ -84,7 +94,8 @@ class FreeVibration(Procedure):
             raise PlanError("params.damping_pct", params.damping_pct, "must exceed the sensor skew's added damping (Eq. 4.7) when correct_sensor_skew is set")
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
-        plan.metadata.update(damping_predicted_pct=predicted_damping_pct(params, rig), rig_kind=rig.kind)
+        plan.metadata.update(damping_predicted_pct=predicted_damping_pct(params, rig), rig_kind=rig.kind,
+                             experimental_mass_kg=rig.specimen.mass_kg)
         return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
@@ -129,6 +140,29 @@ class FreeVibration(Procedure):
             if key in frequency:
                 rows.append(("f_m (Hz)", f"f_t {f_t:g} Hz, M {mass:g} kg", group["frequency_measured_hz"].mean(), frequency[key]))
         return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+
+    def notes(self, step: StepResults) -> list[str]:
+        """The sensor skew each frequency's added damping implies, ours against the thesis's (Eq. 4.7 inverted)."""
+        thesis = step.reference.get("damping_measured_pct", {})
+        finished = step.runs[step.runs["status"] == "finished"]
+        if finished.empty or not thesis:
+            return []
+        recording = step.load_recording(finished["run_id"].iloc[0])
+        mass_e = float(recording.metadata.get("experimental_mass_kg", 2.974))
+        lines = []
+        for f_t, group in finished.groupby("frequency_target_hz"):
+            omega = 2 * math.pi * float(f_t)
+            ours = [2 * (z_m - z_t) / 100 * m / (mass_e * omega) for z_m, z_t, m in
+                    zip(group["damping_measured_pct"], group["damping_target_pct"], group["mass_kg"])]
+            theirs = [2 * (value - z_t) / 100 * m / (mass_e * omega) for key, value in thesis.items()
+                      for z_t, m in [_parse_key(key, f_t)] if z_t is not None]
+            if theirs:
+                lines.append(f"At f_t = {f_t:g} Hz the added damping implies a load-cell lag behind the accelerometer of "
+                             f"{1e3 * float(np.mean(ours)):.2f} ms on this rig and {1e3 * float(np.mean(theirs)):.2f} ms on the thesis's (Eq. 4.7 inverted).")
+        lines.append("The simulated rig has one configured skew (rig.load_cell.delay_ms - rig.accelerometer.delay_ms), so its added damping "
+                     "grows in proportion to f_t; the thesis identified its delays per test (section 4.1.2) and they varied with frequency. "
+                     "The 3 Hz column, the one the thesis plots (Fig 4.3), is the one calibrated.")
+        return lines
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         finished = step.runs[step.runs["status"] == "finished"]

@@ -146,12 +146,28 @@ class Viv(Procedure):
                              f"{h['lock_in_lower_ms'] - c['lock_in_lower_ms']:+.2f} / {h['lock_in_upper_ms'] - c['lock_in_upper_ms']:+.2f}", "same range"))
         return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
 
+    def notes(self, step: StepResults) -> list[str]:
+        """Where the hybrid and the conventional rig differ, by how much, and what it is due to."""
+        va = self.summarize(step)["va"]
+        lines = []
+        for damping, group in va.groupby("damping_target_pct"):
+            by_rig = group.set_index("rig")
+            if {"hybrid", "conventional"} <= set(by_rig.index):
+                h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
+                ratio = h["peak_amplitude_mm"] / c["peak_amplitude_mm"] - 1
+                edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
+                verdict = "agree" if abs(ratio) <= 0.10 and edges <= 0.1 else "differ"
+                lines.append(f"zeta {damping:g} %: the rigs {verdict}: peak amplitude {100 * ratio:+.1f} % (hybrid against conventional), "
+                             f"lock-in edges within {edges:.2f} m/s; Sc {h['scruton']:.0f} against {c['scruton']:.0f} "
+                             "(the pre-test's identified damping: residual sensor skew and tracking error of the hybrid loop).")
+        return lines
+
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         table = self.summarize(step)[""]
         if table.empty:
             return []
         lines = {f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (zeta {damping:g} %)": (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
-                 for (rig, damping), group in table.groupby(["rig", "damping_target_pct"])}
+                 for (damping, rig), group in table.groupby(["damping_target_pct", "rig"])}
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
                                  "VA curve (cf. thesis Fig 4.7)", markers=True)
         return [Figure(path, "Maximum amplitude against wind speed, hybrid and conventional rigs (cf. Fig 4.7)")]

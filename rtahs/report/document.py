@@ -70,6 +70,10 @@ def build_report(results_dir: Path) -> Path:
         if not comparison.empty:
             md += ["### Ours beside the thesis\n", _markdown_table(comparison)]
             body += ["<h3>Ours beside the thesis</h3>", _html_table(comparison)]
+        notes = procedure.notes(results)
+        if notes:
+            md += [f"- {note}" for note in notes] + [""]
+            body.append("<ul>" + "".join(f"<li>{html.escape(note)}</li>" for note in notes) + "</ul>")
         for csv in sorted((results_dir / "summary").glob(f"{name}*.csv")):
             suffix = csv.stem[len(name):].lstrip("_")
             if suffix and not csv.stem.startswith(f"{name}_"):
