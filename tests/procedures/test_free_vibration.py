@@ -1,0 +1,131 @@
+"""Free vibration with force feedback (thesis 4.1, Eq. 4.7): frequency, damping and the sensor skew.
+
+Oracle: Eq. 4.7 computed here from the rig's sensor delays (load cell 2 ms, accelerometer 1 ms)
+and the specimen's mass M_E = 2.974 kg,
+zeta_eq = 0.5 (sin(w t_load) - sin(w t_acc)) M_E / M,
+so the apparent damping of the hybrid rig is the target plus zeta_eq, proportional to 1/M; with no
+skew (equal delays), with the skew corrected, or on the conventional rig (physical springs and
+dampers, no sensors in the loop) it is the target itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from rtahs.config import AccelerometerConfig, LoadCellConfig, MotorConfig, RigConfig
+from rtahs.procedures.base import PlanError
+
+from .runs import CONVENTIONAL, prepare, run_procedure
+
+DURATION_S = 60.0  # 0.2 % at 3 Hz needs ~43 s to decay from 90 % to 20 %
+DEFAULT = RigConfig()
+NO_SKEW = RigConfig(load_cell=LoadCellConfig(delay_ms=DEFAULT.accelerometer.delay_ms))
+
+
+def eq_4_7_pct(frequency_hz: float, mass_kg: float, load_cell_ms: float = 2.0, accelerometer_ms: float = 1.0,
+               specimen_kg: float = 2.974) -> float:
+    w = 2 * math.pi * frequency_hz
+    return 100 * 0.5 * (math.sin(w * load_cell_ms * 1e-3) - math.sin(w * accelerometer_ms * 1e-3)) * specimen_kg / mass_kg
+
+
+def free_vibration(mass: float, rig: RigConfig | None = None, frequency: float = 3.0, damping: float = 0.2, **params):
+    return run_procedure("free_vibration", rig, mass_kg=mass, frequency_hz=frequency, damping_pct=damping,
+                         duration_s=DURATION_S, **params).metrics
+
+
+def test_rig_defaults_are_the_ones_eq_4_7_is_evaluated_with():
+    assert (DEFAULT.load_cell.delay_ms, DEFAULT.accelerometer.delay_ms, DEFAULT.specimen.mass_kg) == (2.0, 1.0, 2.974)
+
+
+@pytest.mark.parametrize("mass", [15.0, 60.0])
+def test_hybrid_damping_is_target_plus_eq_4_7(mass):
+    m = free_vibration(mass)
+    assert m["rig_kind"] == "simulated"
+    assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
+    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(3.0, mass), abs=1e-9)
+    assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.03, m
+    assert m["damping_additional_pct"] == pytest.approx(m["damping_measured_pct"] - 0.2, abs=1e-12)
+
+
+def test_additional_damping_scales_as_one_over_mass():
+    """Eq. 4.7 is proportional to 1/M: 15 kg gets ~4 times the added damping of 60 kg."""
+    light, heavy = free_vibration(15.0), free_vibration(60.0)
+    assert light["damping_additional_pct"] > heavy["damping_additional_pct"] > 0
+    ratio = light["damping_additional_pct"] / heavy["damping_additional_pct"]
+    assert ratio == pytest.approx(4.0, rel=0.15), ratio
+
+
+@pytest.mark.parametrize("mass", [15.0, 60.0])
+def test_without_sensor_skew_the_damping_is_the_target(mass):
+    m = free_vibration(mass, NO_SKEW)
+    assert m["damping_predicted_pct"] == pytest.approx(0.2, abs=1e-12)
+    assert abs(m["damping_measured_pct"] - 0.2) <= 0.03, m
+    assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
+
+
+@pytest.mark.parametrize("mass", [15.0, 60.0])
+def test_correct_sensor_skew_gives_the_target_damping(mass):
+    m = free_vibration(mass, correct_sensor_skew=True)
+    assert m["damping_predicted_pct"] == pytest.approx(0.2, abs=1e-12)
+    assert abs(m["damping_measured_pct"] - 0.2) <= 0.03, m
+    assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
+
+
+@pytest.mark.parametrize("mass", [15.0, 60.0])
+def test_conventional_rig_damping_is_the_target(mass):
+    m = free_vibration(mass, CONVENTIONAL)
+    assert m["rig_kind"] == "conventional"
+    assert m["damping_predicted_pct"] == pytest.approx(0.2, abs=1e-12)
+    assert abs(m["damping_measured_pct"] - 0.2) <= 0.01, m
+    assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
+
+
+def test_a_larger_skew_adds_more_damping():
+    """A 3 ms load-cell lag (2 ms skew) roughly doubles Eq. 4.7's added damping: it is measured, not assumed."""
+    skewed = RigConfig(load_cell=LoadCellConfig(delay_ms=3.0))
+    m = free_vibration(15.0, skewed)
+    expected = 0.2 + eq_4_7_pct(3.0, 15.0, load_cell_ms=3.0)
+    assert m["damping_predicted_pct"] == pytest.approx(expected, abs=1e-9)
+    assert abs(m["damping_measured_pct"] - expected) <= 0.03, m
+    assert m["damping_additional_pct"] > 1.8 * free_vibration(15.0)["damping_additional_pct"]
+
+
+@pytest.mark.parametrize("mass", [15.0, 60.0])
+def test_five_hertz_from_five_millimetres(mass):
+    m = free_vibration(mass, frequency=5.0, initial_displacement_mm=5.0)
+    assert abs(m["frequency_measured_hz"] - 5.0) <= 0.01, m
+    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(5.0, mass), abs=1e-9)
+    assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.03, m
+
+
+@pytest.mark.parametrize("initial, stroke", [(40.0, 40.0), (45.0, 40.0), (25.0, 20.0)])
+def test_initial_displacement_beyond_the_stroke_is_a_plan_error(initial, stroke):
+    rig = RigConfig(motor=MotorConfig(stroke_mm=stroke))
+    with pytest.raises(PlanError) as info:
+        prepare("free_vibration", rig, initial_displacement_mm=initial)
+    assert info.value.field == "params.initial_displacement_mm"
+    assert info.value.value == initial
+    assert "params.initial_displacement_mm" in str(info.value) and f"{stroke}" in str(info.value)
+
+
+def test_initial_displacement_inside_the_stroke_prepares():
+    plan = prepare("free_vibration", initial_displacement_mm=39.0)[3]
+    assert plan.prescribed_target[:, 0].max() == pytest.approx(0.039)
+
+
+def test_cdm_stability_limit_is_a_plan_error():
+    """dt/T_n >= 1/pi (Eq. 2.6) with dt = 2 ms: f >= 159.15 Hz is refused; just below prepares."""
+    limit_hz = 1 / (math.pi * 0.002)
+    with pytest.raises(PlanError) as info:
+        prepare("free_vibration", frequency_hz=limit_hz * 1.001)
+    assert info.value.field == "params.frequency_hz"
+    prepare("free_vibration", frequency_hz=limit_hz * 0.99)
+
+
+def test_skew_correction_larger_than_the_target_is_a_plan_error():
+    """correct_sensor_skew would need a negative structural damping (15 kg, 5 Hz: Eq. 4.7 ~ 0.31 %)."""
+    with pytest.raises(PlanError) as info:
+        prepare("free_vibration", mass_kg=15.0, frequency_hz=5.0, damping_pct=0.2, initial_displacement_mm=5.0, correct_sensor_skew=True)
+    assert info.value.field == "params.damping_pct"
