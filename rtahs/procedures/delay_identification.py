@@ -78,7 +78,7 @@ class DelayIdentification(Procedure):
         measured = recording[f"measured_{dof}_{unit}"].astype(float)
         frf = frequency_response(target, measured, 1.0 / recording.dt_s, params.segment_ticks)
         fit = delay_from_phase(frf, params.f_min_hz, params.f_max_hz, params.min_coherence)
-        shown = frf.frequency_hz <= 2 * params.f_max_hz
+        shown = frf.frequency_hz <= params.f_max_hz  # the excited band; outside it H is noise
         table = pd.DataFrame({
             "frequency_hz": frf.frequency_hz[shown], "magnitude": frf.magnitude[shown],
             "phase_deg": frf.phase_deg[shown], "coherence": frf.coherence[shown],

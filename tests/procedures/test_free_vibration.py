@@ -83,13 +83,17 @@ def test_conventional_rig_damping_is_the_target(mass):
 
 
 def test_a_larger_skew_adds_more_damping():
-    """A 3 ms load-cell lag (2 ms skew) roughly doubles Eq. 4.7's added damping: it is measured, not assumed."""
+    """A 3 ms load-cell lag (2 ms skew) on 60 kg: Eq. 4.7 roughly doubles; it is measured, not assumed.
+
+    (60 kg: with 15 kg a skew beyond ~1.25 ms makes the force-feedback loop with Improved AIC
+    oscillate at ~131 Hz, which the safety layer stops; see the test report.)
+    """
     skewed = RigConfig(load_cell=LoadCellConfig(delay_ms=3.0))
-    m = free_vibration(15.0, skewed)
-    expected = 0.2 + eq_4_7_pct(3.0, 15.0, load_cell_ms=3.0)
+    m = free_vibration(60.0, skewed)
+    expected = 0.2 + eq_4_7_pct(3.0, 60.0, load_cell_ms=3.0)
     assert m["damping_predicted_pct"] == pytest.approx(expected, abs=1e-9)
     assert abs(m["damping_measured_pct"] - expected) <= 0.03, m
-    assert m["damping_additional_pct"] > 1.8 * free_vibration(15.0)["damping_additional_pct"]
+    assert m["damping_additional_pct"] > 1.8 * free_vibration(60.0)["damping_additional_pct"]
 
 
 @pytest.mark.parametrize("mass", [15.0, 60.0])
