@@ -138,6 +138,29 @@ class TunnelConfig(Model):
     viv: VivConfig = VivConfig()
 
 
+FaultKind = Literal["sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"]
+SensorChannel = Literal["measured_heave_m", "measured_pitch_rad", "force_drag_n", "force_lift_n", "force_moment_nm",
+                        "accel_heave_ms2", "accel_pitch_rads2"]
+
+
+class FaultConfig(Model):
+    """A fault the simulated rig injects from ``at_s`` for ``duration_s`` (tests the safety layer).
+
+    * ``sensor_dropout``: ``channel`` reads NaN (``mode: nan``) or holds its last value (``freeze``);
+    * ``sensor_spike``: ``magnitude`` (channel units) is added to ``channel``;
+    * ``delay_spike``: the motors' transport delay grows by ``magnitude`` ms;
+    * ``motor_saturation``: the motors' force is limited to ``magnitude`` N each;
+    * ``load_cell_overload``: a force of ``magnitude`` N (lift) really acts on the specimen.
+    """
+
+    kind: FaultKind
+    at_s: NonNegative = 1.0
+    duration_s: Positive = 1.0
+    channel: SensorChannel = "force_lift_n"
+    mode: Literal["nan", "freeze"] = "nan"
+    magnitude: float = 0.0
+
+
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
 
@@ -147,6 +170,7 @@ class RigConfig(Model):
     accelerometer: AccelerometerConfig = AccelerometerConfig()
     specimen: SpecimenConfig = SpecimenConfig()
     tunnel: TunnelConfig = TunnelConfig()
+    faults: Annotated[list[FaultConfig], Field(max_length=8)] = []
 
 
 CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
@@ -177,9 +201,16 @@ class CompensationConfig(Model):
 
 
 class SafetyConfig(Model):
-    """Controller-side interlocks; hardware limits (stroke, sensor ranges) come from the rig."""
+    """Controller-side interlocks; hardware limits (stroke, sensor ranges) come from the rig.
+
+    ``tracking_error_mm``: largest |target - measured| at the motors (an uncompensated 10 mm sine at
+    4 Hz lags by 4.5 mm; a saturated or delayed motor goes far beyond). ``frozen_ticks``: a noisy
+    sensor channel that repeats its reading exactly this many ticks is dead (0: no check).
+    """
 
     command_jump_mm: Positive = 2.0
+    tracking_error_mm: Positive = 10.0
+    frozen_ticks: Annotated[int, Field(ge=0)] = 25
     ramp_to_rest_s: Positive = 1.0
 
 

@@ -37,6 +37,7 @@ def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Contr
         load_cell_range_n=limits.load_cell_range_n,
         accelerometer_range_ms2=limits.accelerometer_range_ms2,
         support_arm_m=limits.support_arm_m,
+        noisy_channels=limits.noisy_channels,
     )
     controller.set_initial_target(plan.previous_target, plan.prescribed_target[0])
     return controller

@@ -123,7 +123,7 @@ def _refine_peaks(x: NDArray[np.float64], idx: NDArray[np.intp], half: int) -> t
     ok = c2 < 0
     vertex = np.where(ok, -c1 / (2.0 * np.where(ok, c2, -1.0)), 0.0)
     ok &= np.abs(vertex) <= half  # a vertex outside the window is not a refinement: keep the sample
-    amplitude[ok] = (c0 - c1**2 / (4.0 * c2))[ok]
+    amplitude[ok] = c0[ok] - c1[ok] ** 2 / (4.0 * c2[ok])  # only where the parabola opens downwards
     shift[ok] = vertex[ok]
     return amplitude, shift
 

@@ -85,7 +85,8 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
     ctrl = controller_state[0]
     guard = guard_state[0]
     i = ctrl.tick
-    if ctrl.status == STATUS_RUNNING and safety.check_measurement(guard, measurement, i):
+    if ctrl.status == STATUS_RUNNING and (safety.check_measurement(guard, measurement, i)
+                                          or safety.check_tracking(guard, ctrl.x_current, measurement[: ch.N_DOF], i)):
         ctrl.status = STATUS_RAMPING
         safety.start_ramp(guard, ctrl.command)
 
@@ -153,6 +154,7 @@ class Controller:
         load_cell_range_n: float,
         accelerometer_range_ms2: float,
         support_arm_m: float,
+        noisy_channels: tuple[int, ...] = (),
     ) -> None:
         self.config = config
         self.state = np.zeros(1, dtype=CONTROLLER_DTYPE)
@@ -169,6 +171,10 @@ class Controller:
         g["load_cell_range_n"] = load_cell_range_n
         g["accelerometer_range_ms2"] = accelerometer_range_ms2
         g["command_jump_m"] = config.safety.command_jump_mm * 1e-3
+        g["tracking_error_m"] = config.safety.tracking_error_mm * 1e-3
+        g["frozen_ticks"] = config.safety.frozen_ticks
+        for k in noisy_channels:
+            g["noisy"][k] = 1
         g["support_arm_m"] = support_arm_m
         g["ramp_ticks"] = max(1, int(round(config.safety.ramp_to_rest_s / config.dt_s)))
         self._out = np.zeros(ch.N_OUT)

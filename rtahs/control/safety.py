@@ -23,6 +23,8 @@ RULE_LOAD_CELL = 3
 RULE_ACCELEROMETER = 4
 RULE_COMMAND_STROKE = 5
 RULE_COMMAND_JUMP = 6
+RULE_TRACKING = 7
+RULE_SENSOR_FROZEN = 8
 
 RULES = {
     RULE_SENSOR_NAN: ("sensor_nan", "a sensor channel read NaN or infinity", ""),
@@ -31,6 +33,8 @@ RULES = {
     RULE_ACCELEROMETER: ("accelerometer_range", "the accelerometer passed its range", "m/s^2"),
     RULE_COMMAND_STROKE: ("command_stroke", "a command would drive a motor past its stroke", "m"),
     RULE_COMMAND_JUMP: ("command_jump", "a command jumped more than allowed in one tick", "m"),
+    RULE_TRACKING: ("tracking_error", "the motors fell behind their target by more than allowed", "m"),
+    RULE_SENSOR_FROZEN: ("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
 }
 
 SAFETY_DTYPE = np.dtype(
@@ -39,6 +43,11 @@ SAFETY_DTYPE = np.dtype(
         ("load_cell_range_n", np.float64),
         ("accelerometer_range_ms2", np.float64),
         ("command_jump_m", np.float64),
+        ("tracking_error_m", np.float64),
+        ("frozen_ticks", np.int64),
+        ("noisy", np.uint8, (ch.N_MEAS,)),
+        ("last_reading", np.float64, (ch.N_MEAS,)),
+        ("repeats", np.int64, (ch.N_MEAS,)),
         ("support_arm_m", np.float64),
         ("ramp_ticks", np.int64),
         ("rule", np.int64),
@@ -72,6 +81,14 @@ def check_measurement(s, measurement: np.ndarray, tick: int) -> bool:
         if not math.isfinite(measurement[k]):
             _trip(s, RULE_SENSOR_NAN, tick, float(k), 0.0)
             return True
+    if s.frozen_ticks > 0:
+        for k in range(measurement.shape[0]):
+            if s.noisy[k]:
+                s.repeats[k] = s.repeats[k] + 1 if measurement[k] == s.last_reading[k] else 0
+                s.last_reading[k] = measurement[k]
+                if s.repeats[k] >= s.frozen_ticks:
+                    _trip(s, RULE_SENSOR_FROZEN, tick, float(k), float(s.frozen_ticks))
+                    return True
     stroke = measurement[ch.MEAS_MOTOR_ABS_MAX_M]
     if stroke > s.stroke_m:
         _trip(s, RULE_STROKE, tick, stroke, s.stroke_m)
@@ -103,6 +120,16 @@ def check_command(s, command: np.ndarray, previous: np.ndarray, tick: int) -> bo
 
 
 @nb.njit(cache=True)
+def check_tracking(s, target: np.ndarray, measured: np.ndarray, tick: int) -> bool:
+    """True, and the trip recorded, when the motors are further from the target than allowed."""
+    error = motor_displacement_max(target[0] - measured[0], target[1] - measured[1], s.support_arm_m)
+    if error > s.tracking_error_m:
+        _trip(s, RULE_TRACKING, tick, error, s.tracking_error_m)
+        return True
+    return False
+
+
+@nb.njit(cache=True)
 def start_ramp(s, last_safe_command: np.ndarray) -> None:
     for d in range(last_safe_command.shape[0]):
         s.ramp_from[d] = last_safe_command[d]
@@ -129,4 +156,7 @@ def describe_trip(rule: int, tick: int, value: float, limit: float, dt_s: float)
     if rule == RULE_SENSOR_NAN:
         channel = ch.MEASUREMENT_CHANNELS[int(value)].name
         return f"{name}: {text} ({channel}) {when}"
+    if rule == RULE_SENSOR_FROZEN:
+        channel = ch.MEASUREMENT_CHANNELS[int(value)].name
+        return f"{name}: {text} ({channel}) for {limit:.0f} ticks {when}"
     return f"{name}: {text}: {value:.6g} {unit} > limit {limit:.6g} {unit} {when}"

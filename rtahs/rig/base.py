@@ -26,6 +26,7 @@ class RigLimits:
     support_arm_m: float
     experimental_mass_kg: float
     experimental_inertia_kgm2: float
+    noisy_channels: tuple[int, ...] = ()  # measurement channels that never repeat exactly (a frozen one is dead)
 
 
 @runtime_checkable

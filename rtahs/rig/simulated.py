@@ -32,6 +32,10 @@ from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, viv_lift
 
+MAX_FAULTS = 8
+FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
+DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
+SATURATED_SUBSTEPS = 20
 COMMAND_RING = 128
 SENSOR_RING = 64
 N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
@@ -59,6 +63,17 @@ RIG_DTYPE = np.dtype(
         ("support_arm_m", np.float64),
         ("specimen_mass_kg", np.float64),
         ("specimen_inertia_kgm2", np.float64),
+        ("gains", np.float64, (3,)),  # k_pp, k_vp, k_vi of the servo (used while saturated)
+        ("extra_delay_ticks", np.int64),
+        ("force_limit_n", np.float64),
+        ("n_faults", np.int64),
+        ("fault_kind", np.int64, (MAX_FAULTS,)),
+        ("fault_start", np.int64, (MAX_FAULTS,)),
+        ("fault_end", np.int64, (MAX_FAULTS,)),
+        ("fault_channel", np.int64, (MAX_FAULTS,)),
+        ("fault_freeze", np.uint8, (MAX_FAULTS,)),
+        ("fault_magnitude", np.float64, (MAX_FAULTS,)),
+        ("fault_held", np.float64, (MAX_FAULTS,)),
     ]
 )
 
@@ -73,7 +88,7 @@ def _command(rig, j: int, d: int) -> float:
 def _reference_now(rig, d: int) -> float:
     """Interpolated, delayed reference u(t_i) seen by the driver of DOF d."""
     i = rig.tick
-    n = rig.delay_ticks
+    n = rig.delay_ticks + rig.extra_delay_ticks
     if rig.delay_fraction_s > 0.0:
         j = i - n - 1
         share = (rig.dt_s - rig.delay_fraction_s) / rig.dt_s
@@ -124,6 +139,17 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     rig.external_now[0] = wind_load[0]
     rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_ms, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
     rig.external_now[2] = wind_load[2]
+    rig.extra_delay_ticks = 0
+    rig.force_limit_n = np.inf
+    for f in range(rig.n_faults):
+        if rig.fault_start[f] <= rig.tick < rig.fault_end[f]:
+            kind = rig.fault_kind[f]
+            if kind == OVERLOAD:
+                rig.external_now[1] += rig.fault_magnitude[f]
+            elif kind == DELAY_SPIKE:
+                rig.extra_delay_ticks += int(round(rig.fault_magnitude[f] * 1e-3 / rig.dt_s))
+            elif kind == SATURATION:
+                rig.force_limit_n = min(rig.force_limit_n, rig.fault_magnitude[f])
 
     e = rig.support_arm_m
     q = rig.encoder_resolution_m
@@ -145,8 +171,22 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     measurement[ch.MEAS_MOMENT_NM] = values[TRUE_MOMENT]
     measurement[ch.MEAS_ACCEL_HEAVE_MS2] = values[TRUE_ACCEL_HEAVE]
     measurement[ch.MEAS_ACCEL_PITCH_RADS2] = values[TRUE_ACCEL_PITCH]
-    cell_vertical = 0.25 * abs(values[TRUE_LIFT]) + abs(values[TRUE_MOMENT]) / (4.0 * e)
-    measurement[ch.MEAS_LOAD_CELL_ABS_MAX_N] = np.float32(max(cell_vertical, 0.25 * abs(values[TRUE_DRAG])))
+    for f in range(rig.n_faults):  # faulty sensors: dropouts and spikes of one channel
+        active = rig.fault_start[f] <= rig.tick < rig.fault_end[f]
+        c = rig.fault_channel[f]
+        if active and rig.fault_kind[f] == DROPOUT:
+            if rig.fault_freeze[f]:
+                if rig.tick == rig.fault_start[f]:
+                    rig.fault_held[f] = measurement[c]
+                measurement[c] = rig.fault_held[f]
+            else:
+                measurement[c] = np.nan
+        elif active and rig.fault_kind[f] == SPIKE:
+            measurement[c] = np.float32(measurement[c] + rig.fault_magnitude[f])
+    reach = abs(measurement[ch.MEAS_HEAVE_M]) + e * abs(measurement[ch.MEAS_PITCH_RAD])
+    measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(measurement[ch.MEAS_MOTOR_ABS_MAX_M], reach))
+    cell_vertical = 0.25 * abs(measurement[ch.MEAS_LIFT_N]) + abs(measurement[ch.MEAS_MOMENT_NM]) / (4.0 * e)
+    measurement[ch.MEAS_LOAD_CELL_ABS_MAX_N] = np.float32(max(cell_vertical, 0.25 * abs(measurement[ch.MEAS_DRAG_N])))
 
 
 @nb.njit(cache=True)
@@ -160,6 +200,42 @@ def _integrate(rig, part, d: int, u_start: float, slope: float, force: float) ->
 
 
 @nb.njit(cache=True)
+def _motor_force(rig, d: int, u: float, x) -> float:
+    """Force one motor exerts for DOF d (the drive's demand): heave share, or pitch couple / (4 e)."""
+    kpp, kvp, kvi = rig.gains[0], rig.gains[1], rig.gains[2]
+    demand = (kvp * (kpp * (u - x[0]) - x[1]) + kvi * x[2]) / rig.inverse_mass[d]
+    return 0.25 * demand if d == 0 else demand / (4.0 * rig.support_arm_m)
+
+
+@nb.njit(cache=True)
+def _integrate_saturated(rig, d: int, duration: float, u_start: float, slope: float, force: float) -> None:
+    """The same servo with each motor's force clipped to ``force_limit_n`` (explicit sub-steps)."""
+    if duration <= 0.0:
+        return
+    h = duration / SATURATED_SUBSTEPS
+    share = 4.0 if d == 0 else 4.0 * rig.support_arm_m
+    x = rig.servo[d].copy()
+    for k in range(SATURATED_SUBSTEPS):
+        u = u_start + slope * k * h
+        motor = min(max(_motor_force(rig, d, u, x), -rig.force_limit_n), rig.force_limit_n)
+        velocity_error = rig.gains[0] * (u - x[0]) - x[1]
+        x[1] += (share * motor + force) * rig.inverse_mass[d] * h
+        x[0] += x[1] * h
+        x[2] += velocity_error * h
+    rig.servo[d, 0] = x[0]
+    rig.servo[d, 1] = x[1]
+    rig.servo[d, 2] = x[2]
+
+
+@nb.njit(cache=True)
+def _advance_part(rig, part, d: int, duration: float, u_start: float, slope: float, force: float) -> None:
+    if abs(_motor_force(rig, d, u_start, rig.servo[d])) > rig.force_limit_n:
+        _integrate_saturated(rig, d, duration, u_start, slope, force)
+    else:
+        _integrate(rig, part, d, u_start, slope, force)
+
+
+@nb.njit(cache=True)
 def send_and_advance(rig_state, command) -> None:
     """Store this tick's set point, then integrate the servos exactly to the next tick."""
     rig = rig_state[0]
@@ -167,16 +243,16 @@ def send_and_advance(rig_state, command) -> None:
     i = rig.tick
     for d in range(ch.N_DOF):
         rig.commands[i % COMMAND_RING, d] = command[d]
-    n = rig.delay_ticks
+    n = rig.delay_ticks + rig.extra_delay_ticks
     for d in range(ch.N_DOF):
         force = external_force[1 + d]
         if rig.delay_fraction_s > 0.0:
             j = i - n - 1
             slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
-            _integrate(rig, rig.first_part, d, _reference_now(rig, d), slope, force)
+            _advance_part(rig, rig.first_part, d, rig.delay_fraction_s, _reference_now(rig, d), slope, force)
         j = i - n
         slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
-        _integrate(rig, rig.second_part, d, _command(rig, j - 1, d), slope, force)
+        _advance_part(rig, rig.second_part, d, rig.dt_s - rig.delay_fraction_s, _command(rig, j - 1, d), slope, force)
     rig.tick = i + 1
 
 
@@ -190,6 +266,8 @@ class SimulatedRig:
         self.config = config
         self.dt_s = dt_s
         spec = config.specimen
+        noisy = ((ch.MEAS_DRAG_N, ch.MEAS_LIFT_N, ch.MEAS_MOMENT_NM) if config.load_cell.noise_n > 0 else ()) + \
+                ((ch.MEAS_ACCEL_HEAVE_MS2, ch.MEAS_ACCEL_PITCH_RADS2) if config.accelerometer.noise_ms2 > 0 else ())
         self.limits = RigLimits(
             stroke_m=config.motor.stroke_mm * 1e-3,
             load_cell_range_n=config.load_cell.range_n,
@@ -197,6 +275,7 @@ class SimulatedRig:
             support_arm_m=spec.support_arm_m,
             experimental_mass_kg=spec.mass_kg,
             experimental_inertia_kgm2=spec.inertia_kgm2,
+            noisy_channels=noisy,
         )
         self.tunnel = Tunnel(config.tunnel, config.specimen)
         self.state = np.zeros(1, dtype=RIG_DTYPE)
@@ -244,6 +323,19 @@ class SimulatedRig:
         s["specimen_mass_kg"] = spec.mass_kg
         s["specimen_inertia_kgm2"] = spec.inertia_kgm2
         s["wind_speed_ms"] = cfg.tunnel.wind_speed_ms
+        s["gains"] = (gains.position_gain_per_s, gains.velocity_gain_per_s, gains.velocity_integral_gain_per_s2)
+        s["force_limit_n"] = np.inf
+        s["n_faults"] = len(cfg.faults)
+        for f, fault in enumerate(cfg.faults):
+            start = int(round(fault.at_s / dt))
+            s["fault_kind"][f] = FAULT_CODES[fault.kind]
+            s["fault_start"][f] = start
+            s["fault_end"][f] = start + max(1, int(round(fault.duration_s / dt)))
+            s["fault_channel"][f] = [c.name for c in ch.MEASUREMENT_CHANNELS].index(fault.channel)
+            s["fault_freeze"][f] = fault.mode == "freeze"
+            s["fault_magnitude"][f] = fault.magnitude
+        if delay_ticks + 3 + max((int(round(f.magnitude * 1e-3 / dt)) for f in cfg.faults if f.kind == "delay_spike"), default=0) > COMMAND_RING:
+            raise ValueError(f"transport delay plus delay spikes exceed {COMMAND_RING - 3} ticks")
 
     def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
         self.state[0] = np.zeros((), dtype=RIG_DTYPE)

@@ -1,0 +1,167 @@
+"""The shipped campaigns end to end through the CLI (``rtahs.cli.app``), shortened where the physics allows.
+
+Each campaign runs once per module into a temporary results root (``--out``); the tests read
+its summary tables, rebuild its report from stored data, resume it, and validate every campaign.
+Thesis oracles: ~18 ms delay and |H| ~ 1 (Eq. 3.1, Fig 3.2); NRMS 31 % without compensation
+(2 |sin(pi f tau)| averaged over 1-4 Hz) and < 0.86 % with Improved AIC (Table 3.1); residual delay
+within 1 ms and magnitude within 1.4 % (Fig 3.6).
+"""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from rtahs.cli import app
+
+REPO = Path(__file__).resolve().parents[1]
+CAMPAIGNS = REPO / "campaigns"
+DELAY_SHORT = ["--set", "steps.0.params.duration_s=20"]
+SWEEP_SHORT = ["--set", "steps.0.params.segment_s=6", "--set", "steps.0.params.settle_s=2"]
+# 40 s: 0.2 % at 3 Hz on 60 kg (apparent 0.25 %) decays from 90 % to 20 % in ~35 s; 30 s is too short
+FREE_SHORT = ["--set", "steps.0.params.duration_s=40", "--set", "steps.0.replicates=1"]
+FREE_GRID = {"mass_kg": [60.0, 30.0, 15.0], "damping_pct": [0.2, 0.4, 0.6, 0.8], "frequency_hz": [3.0, 4.0, 5.0]}
+
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    result = runner.invoke(app, [str(a) for a in args])
+    assert result.exit_code == 0, (result.exit_code, result.output, result.exception)
+    return result
+
+
+def campaign(root: Path, name: str, *sets: str) -> Path:
+    invoke("campaign", CAMPAIGNS / f"{name}.yaml", "--out", root, *sets)
+    return root / name
+
+
+def files(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def delay_dir(tmp_path_factory) -> Path:
+    return campaign(tmp_path_factory.mktemp("delay"), "delay_identification", *DELAY_SHORT)
+
+
+@pytest.fixture(scope="module")
+def free_dir(tmp_path_factory) -> Path:
+    return campaign(tmp_path_factory.mktemp("free"), "free_vibration", *FREE_SHORT)
+
+
+def test_delay_identification_finds_18_ms_and_unit_magnitude(delay_dir):
+    table = pd.read_csv(delay_dir / "summary" / "identification.csv")
+    assert len(table) == 1
+    row = table.iloc[0]
+    assert row["delay_ms"] == pytest.approx(18.0, abs=0.5), row.to_dict()
+    assert row["magnitude_mean"] == pytest.approx(1.0, abs=0.03), row.to_dict()
+    # phase slope and delay are the same measurement: slope = -360 tau deg/Hz
+    assert row["phase_slope_deg_per_hz"] == pytest.approx(-0.360 * row["delay_ms"], rel=1e-6)
+
+
+def test_delay_identification_frf_table_and_report(delay_dir):
+    frf = pd.read_csv(delay_dir / "summary" / "identification_frf.csv")
+    assert {"frequency_hz", "magnitude", "phase_deg", "coherence"} <= set(frf.columns)
+    band = frf[(frf["frequency_hz"] >= 0.5) & (frf["frequency_hz"] <= 10.0)]
+    assert len(band) > 50
+    assert band["coherence"].between(0.9, 1.0 + 1e-9).all()
+    index = (delay_dir / "report" / "index.html").read_text(encoding="utf-8")
+    assert "thesis" in index
+    assert (delay_dir / "report" / "report.md").is_file()
+
+
+def test_a_slower_motor_raises_the_identified_delay(delay_dir, tmp_path):
+    """+6 ms of transport delay (14 -> 20 ms) is +6 ms of identified delay: measured, not assumed."""
+    slower = campaign(tmp_path, "delay_identification", *DELAY_SHORT, "--set", "rig.motor.transport_delay_ms=20.0")
+    before = pd.read_csv(delay_dir / "summary" / "identification.csv")["delay_ms"].iloc[0]
+    after = pd.read_csv(slower / "summary" / "identification.csv")["delay_ms"].iloc[0]
+    assert after - before == pytest.approx(6.0, abs=0.5), (before, after)
+
+
+def test_sine_sweep_with_and_without_improved_aic(tmp_path):
+    out = campaign(tmp_path, "sine_sweep", *SWEEP_SHORT)
+    summary = pd.read_csv(out / "summary" / "sweep.csv").set_index("compensation")
+    assert set(summary.index) == {"none", "improved_aic"}
+    assert 28.0 <= summary.loc["none", "nrms_pct"] <= 34.0, summary
+    assert summary.loc["improved_aic", "nrms_pct"] <= 0.86, summary
+    per_frequency = pd.read_csv(out / "summary" / "sweep_per_frequency.csv")
+    assert {"frequency_hz", "delay_ms", "magnitude_ratio"} <= set(per_frequency.columns)
+    compensated = per_frequency[per_frequency["compensation"] == "improved_aic"]
+    assert sorted(compensated["frequency_hz"]) == [1.0, 2.0, 3.0, 4.0]
+    assert (compensated["delay_ms"].abs() <= 1.0).all(), compensated
+    assert ((compensated["magnitude_ratio"] - 1).abs() <= 0.014).all(), compensated
+    uncompensated = per_frequency[per_frequency["compensation"] == "none"]
+    assert uncompensated["delay_ms"].between(17.0, 19.0).all(), uncompensated
+
+
+def test_free_vibration_summary_columns_and_rows(free_dir):
+    table = pd.read_csv(free_dir / "summary" / "free_vibration.csv")
+    design_columns = ["mass_kg", "frequency_target_hz", "damping_target_pct", "replicate", "frequency_measured_hz",
+                      "damping_measured_pct", "damping_predicted_pct"]  # DESIGN.md section 4
+    assert set(design_columns) <= set(table.columns), table.columns
+    assert len(table) == 3 * 4 * 3
+    cases = set(zip(table["mass_kg"], table["damping_target_pct"], table["frequency_target_hz"]))
+    assert cases == set(itertools.product(*FREE_GRID.values()))
+    assert (table["replicate"] == 0).all()
+    assert ((table["frequency_measured_hz"] - table["frequency_target_hz"]).abs() <= 0.01).all()
+    assert ((table["damping_measured_pct"] - table["damping_predicted_pct"]).abs() <= 0.03).all()
+    assert len(pd.read_csv(free_dir / "summary" / "free_vibration_table_4_1.csv")) == 36
+    assert len(pd.read_parquet(free_dir / "runs.parquet")) == 36
+
+
+def test_report_rebuilds_byte_identically(delay_dir, tmp_path):
+    copy = tmp_path / "delay_identification"
+    shutil.copytree(delay_dir, copy)
+    before = files(copy)
+    shutil.rmtree(copy / "report")
+    shutil.rmtree(copy / "summary")
+    invoke("report", copy)
+    after = files(copy)
+    for name in ("report/report.md", "report/index.html", "summary/identification.csv", "summary/identification_frf.csv"):
+        assert after[name] == before[name], name
+    assert set(after) == set(before)
+
+
+def test_report_on_a_folder_that_is_not_a_results_folder(tmp_path):
+    result = runner.invoke(app, ["report", str(tmp_path)])
+    assert result.exit_code == 2
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("path", sorted(CAMPAIGNS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_validate_every_campaign_writes_nothing(path, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = invoke("validate", path)
+    assert " runs in " in result.stdout
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_second_run_resumes_and_keeps_the_summary(free_dir, tmp_path):
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    before = files(copy)
+    result = invoke("campaign", CAMPAIGNS / "free_vibration.yaml", "--out", tmp_path, *FREE_SHORT)
+    assert "36 finished (36 kept from before)" in result.stdout, result.stdout
+    after = files(copy)
+    assert set(after) == set(before)
+    run_files = [name for name in before if name.startswith("runs/")]
+    assert len(run_files) >= 36 * 2
+    for name in run_files:  # run.json holds the wall time: a rerun run would differ
+        assert after[name] == before[name], name
+    for name in ("summary/free_vibration.csv", "summary/free_vibration_table_4_1.csv"):
+        assert after[name] == before[name], name
+
+
+def test_force_balance_without_wind_is_invalid_input(tmp_path):
+    """Zero wind has no coefficient: exit 2, one line naming the field, nothing written."""
+    result = runner.invoke(app, ["campaign", str(CAMPAIGNS / "force_balance.yaml"), "--out", str(tmp_path / "out"),
+                                 "--set", "steps.0.params.wind_speed_ms=0.0"])
+    assert result.exit_code == 2
+    assert "steps.0.params.wind_speed_ms = 0.0: must be > 0" in result.stderr
+    assert not (tmp_path / "out").exists()
