@@ -150,7 +150,8 @@ class FaultConfig(Model):
     * ``sensor_spike``: ``magnitude`` (channel units) is added to ``channel``;
     * ``delay_spike``: the motors' transport delay grows by ``magnitude`` ms;
     * ``motor_saturation``: the motors' force is limited to ``magnitude`` N each;
-    * ``load_cell_overload``: a force of ``magnitude`` N (lift) really acts on the specimen.
+    * ``load_cell_overload``: a lift growing steadily to ``magnitude`` N over the fault really acts
+      on the specimen (the motors hold it; the load cells see it).
     """
 
     kind: FaultKind

@@ -7,11 +7,17 @@ one compiled loop (``_free_run``): thousands of simulated seconds per wall secon
 (``realtime=True``, or any other rig) a Python loop steps the Rig protocol, optionally paced at
 the wall clock, and records each tick's compute time and lateness. The two give identical bytes
 on the same inputs (``tests/test_execution.py``).
+
+An operator stop (``stop_requested``, polled once per tick by the stepped loop) lets the current
+tick finish and asks the controller for the ramp to rest (``Controller.request_stop``); the run
+ends at rest with status ``interrupted``. The compiled free run cannot be stopped inside: it is
+over in milliseconds, so the caller honours a stop when it returns.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numba as nb
 import numpy as np
@@ -20,6 +26,7 @@ from rtahs import channels as ch
 from rtahs.config import ControllerConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
+from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import Rig
 from rtahs.rig.simulated import SimulatedRig, send_and_advance, sense
@@ -77,9 +84,13 @@ def _free_run(controller_state, compensators, guard_state, rig_state, viv_state,
     return n_ticks
 
 
+OPERATOR_STOP = RULES[RULE_OPERATOR_STOP][0]
+
+
 def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: float, timing: dict[str, float]) -> RunOutcome:
-    reason = controller.trip_reason()
-    return RunOutcome(record[:n_done], dt_s, "aborted" if reason else "finished", reason, controller.trip_rule(), timing)
+    reason, rule = controller.trip_reason(), controller.trip_rule()
+    status = "interrupted" if rule == OPERATOR_STOP else "aborted" if reason else "finished"
+    return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing)
 
 
 def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int) -> RunOutcome:
@@ -94,11 +105,14 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
     return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s, "mode": 0.0})
 
 
-def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False) -> RunOutcome:
+def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
+                stop_requested: Callable[[], bool] | None = None) -> RunOutcome:
     """Tick by tick through the Rig protocol; paced at the wall clock when ``realtime``.
 
     Records each tick's compute time (read to command) and, when paced, its lateness against the
     2 ms schedule; ``timing`` holds their p50/p99/max (microseconds) and the missed deadlines.
+    ``stop_requested`` is asked before each tick; once it says True the controller ramps to rest
+    and the run ends ``interrupted`` (if the plan ends first, the run ends with it).
     """
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
@@ -110,8 +124,12 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
     dt_ns = int(round(config.dt_s * 1e9))
     k = 0
     n_done = plan.n_ticks
+    stopping = stop_requested is None
     start = time.perf_counter_ns()
     for i in range(plan.n_ticks):
+        if not stopping and stop_requested():
+            stopping = True
+            controller.request_stop()
         if realtime:
             deadline = start + i * dt_ns
             while (now := time.perf_counter_ns()) < deadline:
@@ -154,13 +172,15 @@ def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: i
     return stats
 
 
-def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False) -> RunOutcome:
+def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
+            stop_requested: Callable[[], bool] | None = None) -> RunOutcome:
     """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise.
 
     A rig without a loop (the conventional spring-supported model) solves the plan itself.
+    ``stop_requested`` reaches only the stepped loop (see the module docstring).
     """
     if rig.kind == "conventional":
         return rig.run(plan, seed)
     if isinstance(rig, SimulatedRig) and not realtime:
         return run_free(plan, rig, config, seed)
-    return run_stepped(plan, rig, config, seed, realtime=realtime)
+    return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested)

@@ -10,6 +10,10 @@ Each 2 ms tick (thesis Fig 2.5):
 4. delay compensation turns x_t^{i+1} into the command x_c^{i+1} (Eq. 2.10-2.15);
 5. safety checks the command (stroke, jump); a trip ramps the command to rest instead.
 
+Between ticks the caller may ask for an operator stop (``request_stop``): from the next tick on
+the loop behaves as after a safety trip (structure frozen, ramp to rest, then stopped), with the
+rule ``operator_stop``.
+
 **Which displacement Eq. 2.5 feeds back** (DESIGN.md section 6). With ``feedback="target"``
 (default) the recursion runs on its own targets x_t^i, x_t^{i-1}; the measured displacement only
 feeds the compensator and the analysis. With ``feedback="measured"`` (Eq. 2.5 literally) any
@@ -137,6 +141,21 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
     ctrl.tick = i + 1
 
 
+@nb.njit(cache=True)
+def request_stop(controller_state, guard_state) -> bool:
+    """Ask a running loop to stop: from the next tick the same ramp to rest as after a safety trip.
+
+    Recorded as rule ``operator_stop`` at the next tick. Does nothing (False) once a trip or a
+    stop is under way.
+    """
+    ctrl = controller_state[0]
+    if ctrl.status != STATUS_RUNNING:
+        return False
+    safety.operator_stop(guard_state[0], ctrl.tick, ctrl.command)
+    ctrl.status = STATUS_RAMPING
+    return True
+
+
 class Controller:
     """The real-time controller of one run: state arrays plus the compiled ``tick``.
 
@@ -194,6 +213,10 @@ class Controller:
         """One tick; returns the recorded controller channels (layout ``channels.OUT_*``)."""
         tick(self.state, self.compensators, self.guard, measurement, prescribed_next, applied_force, integrate, self._out)
         return self._out
+
+    def request_stop(self) -> bool:
+        """Operator stop between ticks (``request_stop``): True if it starts the ramp to rest."""
+        return bool(request_stop(self.state, self.guard))
 
     @property
     def command(self) -> np.ndarray:

@@ -5,6 +5,10 @@ it is sent. The first rule that trips freezes the numerical substructure and sta
 (half-cosine) ramp of the command from its last safe value to rest over ``ramp_to_rest_s``; the run
 ends when the ramp is done. The rule, the tick and the offending value with its limit are kept in
 the controller state and reported by ``describe_trip``.
+
+An operator stop (the first Ctrl-C of a stepped run, ``operator_stop``) is not a limit but takes
+the same path: it is recorded as rule ``operator_stop`` at the tick it takes effect and starts the
+same ramp to rest from the last command sent.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ RULE_LOAD_CELL = 3
 RULE_ACCELEROMETER = 4
 RULE_COMMAND_STROKE = 5
 RULE_COMMAND_JUMP = 6
+RULE_OPERATOR_STOP = 7
 RULE_TRACKING = 7
 RULE_SENSOR_FROZEN = 8
 
@@ -137,6 +142,13 @@ def start_ramp(s, last_safe_command: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
+def operator_stop(s, tick: int, last_safe_command: np.ndarray) -> None:
+    """Record an operator stop taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
+    _trip(s, RULE_OPERATOR_STOP, tick, 0.0, 0.0)
+    start_ramp(s, last_safe_command)
+
+
+@nb.njit(cache=True)
 def ramp_command(s, command: np.ndarray) -> bool:
     """Next command of the ramp to rest; True when the ramp has reached rest."""
     s.ramp_tick += 1
@@ -153,6 +165,8 @@ def describe_trip(rule: int, tick: int, value: float, limit: float, dt_s: float)
         return ""
     name, text, unit = RULES[rule]
     when = f"at t = {tick * dt_s:.3f} s (tick {tick})"
+    if rule == RULE_OPERATOR_STOP:
+        return f"{name}: {text} {when}"
     if rule == RULE_SENSOR_NAN:
         channel = ch.MEASUREMENT_CHANNELS[int(value)].name
         return f"{name}: {text} ({channel}) {when}"

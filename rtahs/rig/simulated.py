@@ -144,8 +144,9 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     for f in range(rig.n_faults):
         if rig.fault_start[f] <= rig.tick < rig.fault_end[f]:
             kind = rig.fault_kind[f]
-            if kind == OVERLOAD:
-                rig.external_now[1] += rig.fault_magnitude[f]
+            if kind == OVERLOAD:  # a load growing steadily to its magnitude over the fault
+                span = rig.fault_end[f] - rig.fault_start[f]
+                rig.external_now[1] += rig.fault_magnitude[f] * (rig.tick - rig.fault_start[f] + 1) / span
             elif kind == DELAY_SPIKE:
                 rig.extra_delay_ticks += int(round(rig.fault_magnitude[f] * 1e-3 / rig.dt_s))
             elif kind == SATURATION:
@@ -217,11 +218,13 @@ def _integrate_saturated(rig, d: int, duration: float, u_start: float, slope: fl
     x = rig.servo[d].copy()
     for k in range(SATURATED_SUBSTEPS):
         u = u_start + slope * k * h
-        motor = min(max(_motor_force(rig, d, u, x), -rig.force_limit_n), rig.force_limit_n)
+        demand = _motor_force(rig, d, u, x)
+        motor = min(max(demand, -rig.force_limit_n), rig.force_limit_n)
         velocity_error = rig.gains[0] * (u - x[0]) - x[1]
         x[1] += (share * motor + force) * rig.inverse_mass[d] * h
         x[0] += x[1] * h
-        x[2] += velocity_error * h
+        if motor == demand or demand * velocity_error < 0:  # anti-windup: no integration into the limit
+            x[2] += velocity_error * h
     rig.servo[d, 0] = x[0]
     rig.servo[d, 1] = x[1]
     rig.servo[d, 2] = x[2]
@@ -229,7 +232,7 @@ def _integrate_saturated(rig, d: int, duration: float, u_start: float, slope: fl
 
 @nb.njit(cache=True)
 def _advance_part(rig, part, d: int, duration: float, u_start: float, slope: float, force: float) -> None:
-    if abs(_motor_force(rig, d, u_start, rig.servo[d])) > rig.force_limit_n:
+    if rig.force_limit_n < np.inf:  # a force limit in force: the nonlinear servo, stepped
         _integrate_saturated(rig, d, duration, u_start, slope, force)
     else:
         _integrate(rig, part, d, u_start, slope, force)
