@@ -2,7 +2,9 @@
 
 Measures, each as simulated seconds per wall second where that applies:
 
-* one 60 s free-vibration run in the compiled free run (median of repeats);
+* one 60 s free-vibration run in the compiled free run (median of repeats), against the simplest
+  honest alternative measured in the same process: the same run stepped tick by tick from a
+  Python loop through the Rig protocol (``run_stepped``, what a hardware rig needs);
 * the controller tick alone, called from Python once per tick (p50/p99/max in microseconds), and
   a whole stepped loop tick (read + tick + command);
 * the 108-case free-vibration campaign through the CLI, storage and report included, with
@@ -50,6 +52,18 @@ def single_run(repeats: int = 7) -> dict[str, float]:
     for _ in range(repeats):
         started = time.perf_counter()
         execute(plan, rig, controller, seed=1)
+        walls.append(time.perf_counter() - started)
+    wall = float(np.median(walls))
+    return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
+
+
+def stepped_run(repeats: int = 3) -> dict[str, float]:
+    plan, rig_config, controller = _free_vibration_plan()
+    rig = SimulatedRig(rig_config, controller.dt_s)
+    walls = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        run_stepped(plan, rig, controller, seed=1)
         walls.append(time.perf_counter() - started)
     wall = float(np.median(walls))
     return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
@@ -108,6 +122,31 @@ def campaign(jobs: int, workdir: Path) -> dict[str, float]:
     }
 
 
+def _same_results(a: Path, b: Path) -> bool:
+    """Every file byte-identical, run.json compared without its wall-clock fields."""
+    files_a = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    if files_a != sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file()):
+        return False
+    for rel in files_a:
+        left, right = (a / rel).read_bytes(), (b / rel).read_bytes()
+        if rel.name == "run.json":
+            left, right = (_without_clock(json.loads(x)) for x in (left, right))
+        elif rel.name == "journal.jsonl":
+            continue  # transition times
+        if left != right:
+            return False
+    return True
+
+
+def _without_clock(record: dict) -> dict:
+    record = dict(record)
+    record.pop("timing", None)
+    record.pop("wall_s", None)
+    record.pop("started", None)
+    record.pop("finished", None)
+    return record
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
@@ -115,12 +154,17 @@ def main() -> None:
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
     report["single_run"] = single_run()
+    report["single_run_stepped_python_loop"] = stepped_run()
+    report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
+                                                        / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
     if not args.skip_campaign:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:
             report["campaign_jobs1"] = campaign(1, workdir)
             report["campaign_jobs2"] = campaign(2, workdir)
+            report["campaign_jobs2"]["speedup_over_jobs1"] = report["campaign_jobs1"]["wall_s"] / report["campaign_jobs2"]["wall_s"]
+            report["campaign_jobs2"]["identical_to_jobs1"] = _same_results(workdir / "jobs1" / "free_vibration", workdir / "jobs2" / "free_vibration")
         finally:
             shutil.rmtree(workdir, ignore_errors=True)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,6 @@ RULE_LOAD_CELL = 3
 RULE_ACCELEROMETER = 4
 RULE_COMMAND_STROKE = 5
 RULE_COMMAND_JUMP = 6
-RULE_OPERATOR_STOP = 7
 RULE_TRACKING = 7
 RULE_SENSOR_FROZEN = 8
 
@@ -41,6 +40,10 @@ RULES = {
     RULE_TRACKING: ("tracking_error", "the motors fell behind their target by more than allowed", "m"),
     RULE_SENSOR_FROZEN: ("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
 }
+
+# Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
+RULE_OPERATOR_STOP = 100
+RULES[RULE_OPERATOR_STOP] = ("operator_stop", "interrupted by the operator", "")
 
 SAFETY_DTYPE = np.dtype(
     [
