@@ -44,26 +44,15 @@ def _free_vibration_plan():
     return procedure.prepare(params, rig, controller), rig, controller
 
 
-def single_run(repeats: int = 7) -> dict[str, float]:
+def single_run(run=execute, repeats: int = 7) -> dict[str, float]:
+    """Simulated seconds per wall second of one run with ``run`` (median of ``repeats``)."""
     plan, rig_config, controller = _free_vibration_plan()
     rig = SimulatedRig(rig_config, controller.dt_s)
-    execute(plan, rig, controller, seed=1)  # compile / load the cache
+    run(plan, rig, controller, seed=1)  # compile / load the cache
     walls = []
     for _ in range(repeats):
         started = time.perf_counter()
-        execute(plan, rig, controller, seed=1)
-        walls.append(time.perf_counter() - started)
-    wall = float(np.median(walls))
-    return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
-
-
-def stepped_run(repeats: int = 3) -> dict[str, float]:
-    plan, rig_config, controller = _free_vibration_plan()
-    rig = SimulatedRig(rig_config, controller.dt_s)
-    walls = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        run_stepped(plan, rig, controller, seed=1)
+        run(plan, rig, controller, seed=1)
         walls.append(time.perf_counter() - started)
     wall = float(np.median(walls))
     return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
@@ -154,7 +143,7 @@ def main() -> None:
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
     report["single_run"] = single_run()
-    report["single_run_stepped_python_loop"] = stepped_run()
+    report["single_run_stepped_python_loop"] = single_run(run_stepped, repeats=3)
     report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()

@@ -33,6 +33,11 @@ class PlanError(ValueError):
         self.allowed = allowed
 
 
+def with_compensation(controller: ControllerConfig, method: str) -> ControllerConfig:
+    """``controller`` with its delay-compensation method replaced."""
+    return controller.model_copy(update={"compensation": controller.compensation.model_copy(update={"method": method})})
+
+
 @dataclass
 class RunAnalysis:
     """A run's scalar metrics (one row of runs.parquet) and its per-run tables (e.g. an FRF)."""
@@ -71,8 +76,10 @@ class Procedure(ABC):
         return rig
 
     def controller_for_run(self, params: Model, controller: ControllerConfig) -> ControllerConfig:
-        """The controller configuration this run needs (e.g. its compensation); default unchanged."""
-        return controller
+        """The controller configuration this run needs: by default the ``compensation`` method the
+        procedure's parameters name (the protocols say which compensation they run with)."""
+        method = getattr(params, "compensation", None)
+        return controller if method is None else with_compensation(controller, method)
 
     @abstractmethod
     def prepare(self, params: Model, rig: RigConfig, controller: ControllerConfig) -> RunPlan:

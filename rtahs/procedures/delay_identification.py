@@ -45,10 +45,6 @@ class DelayIdentification(Procedure):
     description = "Random-signal delay identification: H1 frequency response and phase-slope delay (Eq. 3.1)"
     Params = DelayIdentificationParams
 
-    def controller_for_run(self, params: DelayIdentificationParams, controller: ControllerConfig) -> ControllerConfig:
-        compensation = controller.compensation.model_copy(update={"method": params.compensation})
-        return controller.model_copy(update={"compensation": compensation})
-
     def prepare(self, params: DelayIdentificationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
         if params.f_max_hz >= 0.5 / dt:

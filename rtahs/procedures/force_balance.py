@@ -18,7 +18,7 @@ from pydantic import Field
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
 from rtahs.config import ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults, with_compensation
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
@@ -44,8 +44,7 @@ class ForceBalance(Procedure):
         return rig.model_copy(update={"tunnel": tunnel})
 
     def controller_for_run(self, params: ForceBalanceParams, controller: ControllerConfig) -> ControllerConfig:
-        compensation = controller.compensation.model_copy(update={"method": "none"})
-        return controller.model_copy(update={"compensation": compensation})
+        return with_compensation(controller, "none")  # the model is held still: nothing to compensate
 
     def prepare(self, params: ForceBalanceParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s

@@ -76,10 +76,6 @@ class FreeVibration(Procedure):
     description = "Free vibration with force feedback and inertial-force removal (Table 4.1, Figs 4.2-4.4)"
     Params = FreeVibrationParams
 
-    def controller_for_run(self, params: FreeVibrationParams, controller: ControllerConfig) -> ControllerConfig:
-        compensation = controller.compensation.model_copy(update={"method": params.compensation})
-        return controller.model_copy(update={"compensation": compensation})
-
     def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
         if params.initial_displacement_mm >= rig.motor.stroke_mm:

@@ -54,10 +54,6 @@ class Viv(Procedure):
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
         return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms})})
 
-    def controller_for_run(self, params: VivParams, controller: ControllerConfig) -> ControllerConfig:
-        compensation = controller.compensation.model_copy(update={"method": params.compensation})
-        return controller.model_copy(update={"compensation": compensation})
-
     def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         if params.measure_s >= params.duration_s:
             raise PlanError("params.measure_s", params.measure_s, f"must be shorter than duration_s = {params.duration_s}")

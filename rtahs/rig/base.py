@@ -14,6 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from rtahs.channels import Channel
+from rtahs.config import RigConfig
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,13 @@ class RigLimits:
     experimental_mass_kg: float
     experimental_inertia_kgm2: float
     noisy_channels: tuple[int, ...] = ()  # measurement channels that never repeat exactly (a frozen one is dead)
+
+    @classmethod
+    def from_config(cls, config: RigConfig, noisy_channels: tuple[int, ...] = ()) -> "RigLimits":
+        spec = config.specimen
+        return cls(stroke_m=config.motor.stroke_mm * 1e-3, load_cell_range_n=config.load_cell.range_n,
+                   accelerometer_range_ms2=config.accelerometer.range_ms2, support_arm_m=spec.support_arm_m,
+                   experimental_mass_kg=spec.mass_kg, experimental_inertia_kgm2=spec.inertia_kgm2, noisy_channels=noisy_channels)
 
 
 @runtime_checkable

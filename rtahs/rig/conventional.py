@@ -93,10 +93,7 @@ class ConventionalRig:
         self.config = config
         self.dt_s = dt_s
         self.tunnel = Tunnel(config.tunnel, config.specimen)
-        spec = config.specimen
-        self.limits = RigLimits(stroke_m=config.motor.stroke_mm * 1e-3, load_cell_range_n=config.load_cell.range_n,
-                                accelerometer_range_ms2=config.accelerometer.range_ms2, support_arm_m=spec.support_arm_m,
-                                experimental_mass_kg=spec.mass_kg, experimental_inertia_kgm2=spec.inertia_kgm2)
+        self.limits = RigLimits.from_config(config)
 
     def run(self, plan: RunPlan, seed: int) -> RunOutcome:
         """The model's response to the plan: no controller, no delays."""

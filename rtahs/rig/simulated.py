@@ -268,18 +268,9 @@ class SimulatedRig:
     def __init__(self, config: RigConfig, dt_s: float) -> None:
         self.config = config
         self.dt_s = dt_s
-        spec = config.specimen
         noisy = ((ch.MEAS_DRAG_N, ch.MEAS_LIFT_N, ch.MEAS_MOMENT_NM) if config.load_cell.noise_n > 0 else ()) + \
                 ((ch.MEAS_ACCEL_HEAVE_MS2, ch.MEAS_ACCEL_PITCH_RADS2) if config.accelerometer.noise_ms2 > 0 else ())
-        self.limits = RigLimits(
-            stroke_m=config.motor.stroke_mm * 1e-3,
-            load_cell_range_n=config.load_cell.range_n,
-            accelerometer_range_ms2=config.accelerometer.range_ms2,
-            support_arm_m=spec.support_arm_m,
-            experimental_mass_kg=spec.mass_kg,
-            experimental_inertia_kgm2=spec.inertia_kgm2,
-            noisy_channels=noisy,
-        )
+        self.limits = RigLimits.from_config(config, noisy)
         self.tunnel = Tunnel(config.tunnel, config.specimen)
         self.state = np.zeros(1, dtype=RIG_DTYPE)
         self.viv_state = self.tunnel.viv_state()
