@@ -12,8 +12,8 @@ the real format. ``tests/replay`` replays them through the controller (commands 
 exactly) and through the analysis (metrics must match run.json).
 
 Deterministic: regenerating gives the same bytes, except the fields of run.json listed in
-``VOLATILE_FIELDS`` (wall-clock times, and the versions of the environment that made them; the git
-revision is not recorded). Regenerate when a change of format or behaviour is intended, and say so
+``VOLATILE_FIELDS`` (wall-clock times, the versions of the environment that made them, and the
+traceback of a failed analysis, which names absolute paths; the git revision is not recorded). Regenerate when a change of format or behaviour is intended, and say so
 in the change.
 """
 
@@ -42,10 +42,12 @@ DEFAULT_OUT = Path("tests/data/recordings")
 CAMPAIGN_FILE = "campaign.yaml"
 README = "README.md"
 MAX_TOTAL_BYTES = 2_000_000
-VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",))
-"""run.json fields that differ between two generations: wall-clock times and the environment's versions."""
+VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",))
+"""run.json fields that may differ between two generations: wall-clock times, the environment's
+versions, and a failed analysis's traceback (absolute file paths and line numbers; its last line,
+the exception, is stable)."""
 
-EXPECTED_STATUS = {"free_vibration_sudden_release": "aborted"}
+EXPECTED_STATUS = {"free_vibration_sudden_release": "aborted", "sine_sweep_beyond_range": "aborted"}
 """Runs that are meant to end otherwise than ``finished`` (the rest must finish)."""
 
 CAMPAIGN = """\
@@ -71,6 +73,12 @@ steps:
   - name: sine_sweep_inverse
     procedure: sine_sweep
     params: {frequencies_hz: [2.0, 3.0], segment_s: 2.0, settle_s: 1.0, lead_in_s: 1.0, compensation: inverse}
+  # An aborted run whose analysis works: the sweep steps on to 8 Hz at 10 mm, beyond the +-2 g
+  # accelerometer; the safety layer trips, ramps to rest and stops the run. The 2 and 3 Hz
+  # segments are complete and analyzed.
+  - name: sine_sweep_beyond_range
+    procedure: sine_sweep
+    params: {frequencies_hz: [2.0, 3.0, 8.0], segment_s: 2.0, settle_s: 1.0, lead_in_s: 1.0, compensation: improved_aic}
   # Force balance at 10 m/s, 0 deg: 2 s held in the wind (Eq. 2.2 lift and moment, Eq. 3.3).
   - name: force_balance
     procedure: force_balance

@@ -27,17 +27,17 @@ from rtahs.signals import band_limited_random
 
 
 class DelayIdentificationParams(Model):
-    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
-    f_min_hz: Annotated[float, Field(gt=0)] = 0.1
-    f_max_hz: Annotated[float, Field(gt=0)] = 10.0
-    peak_amplitude_mm: Annotated[float, Field(gt=0)] = 1.0
-    taper_s: Annotated[float, Field(ge=0)] = 1.0
-    signal_seed: Annotated[int, Field(ge=0)] = 1
-    dof: Literal["heave", "pitch"] = "heave"
-    compensation: CompensationMethod = "none"
-    segment_ticks: Annotated[int, Field(ge=64)] = 4096
-    min_coherence: Annotated[float, Field(gt=0, lt=1)] = 0.9
-    replicate: Annotated[int, Field(ge=0)] = 0
+    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the random-signal record")] = 60.0
+    f_min_hz: Annotated[float, Field(gt=0, description="lowest frequency of the signal and of the phase fit")] = 0.1
+    f_max_hz: Annotated[float, Field(gt=0, description="highest frequency of the signal and of the phase fit")] = 10.0
+    peak_amplitude_mm: Annotated[float, Field(gt=0, description="largest |target| (1 mm in the thesis)")] = 1.0
+    taper_s: Annotated[float, Field(ge=0, description="half-cosine fade-in and fade-out")] = 1.0
+    signal_seed: Annotated[int, Field(ge=0, description="seed of the random signal (the rig noise has the run seed)")] = 1
+    dof: Annotated[Literal["heave", "pitch"], Field(description="degree of freedom driven")] = "heave"
+    compensation: Annotated[CompensationMethod, Field(description="delay compensation during the test (none: identify the raw rig)")] = "none"
+    segment_ticks: Annotated[int, Field(ge=64, description="Welch segment length of the H1 estimate")] = 4096
+    min_coherence: Annotated[float, Field(gt=0, lt=1, description="bins below this coherence are left out of the fit")] = 0.9
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class DelayIdentification(Procedure):

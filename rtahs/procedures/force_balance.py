@@ -27,11 +27,11 @@ COEFFICIENTS = ("cd", "cl", "cm")
 
 
 class ForceBalanceParams(Model):
-    wind_speed_ms: Annotated[float, Field(gt=0, le=23)] = 10.0
-    attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
-    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
-    settle_s: Annotated[float, Field(ge=0)] = 1.0
-    replicate: Annotated[int, Field(ge=0)] = 0
+    wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
+    attack_angle_deg: Annotated[float, Field(ge=-20, le=20, description="attack angle (sets rig.tunnel.attack_angle_deg)")] = 0.0
+    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the averaged record")] = 60.0
+    settle_s: Annotated[float, Field(ge=0, description="start of the record left out of the average")] = 1.0
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class ForceBalance(Procedure):

@@ -35,20 +35,20 @@ from rtahs.runplan import RunPlan
 
 
 class FreeVibrationParams(Model):
-    mass_kg: Annotated[float, Field(gt=0)] = 60.0
-    frequency_hz: Annotated[float, Field(gt=0)] = 3.0
-    damping_pct: Annotated[float, Field(ge=0, lt=100)] = 0.2
-    initial_displacement_mm: Annotated[float, Field(gt=0)] = 10.0
-    duration_s: Annotated[float, Field(gt=0, le=3600)] = 60.0
-    lead_in_s: Annotated[float, Field(gt=0)] = 2.0
-    hold_s: Annotated[float, Field(ge=0)] = 0.5
-    release_s: Annotated[float, Field(ge=0)] = 0.04
-    force_feedback: bool = True
-    compensation: CompensationMethod = "improved_aic"
-    correct_sensor_skew: bool = False
-    start_fraction: Annotated[float, Field(gt=0, le=1)] = 0.9
-    end_fraction: Annotated[float, Field(gt=0, lt=1)] = 0.2
-    replicate: Annotated[int, Field(ge=0)] = 0
+    mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 60.0
+    frequency_hz: Annotated[float, Field(gt=0, description="target natural frequency f_t")] = 3.0
+    damping_pct: Annotated[float, Field(ge=0, lt=100, description="target damping ratio zeta_t")] = 0.2
+    initial_displacement_mm: Annotated[float, Field(gt=0, description="displacement released from (10 mm; 5 mm at 5 Hz)")] = 10.0
+    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the free decay")] = 60.0
+    lead_in_s: Annotated[float, Field(gt=0, description="smooth move to the initial displacement")] = 2.0
+    hold_s: Annotated[float, Field(ge=0, description="hold at the initial displacement before release")] = 0.5
+    release_s: Annotated[float, Field(ge=0, description="time over which the holding force is let go")] = 0.04
+    force_feedback: Annotated[bool, Field(description="feed the measured force back (Eq. 2.2)")] = True
+    compensation: Annotated[CompensationMethod, Field(description="delay compensation")] = "improved_aic"
+    correct_sensor_skew: Annotated[bool, Field(description="lower the target damping by the sensor skew of Eq. 4.7")] = False
+    start_fraction: Annotated[float, Field(gt=0, le=1, description="log decrement from this fraction of the initial amplitude")] = 0.9
+    end_fraction: Annotated[float, Field(gt=0, lt=1, description="log decrement to this fraction of the initial amplitude")] = 0.2
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 def skew_damping_pct(frequency_hz: float, mass_kg: float, rig: RigConfig) -> float:

@@ -34,15 +34,15 @@ from rtahs.signals import smooth_ramp
 
 
 class SineSweepParams(Model):
-    mass_kg: Annotated[float, Field(gt=0)] = 60.0
-    damping_pct: Annotated[float, Field(ge=0, lt=100)] = 0.0
-    frequencies_hz: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=1)] = [1.0, 2.0, 3.0, 4.0]
-    segment_s: Annotated[float, Field(gt=0)] = 10.0
-    amplitude_mm: Annotated[float, Field(gt=0)] = 10.0
-    compensation: CompensationMethod = "improved_aic"
-    settle_s: Annotated[float, Field(ge=0)] = 2.0
-    lead_in_s: Annotated[float, Field(gt=0)] = 2.0
-    replicate: Annotated[int, Field(ge=0)] = 0
+    mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 60.0
+    damping_pct: Annotated[float, Field(ge=0, lt=100, description="target damping ratio")] = 0.0
+    frequencies_hz: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=1, description="frequencies of the sweep, one segment each")] = [1.0, 2.0, 3.0, 4.0]
+    segment_s: Annotated[float, Field(gt=0, description="length of each frequency segment")] = 10.0
+    amplitude_mm: Annotated[float, Field(gt=0, description="amplitude of the target oscillation")] = 10.0
+    compensation: Annotated[CompensationMethod, Field(description="delay compensation (none or improved_aic in Table 3.1)")] = "improved_aic"
+    settle_s: Annotated[float, Field(ge=0, description="start of each segment left out of the per-frequency fit")] = 2.0
+    lead_in_s: Annotated[float, Field(gt=0, description="smooth move to the amplitude before release")] = 2.0
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class SineSweep(Procedure):

@@ -33,17 +33,17 @@ RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
 
 
 class VivParams(Model):
-    mass_kg: Annotated[float, Field(gt=0)] = 15.0
-    frequency_hz: Annotated[float, Field(gt=0)] = 3.0
-    damping_pct: Annotated[float, Field(ge=0, lt=100)] = 1.2
-    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 1.8
-    initial_displacement_mm: Annotated[float, Field(gt=0)] = 1.0
-    duration_s: Annotated[float, Field(gt=0, le=3600)] = 90.0
-    measure_s: Annotated[float, Field(gt=0)] = 20.0
-    correct_sensor_skew: bool = True
-    compensation: CompensationMethod = "improved_aic"
-    pretest_step: str = "viv_pretest"
-    replicate: Annotated[int, Field(ge=0)] = 0
+    mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 15.0
+    frequency_hz: Annotated[float, Field(gt=0, description="target heave frequency")] = 3.0
+    damping_pct: Annotated[float, Field(ge=0, lt=100, description="intended damping ratio")] = 1.2
+    wind_speed_ms: Annotated[float, Field(ge=0, le=23, description="wind speed of this run (sets rig.tunnel.wind_speed_ms)")] = 1.8
+    initial_displacement_mm: Annotated[float, Field(gt=0, description="small release displacement that seeds the oscillation")] = 1.0
+    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the run")] = 90.0
+    measure_s: Annotated[float, Field(gt=0, description="last part of the run the amplitude is taken from")] = 20.0
+    correct_sensor_skew: Annotated[bool, Field(description="hybrid rig: lower the target damping by Eq. 4.7 so both rigs have the same damping")] = True
+    compensation: Annotated[CompensationMethod, Field(description="delay compensation")] = "improved_aic"
+    pretest_step: Annotated[str, Field(description="step whose free-vibration runs identified the damping (Scruton number)")] = "viv_pretest"
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class Viv(Procedure):

@@ -20,6 +20,12 @@ steps:
   - name: sine_sweep_inverse
     procedure: sine_sweep
     params: {frequencies_hz: [2.0, 3.0], segment_s: 2.0, settle_s: 1.0, lead_in_s: 1.0, compensation: inverse}
+  # An aborted run whose analysis works: the sweep steps on to 8 Hz at 10 mm, beyond the +-2 g
+  # accelerometer; the safety layer trips, ramps to rest and stops the run. The 2 and 3 Hz
+  # segments are complete and analyzed.
+  - name: sine_sweep_beyond_range
+    procedure: sine_sweep
+    params: {frequencies_hz: [2.0, 3.0, 8.0], segment_s: 2.0, settle_s: 1.0, lead_in_s: 1.0, compensation: improved_aic}
   # Force balance at 10 m/s, 0 deg: 2 s held in the wind (Eq. 2.2 lift and moment, Eq. 3.3).
   - name: force_balance
     procedure: force_balance

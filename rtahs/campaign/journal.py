@@ -1,0 +1,132 @@
+"""The results folder's journal: one JSON line per run state transition, on disk before it is acted on.
+
+``journal.jsonl`` is append-only. A run line::
+
+    {"time": "2025-02-01T10:00:00.123Z", "session": 2, "run_id": "3f0c...", "step": "free", "index": 0, "state": "started"}
+
+with ``"reason"`` when a run fails, aborts or is interrupted. States move
+``planned -> started -> finished | failed | aborted | interrupted``; a re-run starts again at
+``planned`` in a later session. Each invocation of the runner is a session, opened and closed by a
+line with ``"event": "begin"`` (pid, host, command, counts) and ``"event": "end"`` (outcome).
+
+Each append is one ``write(2)`` of whole lines on an ``O_APPEND`` descriptor, then ``fsync``: a crash
+or SIGKILL leaves at most a torn last line, which ``read_journal`` skips and the next writer closes
+with a newline before appending. The journal records what happened and why; what *finished* is
+decided by the runs' ``run.json`` (written last, atomically), never by the journal alone. Only
+``time`` (wall clock) and the session lines differ between two sessions that do the same work.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Protocol
+
+JOURNAL = "journal.jsonl"
+PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
+STATES = (PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED)
+END_STATES = (FINISHED, FAILED, ABORTED, INTERRUPTED)
+
+
+class RunLike(Protocol):
+    run_id: str
+    step: str
+    index: int
+
+
+def now_iso() -> str:
+    """The wall-clock time as ISO 8601 UTC with milliseconds (``2025-02-01T10:00:00.123Z``)."""
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def read_journal(path: Path) -> list[dict[str, Any]]:
+    """Every complete line of the journal at ``path`` (none if it does not exist); torn lines are skipped."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return []
+    return _parse(data)
+
+
+def _parse(data: bytes) -> list[dict[str, Any]]:
+    entries = []
+    for line in data.split(b"\n"):
+        try:
+            entry = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(entry, dict):
+            entries.append(entry)
+    return entries
+
+
+def last_states(entries: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """run_id -> the last run line the journal holds for it."""
+    last: dict[str, dict[str, Any]] = {}
+    for entry in entries:
+        if "run_id" in entry and entry.get("state") in STATES:
+            last[entry["run_id"]] = entry
+    return last
+
+
+class Journal:
+    """The journal of one session, open for appending; every ``write`` is on disk when it returns."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / JOURNAL
+        self._fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+        with open(self._fd, "rb", closefd=False) as existing:
+            data = existing.read()
+        self.entries = _parse(data)
+        self.session = 1 + sum(1 for e in self.entries if e.get("event") == "begin")
+        if data and not data.endswith(b"\n"):
+            self._write_raw(b"\n")  # close a line torn by a crash: it stays unreadable, the next one is whole
+
+    def _write_raw(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view):]
+        os.fsync(self._fd)
+
+    def write(self, entries: Sequence[dict[str, Any]]) -> None:
+        """Append ``entries`` (one line each, stamped with time and session) in one write, then fsync."""
+        lines = [json.dumps({"time": now_iso(), "session": self.session, **e}, separators=(", ", ": ")) + "\n" for e in entries]
+        if lines:
+            self._write_raw("".join(lines).encode())
+
+    def begin(self, **info: Any) -> None:
+        self.write([{"event": "begin", **info}])
+
+    def end(self, **info: Any) -> None:
+        self.write([{"event": "end", **info}])
+
+    def planned(self, runs: Sequence[RunLike]) -> None:
+        """``planned`` for every run of ``runs``, in one write."""
+        self.write([_line(run, PLANNED) for run in runs])
+
+    def transition(self, run: RunLike, state: str, reason: str = "") -> None:
+        """One run moves to ``state`` (``reason`` kept for failed, aborted and interrupted runs)."""
+        self.write([_line(run, state, reason)])
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def __enter__(self) -> Journal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _line(run: RunLike, state: str, reason: str = "") -> dict[str, Any]:
+    if state not in STATES:
+        raise ValueError(f"unknown run state {state!r}; allowed: {', '.join(STATES)}")
+    line: dict[str, Any] = {"run_id": run.run_id, "step": run.step, "index": run.index, "state": state}
+    if state in (FAILED, ABORTED, INTERRUPTED):
+        line["reason"] = reason
+    return line

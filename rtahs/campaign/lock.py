@@ -1,0 +1,166 @@
+"""One campaign process per results folder: the folder's ``lock`` file.
+
+The lock is created with ``O_CREAT | O_EXCL`` (of two processes exactly one succeeds) and holds
+one JSON line: pid, host, start time and the command. A second process finds it and stops with
+``LockHeld`` (the CLI prints its one line and exits 2). A lock is *stale*, and is taken over with a
+warning, when it was written on this host and its process is gone: the pid is not running, or the
+pid now belongs to a process that started after the lock was written (a reused pid), or the file
+is unreadable and older than ``UNREADABLE_STALE_S`` (a crash between create and write). A lock
+from another host is never judged stale: its pid means nothing here. The take-over renames the
+stale file aside (atomic) and checks it moved the file it judged, so two processes taking over
+the same stale lock cannot both win.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any
+
+from rtahs.campaign.journal import now_iso
+
+LOCK = "lock"
+UNREADABLE_STALE_S = 60.0
+
+
+class LockHeld(Exception):
+    """The results folder is in use by another live process; ``str()`` is one line for the user."""
+
+
+def _host() -> str:
+    return socket.gethostname()
+
+
+def _process_start_unix(pid: int) -> float | None:
+    """When process ``pid`` started (Unix time), from /proc; None where /proc cannot say."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines() if line.startswith("btime "))
+        ticks = float(stat.rpartition(")")[2].split()[19])  # field 22, starttime, in clock ticks after boot
+        return boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+
+
+def _alive(pid: int, since_unix: float | None) -> bool:
+    """Whether the process that wrote a lock at ``since_unix`` is still running as ``pid``."""
+    if pid <= 0 or pid == os.getpid():
+        return False  # this process does not hold it (it would know): an earlier process with our pid
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # someone else's process: alive
+    started = _process_start_unix(pid)
+    if started is not None and since_unix is not None and started > since_unix + 1.0:
+        return False  # the pid was reused by a younger process
+    return True
+
+
+class CampaignLock:
+    """The lock of one results folder, held from ``acquire`` to ``release`` (also a context manager).
+
+    ``warning`` is set (one line) when a stale lock was taken over.
+    """
+
+    def __init__(self, out_dir: Path, command: str = "") -> None:
+        self.out_dir = out_dir
+        self.path = out_dir / LOCK
+        self.command = command
+        self.warning = ""
+        self._text = ""
+
+    def acquire(self) -> CampaignLock:
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        info = {"pid": os.getpid(), "host": _host(), "started": now_iso(), "started_unix": time.time(), "command": self.command}
+        text = json.dumps(info) + "\n"
+        for _ in range(5):
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                self._take_over_if_stale()
+                continue
+            try:
+                os.write(fd, text.encode())
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            self._text = text
+            return self
+        raise LockHeld(f"{self.out_dir}: cannot take the lock {self.path} (it keeps changing hands)")
+
+    def _take_over_if_stale(self) -> None:
+        """Remove the lock if stale (setting ``warning``); raise ``LockHeld`` if it is held."""
+        try:
+            text = self.path.read_text(encoding="utf-8")
+            age_s = time.time() - self.path.stat().st_mtime
+        except FileNotFoundError:
+            return  # released meanwhile: try again
+        holder = _parse(text)
+        if holder is None:
+            if age_s < UNREADABLE_STALE_S:
+                raise LockHeld(f"{self.out_dir}: in use by another campaign (its lock {self.path} is being written); "
+                               f"wait, or delete {self.path} if no campaign is running")
+            why = f"unreadable lock, {age_s:.0f} s old"
+        else:
+            pid, host = holder.get("pid"), holder.get("host")
+            held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
+            if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"))) or not isinstance(pid, int):
+                raise LockHeld(f"{self.out_dir}: in use by another campaign ({held}); wait for it to finish, "
+                               f"or delete {self.path} if that process is gone")
+            why = f"{held}, is not running"
+        aside = self.path.with_name(f"{LOCK}.stale.{os.getpid()}")
+        try:
+            os.replace(self.path, aside)
+        except FileNotFoundError:
+            return
+        if aside.read_text(encoding="utf-8") != text:  # another process replaced it meanwhile: put it back
+            try:
+                os.link(aside, self.path)
+            except FileExistsError:
+                pass
+            aside.unlink(missing_ok=True)
+            return
+        aside.unlink(missing_ok=True)
+        self.warning = f"warning: {self.path}: took over a stale lock ({why})"
+
+    def release(self) -> None:
+        """Remove the lock if it is still this process's."""
+        if not self._text:
+            return
+        try:
+            if self.path.read_text(encoding="utf-8") == self._text:
+                self.path.unlink()
+        except FileNotFoundError:
+            pass
+        self._text = ""
+
+    @property
+    def held(self) -> bool:
+        return bool(self._text)
+
+    def __enter__(self) -> CampaignLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def _parse(text: str) -> dict[str, Any] | None:
+    try:
+        value = json.loads(text)
+    except ValueError:
+        return None
+    return value if isinstance(value, dict) else None
+
+
+def read_lock(out_dir: Path) -> dict[str, Any] | None:
+    """The holder recorded in ``out_dir``'s lock, or None when there is no readable lock."""
+    try:
+        return _parse((out_dir / LOCK).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
