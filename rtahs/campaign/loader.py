@@ -141,10 +141,10 @@ def compose(document: Document, directory: Path) -> Document:
         if not path.is_file():
             raise document.error(join(INCLUDE, k), name, f"no such campaign file {path}")
         sub = load_document(path)
+        if isinstance(sub.data, dict) and INCLUDE in sub.data:
+            raise sub.error(INCLUDE, sub.data[INCLUDE], "includes do not nest")
         if not isinstance(sub.data, dict) or not isinstance(sub.data.get("steps"), list):
             raise sub.error("steps", sub.data.get("steps") if isinstance(sub.data, dict) else sub.data, "an included campaign must have steps")
-        if INCLUDE in sub.data:
-            raise sub.error(INCLUDE, sub.data[INCLUDE], "includes do not nest")
         for j, step in enumerate(sub.data["steps"]):
             index = len(steps)
             merged = dict(step) if isinstance(step, dict) else step
