@@ -8,12 +8,13 @@ RESULTS ?= results
 CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
 
-.PHONY: help install test bench clean $(CAMPAIGNS) $(REPORTS)
+.PHONY: help install test bench recordings clean $(CAMPAIGNS) $(REPORTS)
 
 help:
 	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
 	@echo "make test             set up .venv and run the tests"
 	@echo "make bench            speed benchmark -> results/bench/bench.json"
+	@echo "make recordings       regenerate the golden recordings in tests/data/recordings"
 	@echo "make <campaign>        run a campaign: $(CAMPAIGNS)"
 	@echo "make report-<campaign> rebuild a campaign's report from stored data"
 
@@ -33,6 +34,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench
+
+# golden recordings replayed by the tests: regenerate when the format or the physics changes on purpose
+recordings: $(STAMP)
+	$(BIN)/python -m rtahs.recordings --out tests/data/recordings
 
 $(CAMPAIGNS): $(STAMP)
 	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS)

@@ -26,6 +26,9 @@ from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
 FLOAT_FORMAT = "%.10g"
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+FILE_MODE = 0o666 & ~_UMASK  # what open() would have given (mkstemp makes 0600)
 
 
 def write_bytes(path: Path, data: bytes) -> None:
@@ -35,6 +38,7 @@ def write_bytes(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(handle, "wb") as file:
             file.write(data)
+            os.fchmod(file.fileno(), FILE_MODE)
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
