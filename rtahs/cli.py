@@ -1,17 +1,27 @@
 """The ``rtahs`` command line (DESIGN.md section 4).
 
     rtahs campaign PATH [--out DIR] [--jobs N] [--resume/--fresh] [--dry-run] [--set KEY=VALUE ...] [--realtime]
+                        [--keep-going/--fail-fast] [--max-failures N] [--procedures DIR]
     rtahs validate PATH [--set KEY=VALUE ...]
     rtahs report DIR
     rtahs procedures
+    rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
 
-Exit codes: 0 all runs finished; 1 some run failed or aborted; 2 invalid input (one line on
-stderr, nothing written: every run is validated and prepared before any folder is created);
-130 interrupted (what finished is kept).
+Exit codes: 0 all runs finished; 1 some run failed or aborted (or did not run: the failure limit
+stopped the campaign); 2 invalid input (one line on stderr, nothing written: every run is
+validated and prepared before any folder is created) or the results folder is in use by another
+process; 130 interrupted (what finished is kept; the first Ctrl-C lets the run in flight end
+safely, a second stops at once).
+
+``campaign`` resumes by default: finished runs are kept, the others run (``--dry-run`` says which
+and why, and lists stored runs the campaign no longer has as ``stale``). It ends with a status
+table and, unless everything finished, the command that resumes it.
 """
 
 from __future__ import annotations
 
+import shlex
+from collections import Counter
 from pathlib import Path
 from typing import Annotated, NoReturn
 
@@ -22,8 +32,12 @@ from rich.table import Table
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
-from rtahs.campaign.runner import EXIT_FAILED, run_campaign
+from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
+from rtahs.campaign.lock import LockHeld, read_lock
+from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
+                                   stale_runs, status_tables)
 from rtahs.campaign.tables import RUNS_TABLE, rebuild_from_store
+from rtahs.replay import replay_command
 
 EXIT_INVALID = 2
 
@@ -63,27 +77,105 @@ def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
     console.print(table)
 
 
+def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: bool) -> None:
+    """What a run of the command would do, one plain line per run (greppable, never wrapped)."""
+    actions = plan_actions(out_dir, runs, resume=resume)
+    stale = stale_runs(out_dir, runs)
+
+    def say(text: str) -> None:
+        console.print(text, markup=False, soft_wrap=True)
+
+    say(f"{campaign.spec.name}: {len(runs)} runs in {len(campaign.spec.steps)} steps -> {out_dir}")
+    holder = read_lock(out_dir)
+    if holder is not None:
+        say(f"note: {out_dir} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')})")
+    width = max([len(str(a)) for a in actions] + [len("stale")])
+    for action in actions:
+        run = action.run
+        say(f"  {action!s:<{width}}  {run.step} [{run.index}] {run.run_id}  {_varied(run)}".rstrip())
+    note = "(deleted by --fresh)" if not resume else "(stored, no longer in the campaign: kept, not in the tables)"
+    for run in stale:
+        say(f"  {'stale':<{width}}  {run}  {note}")
+    kinds = Counter("keep" if a.kind == "keep" else "run (new inputs)" if a.kind == "new" else
+                    "run (unfinished)" if a.kind == "unfinished" else "run (fresh start)" for a in actions)
+    say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(stale)} stale" if stale else ""))
+
+
+def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: bool, procedures: Path | None,
+             fail_fast: bool, max_failures: int | None) -> str:
+    """The ``rtahs campaign`` command with these options, as a shell line (without --fresh and --dry-run)."""
+    args = ["rtahs", "campaign", path, "--out", str(out)]
+    if jobs != 1:
+        args += ["--jobs", str(jobs)]
+    for entry in sets or []:
+        args += ["--set", entry]
+    if realtime:
+        args.append("--realtime")
+    if procedures is not None:
+        args += ["--procedures", str(procedures)]
+    if fail_fast:
+        args.append("--fail-fast")
+    elif max_failures is not None:
+        args += ["--max-failures", str(max_failures)]
+    return shlex.join(args)
+
+
+def _summary(name: str, result: CampaignResult) -> str:
+    """One line: the counts, why it stopped early (if it did), where the results are."""
+    line = (f"{name}: {result.count(FINISHED)} finished ({result.skipped} kept from before), {result.count(ABORTED)} aborted, "
+            f"{result.count(FAILED)} failed")
+    for status in (INTERRUPTED, NOT_RUN):
+        if result.count(status):
+            line += f", {result.count(status)} {status}"
+    if result.interrupted:
+        line += "; stopped by Ctrl-C"
+    elif result.stopped == STOPPED_FAILURES:
+        line += "; stopped at the failure limit"
+    return f"{line} -> {result.out_dir}"
+
+
 @app.command("campaign")
 def campaign_command(
     path: Annotated[str, typer.Argument(help="Campaign file (a bare name is also looked up in campaigns/).")],
     out: Annotated[Path, typer.Option(help="Results root: the campaign writes into <out>/<campaign name>/.")] = Path("results"),
     jobs: Annotated[int, typer.Option(min=1, help="Parallel runs in processes (simulated rigs; 1 in real time). Same bytes as 1.")] = 1,
     resume: Annotated[bool, typer.Option("--resume/--fresh", help="Keep finished runs, or delete the campaign's results first.")] = True,
-    dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate and print the run table; run nothing.")] = False,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate and say per run what would happen (keep / run and why); run nothing.")] = False,
     sets: Sets = None,
     realtime: Annotated[bool, typer.Option(help="Pace every tick at the wall clock (dt_s).")] = False,
     procedures: ProceduresDir = None,
+    keep_going: Annotated[bool, typer.Option("--keep-going/--fail-fast",
+                                             help="Go on after a failed or aborted run (default), or stop at the first one (exit 1).")] = True,
+    max_failures: Annotated[int | None, typer.Option("--max-failures", min=1, metavar="N",
+                                                     help="Stop after N failed or aborted runs (exit 1).")] = None,
 ) -> None:
-    """Run a campaign: every run validated first, then run, stored, analyzed, summarized, reported."""
-    campaign, runs = _plan(path, sets, procedures)
+    """Run a campaign: every run validated first, then run, stored, analyzed, summarized, reported; resumable."""
+    if not keep_going and max_failures not in (None, 1):
+        _invalid(f"--fail-fast stops at the first failed or aborted run; it contradicts --max-failures {max_failures}")
+    limit = 1 if not keep_going else max_failures
+    try:
+        campaign, runs = _plan(path, sets, procedures)
+    except KeyboardInterrupt:
+        typer.echo("interrupted while checking the campaign: nothing was run or written", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    out_dir = out / campaign.spec.name
     if dry_run:
-        _print_runs(campaign, runs)
+        _print_actions(campaign, runs, out_dir, resume)
         return
-    result = run_campaign(campaign, runs, out / campaign.spec.name, resume=resume, realtime=realtime, jobs=jobs)
-    counts = {s: list(result.statuses.values()).count(s) for s in ("finished", "aborted", "failed")}
-    console.print(f"{campaign.spec.name}: {counts['finished']} finished ({result.skipped} kept from before), "
-                  f"{counts['aborted']} aborted, {counts['failed']} failed"
-                  f"{', interrupted' if result.interrupted else ''} -> {result.out_dir}")
+    command = _command(path, out, jobs, sets, realtime, procedures, not keep_going, max_failures)
+    try:
+        result = run_campaign(campaign, runs, out_dir, resume=resume, realtime=realtime, jobs=jobs, max_failures=limit,
+                              command=command + ("" if resume else " --fresh"))
+    except LockHeld as error:
+        _invalid(str(error))
+    except KeyboardInterrupt:  # the second Ctrl-C
+        typer.echo(f"{campaign.spec.name}: stopped at once (second Ctrl-C); finished runs are intact; resume with: {command}", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    for table in status_tables(result, campaign.spec.name):
+        console.print(table)
+    console.print(_summary(campaign.spec.name, result), markup=False, soft_wrap=True)
+    if result.stopped or any(status != FINISHED for status in result.statuses.values()):
+        console.print(f"resume with: {command}", markup=False, soft_wrap=True)
     raise typer.Exit(result.exit_code)
 
 
@@ -131,6 +223,9 @@ def procedures_command(
         for row in parameter_rows(definition):
             table.add_row(row.name, row.unit, row.default if row.default is REQUIRED else format_value(row.default), row.description)
         console.print(table)
+
+
+app.command("replay")(replay_command)
 
 
 if __name__ == "__main__":

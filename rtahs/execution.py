@@ -87,10 +87,11 @@ def _free_run(controller_state, compensators, guard_state, rig_state, viv_state,
 OPERATOR_STOP = RULES[RULE_OPERATOR_STOP][0]
 
 
-def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: float, timing: dict[str, float]) -> RunOutcome:
+def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: float, timing: dict[str, float], pacing: str,
+             compute_us: np.ndarray | None = None, late_us: np.ndarray | None = None) -> RunOutcome:
     reason, rule = controller.trip_reason(), controller.trip_rule()
     status = "interrupted" if rule == OPERATOR_STOP else "aborted" if reason else "finished"
-    return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing)
+    return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing, pacing, controller.trip_values(), compute_us, late_us)
 
 
 def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int) -> RunOutcome:
@@ -102,7 +103,7 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
     n_done = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, rig.noise, rig.wind_load,
                        plan.prescribed_target, plan.applied_force_array(), plan.release_tick, *_segment_arrays(plan, config.dt_s), record)
     wall_s = time.perf_counter() - started
-    return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s, "mode": 0.0})
+    return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s}, "compiled")
 
 
 def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
@@ -149,8 +150,8 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
             n_done = i + 1
             break
     timing = tick_statistics(compute_ns[:n_done], late_ns[:n_done] if realtime else None, dt_ns)
-    timing["mode"] = 1.0 if realtime else 2.0
-    return _outcome(controller, record, n_done, config.dt_s, timing)
+    return _outcome(controller, record, n_done, config.dt_s, timing, "realtime" if realtime else "stepped",
+                    compute_ns[:n_done] / 1e3, late_ns[:n_done] / 1e3 if realtime else None)
 
 
 def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: int) -> dict[str, float]:

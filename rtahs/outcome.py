@@ -15,10 +15,14 @@ class RunOutcome:
 
     record: np.ndarray
     dt_s: float
-    status: str  # finished | aborted
+    status: str  # finished | aborted (a safety rule tripped) | interrupted (operator stop)
     reason: str
     trip_rule: str
     timing: dict[str, float] = field(default_factory=dict)
+    pacing: str = "compiled"  # compiled | stepped | realtime | conventional
+    trip: dict[str, float] = field(default_factory=dict)  # time_s, value, limit of the trip (if any)
+    tick_compute_us: np.ndarray | None = None  # per tick, when stepped from Python
+    tick_late_us: np.ndarray | None = None  # per tick, when paced at the wall clock
 
     def channel(self, name: str) -> np.ndarray:
         return self.record[:, ch.RECORD_INDEX[name]]

@@ -12,8 +12,9 @@ the real format. ``tests/replay`` replays them through the controller (commands 
 exactly) and through the analysis (metrics must match run.json).
 
 Deterministic: regenerating gives the same bytes, except the fields of run.json listed in
-``VOLATILE_FIELDS`` (wall-clock times, the versions of the environment that made them, and the
-traceback of a failed analysis, which names absolute paths; the git revision is not recorded). Regenerate when a change of format or behaviour is intended, and say so
+``VOLATILE_FIELDS`` (wall-clock dates and times, the package versions of the environment that
+made them, and the traceback of a failed analysis, which names absolute paths; the git state and
+the host are not recorded). Regenerate when a change of format or behaviour is intended, and say so
 in the change.
 """
 
@@ -29,11 +30,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numba
-import numpy as np
-
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import execute_run
+from rtahs.campaign.runner import PACKAGES, execute_run
 from rtahs.campaign.store import write_bytes
 from rtahs.campaign.tables import RUN_JSON
 
@@ -42,10 +40,11 @@ DEFAULT_OUT = Path("tests/data/recordings")
 CAMPAIGN_FILE = "campaign.yaml"
 README = "README.md"
 MAX_TOTAL_BYTES = 2_000_000
-VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",))
-"""run.json fields that may differ between two generations: wall-clock times, the environment's
-versions, and a failed analysis's traceback (absolute file paths and line numbers; its last line,
-the exception, is stable)."""
+VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (
+    ("started_at",), ("finished_at",), ("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",))
+"""run.json fields that may differ between two generations: wall-clock dates and times, the
+environment's package versions, and a failed analysis's traceback (absolute file paths and line
+numbers; its last line, the exception, is stable)."""
 
 EXPECTED_STATUS = {"free_vibration_sudden_release": "aborted", "sine_sweep_beyond_range": "aborted"}
 """Runs that are meant to end otherwise than ``finished`` (the rest must finish)."""
@@ -105,10 +104,20 @@ steps:
 """
 
 
-def versions() -> dict[str, Any]:
-    """The environment recorded in run.json (the runner's keys; the git revision is not looked up)."""
-    return {"rtahs": importlib.metadata.version("rtahs"), "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__, "git_revision": None}
+def provenance() -> dict[str, Any]:
+    """The provenance recorded in each run.json: the runner's keys, package versions only.
+
+    The git state and the host are left out (None): they would differ between checkouts and
+    machines without saying anything about the recording.
+    """
+    versions: dict[str, Any] = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    versions["python"] = platform.python_version()
+    return {"versions": versions, "git": {"revision": None, "dirty": None}, "host": None}
 
 
 def stable_record(record: dict[str, Any]) -> dict[str, Any]:
@@ -148,13 +157,13 @@ def generate(out: Path, *, procedures_dir: Path | None = None) -> list[dict[str,
     for stale in run_folders(out):
         if stale.name not in steps:
             shutil.rmtree(stale)
-    environment = versions()
+    recorded = provenance()
     records = []
     for run in runs:
         folder = out / run.step
         if folder.exists():
             shutil.rmtree(folder)
-        records.append(execute_run(run, folder, realtime=False, versions=environment))
+        records.append(execute_run(run, folder, realtime=False, provenance=recorded))
     write_bytes(out / README, _readme(records).encode())
     return records
 

@@ -10,7 +10,9 @@ the controller (or the plan the procedure prepares) behaves differently, and ``R
 says where it first shows (channel, tick, both values).
 
 A run that a safety trip stopped early replays the same number of ticks: the replayed controller
-trips at the same tick, ramps to rest and stops where the recording stops.
+trips at the same tick, ramps to rest and stops where the recording stops. An operator stop
+(an ``interrupted`` run) is not in the measurements: the replay requests it at the tick the
+recorded status shows it took effect.
 
 ``controller_overrides`` (``--compensation``, ``--set controller.x=y``) replays with another
 compensator or other parameters. The replay is open loop: the rig's measurements are the recorded
@@ -62,6 +64,8 @@ COMPARISON = "comparison.parquet"
 SUMMARY = "summary.json"
 EXIT_OK, EXIT_DIFFERENT, EXIT_INVALID = 0, 1, 2
 COMPARED_CHANNELS = tuple(c.name for c in ch.CONTROLLER_CHANNELS)
+ENDED_EARLY = ("aborted", "interrupted")  # statuses of runs whose recording may stop before the plan's end
+OPERATOR_STOP = "operator_stop"
 OPEN_LOOP_NOTE = (
     "Open-loop replay: the controller was fed the recorded measurements, so the measured displacement does not respond "
     "to the replayed commands, and an adaptive compensator adapted to the recorded tracking error, not to its own. "
@@ -223,7 +227,7 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     controller = _validate(ControllerConfig, record["controller"], "controller", str(run_json))
     try:
         recording = read_timeseries(timeseries)
-    except Exception as exc:  # a damaged file: say so in one line
+    except Exception as exc:  # noqa: BLE001 -- a damaged file, whatever pyarrow raises: say so in one line
         raise ReplayError(f"{timeseries}: cannot be read: {type(exc).__name__}: {' '.join(str(exc).split())}") from None
     return RecordedRun(directory, record, recording, procedure, params, rig, controller, int(record["seed"]))
 
@@ -249,6 +253,18 @@ def _replay_controller(run: RecordedRun, overrides: dict[str, Any]) -> Controlle
         raise ReplayError(f"override: controller.dt_s = {controller.dt_s!r}: the recording ticks every {run.controller.dt_s!r} s; "
                           "a replay cannot change the tick")
     return controller
+
+
+def operator_stop_tick(run: RecordedRun) -> int | None:
+    """The tick an operator stop took effect in ``run`` (an ``interrupted`` run), else None.
+
+    The stop is not in the measurements, so the replay must be told: it is the first tick whose
+    recorded status is not 0 (running) in a run whose trip rule is ``operator_stop``.
+    """
+    if run.record.get("trip_rule") != OPERATOR_STOP:
+        return None
+    stopped = np.flatnonzero(run.recording["status"] != 0)
+    return int(stopped[0]) if stopped.size else None
 
 
 def _truncated(plan: RunPlan, n_ticks: int) -> RunPlan:
@@ -294,14 +310,18 @@ def replay_run(run_dir: str | Path, *, controller_overrides: dict[str, Any] | No
         raise ReplayError(f"{run.directory}: the procedure refuses the stored inputs: {exc}") from None
     problems = []
     n_recorded = recording.n_ticks
+    recorded_status = run.record.get("status")
     if n_recorded > plan.n_ticks:
-        raise ReplayError(f"{run.directory}: the recording has {n_recorded} ticks but {run.procedure.name} now prepares "
-                          f"{plan.n_ticks} for these parameters: the procedure changed since the run was made")
-    if n_recorded < plan.n_ticks and run.record.get("status") != "aborted":
+        problems.append(f"the recording has {n_recorded} ticks but {run.procedure.name} now prepares {plan.n_ticks} "
+                        "for these parameters: the procedure's plan changed")
+    elif n_recorded < plan.n_ticks and recorded_status not in ENDED_EARLY:
         problems.append(f"the recording has {n_recorded} ticks, the plan {plan.n_ticks}, though the run is "
-                        f"{run.record.get('status')!r}, not aborted: the procedure's plan changed")
+                        f"{recorded_status!r}, not aborted or interrupted: the procedure's plan changed")
     replay_plan = _truncated(plan, n_recorded) if n_recorded < plan.n_ticks else plan
-    outcome = run_stepped(replay_plan, ReplayRig(recording, run.rig), controller, run.seed)
+    stop_tick = operator_stop_tick(run)
+    stop_requested = None if stop_tick is None else (lambda: rig.tick >= stop_tick)
+    rig = ReplayRig(recording, run.rig)
+    outcome = run_stepped(replay_plan, rig, controller, run.seed, stop_requested=stop_requested)
 
     n = min(n_recorded, outcome.record.shape[0])
     replayed = {name: outcome.record[:, ch.N_MEAS + k].astype(np.float32) for k, name in enumerate(COMPARED_CHANNELS)}
@@ -309,9 +329,8 @@ def replay_run(run_dir: str | Path, *, controller_overrides: dict[str, Any] | No
     if outcome.record.shape[0] != n_recorded:
         problems.append(f"the replay ran {outcome.record.shape[0]} ticks, the recording has {n_recorded} "
                         f"(replay {outcome.status}{': ' + outcome.reason if outcome.reason else ''})")
-    recorded_status = run.record.get("status")
-    if recorded_status in ("finished", "aborted"):  # a "failed" run's status says nothing about how the loop ended
-        recorded_reason = run.record.get("reason", "") if recorded_status == "aborted" else ""
+    if recorded_status in ("finished", *ENDED_EARLY):  # a "failed" run's status says nothing about how the loop ended
+        recorded_reason = run.record.get("reason", "") if recorded_status in ENDED_EARLY else ""
         if (outcome.status, outcome.reason) != (recorded_status, recorded_reason):
             problems.append(f"the run ended {recorded_status!r}{' (' + recorded_reason + ')' if recorded_reason else ''}, "
                             f"the replay {outcome.status!r}{' (' + outcome.reason + ')' if outcome.reason else ''}")
@@ -347,7 +366,7 @@ def identify_delay_s(command: np.ndarray, measured: np.ndarray, dt_s: float) -> 
     m = np.asarray(measured, dtype=np.float64)
     if c.size < 4 or not np.all(np.isfinite(c)) or not np.all(np.isfinite(m)) or np.ptp(c) == 0.0:
         return None
-    skip = int(math.ceil(_MAX_DELAY_S / dt_s)) + 1  # the first ticks have no delayed command yet
+    skip = math.ceil(_MAX_DELAY_S / dt_s) + 1  # the first ticks have no delayed command yet
     if c.size <= 2 * skip:
         return None
     candidates = np.arange(0.0, _MAX_DELAY_S + 1e-12, dt_s / 10)
@@ -373,7 +392,7 @@ def offline_metrics(result: ReplayResult) -> dict[str, Any]:
             "command_max_abs_difference": float(np.max(np.abs(command_rep - command_rec))) if n else 0.0,
             "target_max_abs_difference": float(np.max(np.abs(target_rep - target_rec))) if n else 0.0,
             "tracking_nrms_pct_recorded": _nrms_or_none(target_rec, measured),
-            "rig_delay_ms": None if delay is None else 1e3 * delay,
+            "rig_delay_ms": None if delay is None else round(1e3 * delay, 6),
             "rig_model_nrms_pct": None, "tracking_nrms_pct_predicted_recorded": None, "tracking_nrms_pct_predicted_replayed": None,
         }
         if delay is not None:
@@ -405,7 +424,7 @@ def comparison_table(result: ReplayResult) -> pa.Table:
     n = min(result.n_recorded, result.n_replayed)
     columns: dict[str, tuple[np.ndarray, str]] = {
         "tick": (np.arange(n, dtype=np.int64), ""), "time_s": (recording.time_s[:n].astype(np.float64), "s")}
-    for dof, (target_name, command_name, measured_name, unit) in _DOF_CHANNELS.items():
+    for target_name, command_name, measured_name, unit in _DOF_CHANNELS.values():
         for name in (command_name, target_name):
             columns[f"recorded_{name}"] = (np.asarray(recording[name][:n], dtype=np.float32), unit)
             columns[f"replayed_{name}"] = (result.replayed[name][:n], unit)
@@ -509,12 +528,10 @@ def replay_command(
             if entry["command_nrms_pct"] is not None:
                 console.print(f"{dof}: command NRMS against the recorded {entry['command_nrms_pct']:.4g} %; predicted tracking NRMS "
                               f"{_pct(entry['tracking_nrms_pct_predicted_replayed'])} replayed, {_pct(entry['tracking_nrms_pct_predicted_recorded'])} "
-                              f"recorded (open loop, pure-delay rig model of {_ms(entry['rig_delay_ms'])})", markup=False)
-        console.print(f"comparison written to {folder} (open loop: the measured displacement does not respond to replayed commands)", markup=False)
-    if result.identical:
-        console.print(result.describe(), markup=False)
-    else:
-        console.print(result.describe(), markup=False, soft_wrap=True)
+                              f"recorded (open loop, pure-delay rig model of {_ms(entry['rig_delay_ms'])})", markup=False, soft_wrap=True)
+        console.print(f"comparison written to {folder} (open loop: the measured displacement does not respond to replayed commands)",
+                      markup=False, soft_wrap=True)
+    console.print(result.describe(), markup=False, soft_wrap=True)
     if check:
         raise typer.Exit(EXIT_OK if result.identical else EXIT_DIFFERENT)
 

@@ -40,7 +40,7 @@ def test_free_and_stepped_runs_are_byte_identical(feedback):
     assert free.record.shape == stepped.record.shape
     assert free.record.tobytes() == stepped.record.tobytes()
     assert (free.status, free.reason, free.trip_rule) == (stepped.status, stepped.reason, stepped.trip_rule)
-    assert free.timing["mode"] == 0.0 and stepped.timing["mode"] == 2.0
+    assert free.pacing == "compiled" and stepped.pacing == "stepped"
     if feedback == "target":
         assert free.status == "finished", free.reason
         # the run really exercised the force path: a wind force was fed back
@@ -60,7 +60,7 @@ def test_execute_chooses_the_compiled_loop_for_a_simulated_rig():
     plan, rig = windy_free_vibration()
     controller = controller_config()
     outcome = execute(plan, SimulatedRig(rig, DT), controller, seed=1)
-    assert outcome.timing["mode"] == 0.0
+    assert outcome.pacing == "compiled"
     assert outcome.record.tobytes() == run_stepped(plan, SimulatedRig(rig, DT), controller, 1).record.tobytes()
 
 
@@ -69,7 +69,7 @@ def test_paced_run_gives_the_same_bytes():
     controller = controller_config()
     paced = execute(plan, SimulatedRig(rig_config(), DT), controller, seed=2, realtime=True)
     free = run_free(plan, SimulatedRig(rig_config(), DT), controller, seed=2)
-    assert paced.timing["mode"] == 1.0
+    assert paced.pacing == "realtime"
     assert paced.record.tobytes() == free.record.tobytes()
     for key in ("compute_p50_us", "compute_p99_us", "late_p99_us", "missed_deadlines"):
         assert key in paced.timing

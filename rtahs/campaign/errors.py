@@ -69,7 +69,7 @@ class CampaignError(Exception):
 
     def __str__(self) -> str:
         where = self.file + (f":{self.line}" if self.line is not None else "") + (f" {self.entry}" if self.entry else "")
-        subject = self.field + (f" = {format_value(self.value)}" if self.value is not NO_VALUE else "")
+        subject = " = ".join(part for part in (self.field, format_value(self.value) if self.value is not NO_VALUE else "") if part)
         return ": ".join(part for part in (where, subject, self.allowed) if part)
 
 

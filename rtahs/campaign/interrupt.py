@@ -16,7 +16,7 @@ import os
 import signal
 import threading
 from types import FrameType
-from typing import Any
+from typing import Any, Self
 
 FIRST_NOTICE = ("\nCtrl-C: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
                 "press Ctrl-C again to stop at once\n")
@@ -44,7 +44,7 @@ class DeferredInterrupt:
         except OSError:
             pass
 
-    def __enter__(self) -> DeferredInterrupt:
+    def __enter__(self) -> Self:
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._handle)
             self._installed = True

@@ -21,9 +21,9 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Iterable, Sequence
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
@@ -39,7 +39,7 @@ class RunLike(Protocol):
 
 def now_iso() -> str:
     """The wall-clock time as ISO 8601 UTC with milliseconds (``2025-02-01T10:00:00.123Z``)."""
-    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+    return datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
 def read_journal(path: Path) -> list[dict[str, Any]]:
@@ -116,7 +116,7 @@ class Journal:
             os.close(self._fd)
             self._fd = -1
 
-    def __enter__(self) -> Journal:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -18,12 +18,13 @@ import os
 import socket
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from rtahs.campaign.journal import now_iso
 
 LOCK = "lock"
 UNREADABLE_STALE_S = 60.0
+_HELD: set[Path] = set()  # the locks this process holds (a lock with our pid not among them is an earlier process's)
 
 
 class LockHeld(Exception):
@@ -45,10 +46,12 @@ def _process_start_unix(pid: int) -> float | None:
         return None
 
 
-def _alive(pid: int, since_unix: float | None) -> bool:
-    """Whether the process that wrote a lock at ``since_unix`` is still running as ``pid``."""
-    if pid <= 0 or pid == os.getpid():
-        return False  # this process does not hold it (it would know): an earlier process with our pid
+def _alive(pid: int, since_unix: float | None, path: Path) -> bool:
+    """Whether the process that wrote the lock ``path`` at ``since_unix`` is still running as ``pid``."""
+    if pid == os.getpid():
+        return path.resolve() in _HELD  # if this process does not hold it, an earlier one with our pid wrote it
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -56,9 +59,8 @@ def _alive(pid: int, since_unix: float | None) -> bool:
     except PermissionError:
         pass  # someone else's process: alive
     started = _process_start_unix(pid)
-    if started is not None and since_unix is not None and started > since_unix + 1.0:
-        return False  # the pid was reused by a younger process
-    return True
+    reused = started is not None and since_unix is not None and started > since_unix + 1.0  # a younger process has the pid
+    return not reused
 
 
 class CampaignLock:
@@ -74,7 +76,7 @@ class CampaignLock:
         self.warning = ""
         self._text = ""
 
-    def acquire(self) -> CampaignLock:
+    def acquire(self) -> Self:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         info = {"pid": os.getpid(), "host": _host(), "started": now_iso(), "started_unix": time.time(), "command": self.command}
         text = json.dumps(info) + "\n"
@@ -90,6 +92,7 @@ class CampaignLock:
             finally:
                 os.close(fd)
             self._text = text
+            _HELD.add(self.path.resolve())
             return self
         raise LockHeld(f"{self.out_dir}: cannot take the lock {self.path} (it keeps changing hands)")
 
@@ -109,7 +112,7 @@ class CampaignLock:
         else:
             pid, host = holder.get("pid"), holder.get("host")
             held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
-            if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"))) or not isinstance(pid, int):
+            if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"), self.path)) or not isinstance(pid, int):
                 raise LockHeld(f"{self.out_dir}: in use by another campaign ({held}); wait for it to finish, "
                                f"or delete {self.path} if that process is gone")
             why = f"{held}, is not running"
@@ -132,6 +135,7 @@ class CampaignLock:
         """Remove the lock if it is still this process's."""
         if not self._text:
             return
+        _HELD.discard(self.path.resolve())
         try:
             if self.path.read_text(encoding="utf-8") == self._text:
                 self.path.unlink()
@@ -143,7 +147,7 @@ class CampaignLock:
     def held(self) -> bool:
         return bool(self._text)
 
-    def __enter__(self) -> CampaignLock:
+    def __enter__(self) -> Self:
         return self.acquire()
 
     def __exit__(self, *exc: object) -> None:

@@ -1,14 +1,37 @@
-"""Run a planned campaign into its results folder, one run at a time, keeping what finished.
+"""Run a planned campaign into its results folder: resumable, interruptible, one process per folder.
 
-For each run: prepare -> build the rig -> ``execute`` -> ``timeseries.parquet`` -> analyze (from
-the stored file) -> per-run tables -> ``run.json``, written last so that its presence with status
-``finished`` marks a run a resumed campaign skips. A Python exception inside a run marks that run
-``failed`` (an ``aborted`` run, stopped by a safety trip, stays aborted) and the campaign goes on.
-After each step ``runs.parquet`` and the summaries are rebuilt from stored data; at the end the
-report is built if ``rtahs.report`` provides ``build_report``.
+Each call of ``run_campaign`` is a *session*:
 
-Ctrl-C is caught around each run: the run in flight is dropped (no run.json), the tables are
-rebuilt from what finished and the result says ``interrupted`` (exit 130).
+1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
+   over with a warning); ``resume=False`` (``--fresh``) then empties it; temporaries a killed
+   process left behind (``.*.tmp``) are removed;
+2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished (its folder is
+   named by the run id, a hash of its inputs: same id, same inputs), otherwise run it (new inputs,
+   or unfinished, with the journal's last state). Stored runs no longer in the campaign are
+   ``stale``: listed, never deleted, left out of the tables;
+3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
+   rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
+   interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition);
+4. after each step rebuild ``runs.parquet`` and the summaries from stored data, in plan order, so
+   the results are byte-identical whatever ``jobs`` and however many sessions it took; when every
+   run was attempted, build the report.
+
+One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (from the
+stored file) -> per-run tables -> ``run.json``, written last, with the provenance (package
+versions, git revision and dirtiness, host, wall-clock times, tick timing). A Python exception
+inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
+``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
+
+Ctrl-C (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
+rig without the compiled loop) finishes its tick, the controller ramps to rest (rule
+``operator_stop``) and the partial run is stored with status ``interrupted`` (time series
+readable, no analysis). A compiled free run cannot be stopped inside, but lasts milliseconds: it
+completes and is stored and analyzed as usual, ``finished``. Then no further run starts, the
+tables are rebuilt and the session ends ``interrupted`` (exit 130). With ``jobs`` > 1 the workers
+ignore SIGINT; the parent submits no more runs and waits for the ones in flight (compiled free
+runs: they finish). A second Ctrl-C raises ``KeyboardInterrupt`` at once: the journal marks the
+runs in flight interrupted, workers are terminated, the lock is released and the exception
+propagates. Finished runs are never touched: every file is written whole or not at all.
 """
 
 from __future__ import annotations
@@ -16,27 +39,35 @@ from __future__ import annotations
 import importlib.metadata
 import itertools
 import multiprocessing
+import os
 import platform
 import shutil
+import socket
 import subprocess
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numba
-import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+from rich.text import Text
 
 import rtahs
+from rtahs.campaign.interrupt import DeferredInterrupt, ignore_sigint
+from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
+                                    read_journal)
+from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import read_json, read_timeseries, write_json, write_timeseries, write_yaml
-from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, TIMESERIES, rebuild, run_dir, write_run_tables
+from rtahs.campaign.store import read_json, read_timeseries, write_json, write_tick_timing, write_timeseries, write_yaml
+from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.config import RigConfig
 from rtahs.execution import execute
 from rtahs.procedures import registry
@@ -45,163 +76,446 @@ from rtahs.rig.base import Rig
 from rtahs.rig.conventional import ConventionalRig
 from rtahs.rig.simulated import SimulatedRig
 
+__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
+           "plan_actions", "provenance", "run_campaign", "stale_runs", "status_tables"]
+
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
+NOT_RUN = "not run"
 RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
+PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
+PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
+STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
+SECOND_CTRL_C = "stopped at once by a second Ctrl-C"
 
 
-@dataclass
-class CampaignResult:
-    """How a campaign run ended: each run's status, any summary/report problem, interruption."""
+# --- what a session will do -------------------------------------------------------------------
 
-    out_dir: Path
-    statuses: dict[str, str] = field(default_factory=dict)  # run_id -> finished | aborted | failed
-    skipped: int = 0  # finished runs found and kept (resume)
-    problems: list[str] = field(default_factory=list)
-    interrupted: bool = False
+KEEP, NEW, UNFINISHED, FRESH = "keep", "new", "unfinished", "fresh"
 
-    @property
-    def exit_code(self) -> int:
-        """0 all runs finished, 1 some failed or aborted (or a summary failed), 130 interrupted."""
-        if self.interrupted:
-            return EXIT_INTERRUPTED
-        if self.problems or any(s != "finished" for s in self.statuses.values()):
-            return EXIT_FAILED
-        return EXIT_OK
 
+@dataclass(frozen=True)
+class Action:
+    """What a session does with one planned run: keep it, or run it (and why)."""
+
+    run: Run
+    kind: str  # keep | new | unfinished | fresh
+    last_state: str = ""  # for unfinished runs: the journal's last state (or run.json's status)
+
+    def __str__(self) -> str:
+        if self.kind == UNFINISHED:
+            return f"run (unfinished: {self.last_state})"
+        return {KEEP: "keep", NEW: "run (new inputs)", FRESH: "run (fresh start)"}[self.kind]
+
+
+@dataclass(frozen=True)
+class StaleRun:
+    """A stored run whose id the campaign no longer plans (its inputs changed or it was removed)."""
+
+    run_id: str
+    step: str = ""
+    index: int | None = None
+    status: str = ""
+
+    def __str__(self) -> str:
+        where = f"{self.step} [{self.index}] " if self.step else ""
+        return f"{where}{self.run_id}" + (f" ({self.status})" if self.status else "")
+
+
+def _status_of(directory: Path) -> str | None:
+    """The status in ``directory``'s run.json, or None without a readable one."""
+    try:
+        return str(read_json(directory / RUN_JSON).get("status"))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def is_finished(directory: Path) -> bool:
+    return _status_of(directory) == FINISHED
+
+
+def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> list[Action]:
+    """Per run, in order: keep (finished: same run id, run.json status finished) or run, and why."""
+    last = last_states(read_journal(out_dir / JOURNAL))
+    actions = []
+    for run in runs:
+        directory = run_dir(out_dir, run.run_id)
+        if not resume:
+            actions.append(Action(run, FRESH))
+            continue
+        status = _status_of(directory)
+        if status == FINISHED:
+            actions.append(Action(run, KEEP))
+        elif run.run_id in last:
+            state = last[run.run_id]["state"]
+            actions.append(Action(run, UNFINISHED, f"{state}, but its run.json is missing" if state == FINISHED else state))
+        elif status is not None:
+            actions.append(Action(run, UNFINISHED, status))
+        elif directory.exists():
+            actions.append(Action(run, UNFINISHED, STARTED))
+        else:
+            actions.append(Action(run, NEW))
+    return actions
+
+
+def stale_runs(out_dir: Path, runs: Sequence[Run]) -> list[StaleRun]:
+    """Stored run folders whose id is not among ``runs``, by id."""
+    planned = {run.run_id for run in runs}
+    stale = []
+    folder = out_dir / RUNS_DIR
+    for directory in sorted(folder.iterdir()) if folder.is_dir() else []:
+        if not directory.is_dir() or directory.name in planned:
+            continue
+        try:
+            record = read_json(directory / RUN_JSON)
+            stale.append(StaleRun(directory.name, str(record.get("step", "")), record.get("index"), str(record.get("status", ""))))
+        except (OSError, ValueError, AttributeError):
+            stale.append(StaleRun(directory.name))
+    return stale
+
+
+# --- provenance ---------------------------------------------------------------------------------
+
+def _version(package: str) -> str | None:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def git_state(directory: Path) -> dict[str, Any]:
+    """``{"revision": HEAD or None, "dirty": bool or None}`` of the git work tree at ``directory``.
+
+    Dirty means ``git status --porcelain`` lists anything (untracked files included). None when
+    git is missing or ``directory`` is not the top of a work tree (an installed package must not
+    report the revision of a repository it happens to sit in). Read-only: no optional locks.
+    """
+    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", "--no-optional-locks", "-C", str(directory), *args], capture_output=True, text=True,
+                                  timeout=20, env=env, check=False)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout if done.returncode == 0 else None
+
+    top = git("rev-parse", "--show-toplevel")
+    if top is None or Path(top.strip()).resolve() != directory.resolve():
+        return {"revision": None, "dirty": None}
+    revision = git("rev-parse", "HEAD")
+    porcelain = git("status", "--porcelain")
+    return {"revision": revision.strip() if revision else None, "dirty": None if porcelain is None else bool(porcelain.strip())}
+
+
+def provenance() -> dict[str, Any]:
+    """What every run.json records about where it ran: package versions, git state, host."""
+    versions: dict[str, Any] = {name: _version(name) for name in PACKAGES}
+    versions["python"] = platform.python_version()
+    return {"versions": versions, "git": git_state(Path(rtahs.__file__).resolve().parent.parent), "host": socket.gethostname()}
+
+
+# --- one run ------------------------------------------------------------------------------------
 
 def build_rig(config: RigConfig, dt_s: float) -> Rig:
     """The rig backend of ``config.kind``, ticking every ``dt_s``."""
     return RIGS[config.kind](config, dt_s)
 
 
-def git_revision(directory: Path) -> str | None:
-    """``git rev-parse HEAD`` in ``directory``, or None when git or the repository is not there."""
-    try:
-        done = subprocess.run(["git", "rev-parse", "HEAD"], cwd=directory, capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return (done.stdout.strip() or None) if done.returncode == 0 else None
-
-
-def environment() -> dict[str, Any]:
-    """Versions and git revision recorded in every run.json."""
+def _base_record(run: Run) -> dict[str, Any]:
     return {
-        "rtahs": importlib.metadata.version("rtahs"), "python": platform.python_version(),
-        "numpy": np.__version__, "numba": numba.__version__,
-        "git_revision": git_revision(Path(rtahs.__file__).resolve().parent.parent),
-    }
-
-
-def is_finished(directory: Path) -> bool:
-    path = directory / RUN_JSON
-    return path.is_file() and read_json(path).get("status") == "finished"
-
-
-def execute_run(run: Run, directory: Path, *, realtime: bool, versions: dict[str, Any]) -> dict[str, Any]:
-    """Run, store and analyze one run; returns its run.json record (written last)."""
-    (directory / RUN_JSON).unlink(missing_ok=True)
-    procedure = registry.PROCEDURES[run.procedure]
-    started = time.perf_counter()
-    record: dict[str, Any] = {
         "run_id": run.run_id, "step": run.step, "index": run.index, "procedure": run.procedure,
-        "status": "failed", "reason": "", "trip_rule": "", "seed": run.seed, "grid": run.grid,
+        "status": FAILED, "reason": "", "trip_rule": "", "seed": run.seed, "grid": run.grid,
         "params": run.params.model_dump(mode="json"), "rig": run.rig.model_dump(mode="json"),
         "controller": run.controller.model_dump(mode="json"), "metrics": {}, "tables": [],
-        "simulated_s": 0.0, "timing": {},
+        "simulated_s": 0.0, "timing": {}, "started_at": now_iso(),
     }
+
+
+def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[str, Any],
+                stop_requested: Callable[[], bool] | None = None) -> dict[str, Any]:
+    """Run, store and analyze one run in an emptied ``directory``; returns its run.json record (written last).
+
+    ``stop_requested`` reaches the stepped loop (operator stop); an ``interrupted`` run is stored
+    but not analyzed. ``provenance`` (versions, git, host) is copied into the record.
+    """
+    if directory.exists():
+        shutil.rmtree(directory)  # a re-run starts clean: nothing of an earlier attempt survives
+    directory.mkdir(parents=True)
+    procedure = registry.PROCEDURES[run.procedure]
+    started = time.perf_counter()
+    record = _base_record(run)
     stage = "run"
     try:
         plan = procedure.prepare(run.params, run.rig, run.controller)
-        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime)
+        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
+                          stop_requested=stop_requested)
         write_timeseries(directory / TIMESERIES, Recording.from_outcome(outcome, plan.metadata))
-        record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule,
-                      simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing))
-        stage = "analysis"
-        analysis = procedure.analyze(read_timeseries(directory / TIMESERIES), run.params)
-        record["tables"] = write_run_tables(directory, analysis.tables)
-        record["metrics"] = analysis.metrics
+        record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
+                      simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
+        if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
+            write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
+        if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured
+            stage = "analysis"
+            analysis = procedure.analyze(read_timeseries(directory / TIMESERIES), run.params)
+            record["tables"] = write_run_tables(directory, analysis.tables)
+            record["metrics"] = analysis.metrics
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
         record["error"] = traceback.format_exc()
-        if record["status"] != "aborted":
-            record.update(status="failed", reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
+        if record["status"] not in (ABORTED, INTERRUPTED):
+            record.update(status=FAILED, reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
     record["timing"]["run_wall_s"] = time.perf_counter() - started
-    record["versions"] = versions
+    record["finished_at"] = now_iso()
+    record.update(provenance)
     write_json(directory / RUN_JSON, record)
     return record
 
 
-PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
+# --- a session ----------------------------------------------------------------------------------
+
+@dataclass
+class CampaignResult:
+    """How a session ended: each planned run's status and reason, problems, why it stopped early."""
+
+    out_dir: Path
+    runs: list[Run] = field(default_factory=list)
+    statuses: dict[str, str] = field(default_factory=dict)  # run_id -> finished | aborted | failed | interrupted | not run
+    reasons: dict[str, str] = field(default_factory=dict)  # run_id -> reason (non-finished runs of this session)
+    kept: set[str] = field(default_factory=set)  # finished runs found and kept (resume)
+    problems: list[str] = field(default_factory=list)  # summary or report failures, one line each
+    stale: list[StaleRun] = field(default_factory=list)
+    stopped: str = ""  # "" (every run attempted), "interrupted" (Ctrl-C) or "failures" (max_failures reached)
+
+    @property
+    def skipped(self) -> int:
+        return len(self.kept)
+
+    @property
+    def interrupted(self) -> bool:
+        return self.stopped == STOPPED_INTERRUPTED
+
+    @property
+    def complete(self) -> bool:
+        """Every run finished and nothing failed: a re-run would keep everything."""
+        return not self.stopped and not self.problems and all(s == FINISHED for s in self.statuses.values())
+
+    def count(self, status: str) -> int:
+        return sum(1 for s in self.statuses.values() if s == status)
+
+    @property
+    def exit_code(self) -> int:
+        """130 interrupted; 1 some run failed, aborted or did not run, or a summary failed; 0 otherwise."""
+        if self.interrupted:
+            return EXIT_INTERRUPTED
+        return EXIT_OK if self.complete else EXIT_FAILED
 
 
-def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resume: bool = True,
-                 realtime: bool = False, progress: bool = True, jobs: int = 1) -> CampaignResult:
-    """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder).
+def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resume: bool = True, realtime: bool = False,
+                 progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "") -> CampaignResult:
+    """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder); see the module docstring.
 
-    ``resume`` keeps finished runs found there; otherwise the folder is deleted first. ``jobs`` > 1
-    runs a step's runs in that many processes (forked before the progress bar starts, so they
-    share the compiled code); only simulated rigs, and never in real time. Each run writes only its
-    own folder and the tables are rebuilt in run order, so the results are byte-identical to
-    ``jobs=1``.
+    ``resume=False`` empties the folder first. ``jobs`` > 1 runs a step's runs in that many forked
+    processes (forced to 1 in real time or on a rig a process cannot own). ``max_failures`` stops
+    the session after that many failed or aborted runs (None: keep going). ``command`` is stored
+    in the lock and the journal. Raises ``LockHeld`` if another live process holds the folder,
+    ``KeyboardInterrupt`` on a second Ctrl-C.
     """
-    if not resume and out_dir.exists():
-        shutil.rmtree(out_dir)
-    write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
-    result = CampaignResult(out_dir)
     console = Console(highlight=False)
-    versions = environment()
-    if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
-        jobs = 1
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) if jobs > 1 else None
-    done: list[str] = []
-    rate = {"simulated_s": 0.0, "wall_s": 0.0}
-    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                   TimeElapsedColumn(), console=console) if progress else None
+    with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C only stops the session cleanly
+        lock = CampaignLock(out_dir, command).acquire()
+        try:
+            if lock.warning:
+                Console(stderr=True, highlight=False).print(lock.warning, markup=False, soft_wrap=True)
+            if not resume:
+                _empty(out_dir, keep=(LOCK,))
+            _remove_temporaries(out_dir)
+            write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
+            if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
+                jobs = 1
+            with Journal(out_dir) as journal:
+                session = _Session(campaign, list(runs), out_dir, journal, console, interrupt, realtime=realtime, progress=progress,
+                                   jobs=jobs, max_failures=max_failures, command=command)
+                return session.run()
+        finally:
+            lock.release()
 
-    def finished_one(run: Run, record: dict[str, Any] | None) -> None:
-        if record is None:
-            result.statuses[run.run_id] = "finished"
-            result.skipped += 1
+
+def _empty(out_dir: Path, keep: Sequence[str]) -> None:
+    for entry in out_dir.iterdir():
+        if entry.name in keep:
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
         else:
-            result.statuses[run.run_id] = record["status"]
-            rate["simulated_s"] += record["simulated_s"]
-            rate["wall_s"] += record["timing"]["run_wall_s"]
-            if record["status"] != "finished":
-                console.print(f"{run.step} [{run.index}] {run.run_id} {record['status']}: {record['reason']}", markup=False, soft_wrap=True)
-        if bar:
-            speed = f"{rate['simulated_s'] / rate['wall_s'] * jobs:,.0f} sim-s/s" if rate["wall_s"] > 0 else ""
-            bar.update(task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
+            entry.unlink()
 
-    try:
-        with bar or nullcontext():
-            task = bar.add_task("runs", total=len(runs), rate="") if bar else None
-            for _, step_iter in itertools.groupby(runs, key=lambda r: r.step):
-                step_runs = list(step_iter)
-                todo = [run for run in step_runs if not (resume and is_finished(run_dir(out_dir, run.run_id)))]
-                for run in step_runs:
-                    if run not in todo:
-                        finished_one(run, None)
+
+def _remove_temporaries(out_dir: Path) -> None:
+    """Delete the temporaries of ``store.write_bytes`` a killed process left (only ours: we hold the lock)."""
+    for path in out_dir.rglob(".*.tmp"):
+        if path.is_file():
+            path.unlink(missing_ok=True)
+
+
+class _Session:
+    """The state of one ``run_campaign`` call between the lock and the journal's end line."""
+
+    def __init__(self, campaign: Campaign, runs: list[Run], out_dir: Path, journal: Journal, console: Console,
+                 interrupt: DeferredInterrupt, *, realtime: bool, progress: bool, jobs: int, max_failures: int | None,
+                 command: str) -> None:
+        self.campaign, self.runs, self.out_dir, self.journal, self.console = campaign, runs, out_dir, journal, console
+        self.realtime, self.jobs, self.max_failures, self.command = realtime, jobs, max_failures, command
+        self.result = CampaignResult(out_dir, runs)
+        self.interrupt = interrupt
+        self.provenance = provenance()
+        self.failures = 0
+        self.in_flight: dict[str, Run] = {}
+        self.pool: ProcessPoolExecutor | None = None
+        self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
+        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                            TimeElapsedColumn(), console=console) if progress else None
+        self.task: Any = None
+        self.limit_reached = False
+
+    def stop_reason(self) -> str:
+        """Why no further run may start: "interrupted" (Ctrl-C), "failures" (the limit), or ""."""
+        if self.interrupt.requested:
+            return STOPPED_INTERRUPTED
+        return STOPPED_FAILURES if self.limit_reached else ""
+
+    def run(self) -> CampaignResult:
+        result, journal = self.result, self.journal
+        actions = plan_actions(self.out_dir, self.runs)
+        todo = {a.run.run_id for a in actions if a.kind != KEEP}
+        for action in actions:
+            result.statuses[action.run.run_id] = NOT_RUN if action.run.run_id in todo else FINISHED
+            if action.kind == KEEP:
+                result.kept.add(action.run.run_id)
+        result.stale = stale_runs(self.out_dir, self.runs)
+        if result.stale:
+            self.console.print(f"note: {len(result.stale)} stored run(s) are no longer in the campaign (stale: kept, not in the "
+                               f"tables; --dry-run lists them)", markup=False, soft_wrap=True)
+        journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
+                      keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
+        journal.planned([run for run in self.runs if run.run_id in todo])
+        try:
+            with self.bar or nullcontext():
+                if self.bar:
+                    self.task = self.bar.add_task("runs", total=len(self.runs), rate="")
+                    self.bar.update(self.task, advance=len(result.kept))
+                done: list[str] = []
+                for _, step_iter in itertools.groupby(self.runs, key=lambda r: r.step):
+                    step_runs = list(step_iter)
+                    pending = [run for run in step_runs if run.run_id in todo]
+                    if pending and not self.stop_reason():
+                        (self._run_sequential if self.jobs == 1 else self._run_parallel)(pending)
+                    done += [run.run_id for run in step_runs]
+                    stopped = self.stop_reason()
+                    # on a stop, the tables show every stored run of the campaign (later steps' kept ones too)
+                    result.problems = rebuild(self.out_dir, [r.run_id for r in self.runs] if stopped else done,
+                                              self.campaign.spec.reference)
+                    if stopped:
+                        break
+                left = result.count(NOT_RUN) > 0
+                result.stopped = self.stop_reason() if self.interrupt.requested or left else ""
+        except KeyboardInterrupt:
+            for run in list(self.in_flight.values()):
+                self.result.statuses[run.run_id] = INTERRUPTED
+                self.journal.transition(run, INTERRUPTED, SECOND_CTRL_C)
+            self._close_pool(at_once=True)
+            journal.end(outcome=SECOND_CTRL_C, exit_code=EXIT_INTERRUPTED)
+            raise
+        finally:
+            self._close_pool(at_once=False)
+        if not result.stopped:
+            result.problems += _build_report(self.out_dir)
+        for problem in result.problems:
+            self.console.print(problem, markup=False, soft_wrap=True)
+        journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
+                    **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)})
+        return result
+
+    # -- running --------------------------------------------------------------------------------
+
+    def _run_sequential(self, pending: list[Run]) -> None:
+        for run in pending:
+            if self.stop_reason():
+                return
+            self._started(run)
+            record = execute_run(run, run_dir(self.out_dir, run.run_id), realtime=self.realtime, provenance=self.provenance,
+                                 stop_requested=self.interrupt)
+            self._ended(run, record)
+
+    def _run_parallel(self, pending: list[Run]) -> None:
+        """At most ``jobs`` runs in flight, submitted in plan order; nothing new once a stop is asked for."""
+        queue = deque(pending)
+        futures: dict[Future, Run] = {}
+        while futures or (queue and not self.stop_reason()):
+            while queue and len(futures) < self.jobs and not self.stop_reason():
+                run = queue.popleft()
+                futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
+                                                 provenance=self.provenance)] = run
+                self._started(run)
+            finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+            for future in finished:
+                run = futures.pop(future)
                 try:
-                    if pool is None:
-                        for run in todo:
-                            finished_one(run, execute_run(run, run_dir(out_dir, run.run_id), realtime=realtime, versions=versions))
-                    else:
-                        futures = {pool.submit(execute_run, run, run_dir(out_dir, run.run_id), realtime=False, versions=versions): run for run in todo}
-                        for future in as_completed(futures):
-                            finished_one(futures[future], future.result())
-                except KeyboardInterrupt:
-                    result.interrupted = True
-                done += [run.run_id for run in step_runs if run.run_id in result.statuses]
-                result.problems = rebuild(out_dir, done, campaign.spec.reference)
-                if result.interrupted:
-                    break
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=not result.interrupted, cancel_futures=True)
-    if not result.interrupted:
-        result.problems += _build_report(out_dir)
-    for problem in result.problems:
-        console.print(problem, markup=False, soft_wrap=True)
-    return result
+                    record = future.result()
+                except Exception as exc:  # the worker died (BrokenProcessPool) or its result was lost
+                    if isinstance(exc, BrokenProcessPool):
+                        self._close_pool(at_once=True)
+                    record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
+                self._ended(run, record)
+
+    def _open_pool(self) -> ProcessPoolExecutor:
+        if self.pool is None:  # forked: the workers share the compiled code; they leave Ctrl-C to us
+            self.pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_sigint)
+        return self.pool
+
+    def _close_pool(self, *, at_once: bool) -> None:
+        pool, self.pool = self.pool, None
+        if pool is None:
+            return
+        if at_once:
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                if process.is_alive():
+                    process.terminate()
+        else:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _lost(self, run: Run, reason: str) -> dict[str, Any]:
+        """The record of a run whose worker died: failed, stored so that the tables show it."""
+        record = _base_record(run) | {"reason": reason, "finished_at": now_iso()} | self.provenance
+        write_json(run_dir(self.out_dir, run.run_id) / RUN_JSON, record)
+        return record
+
+    def _started(self, run: Run) -> None:
+        self.journal.transition(run, STARTED)
+        self.in_flight[run.run_id] = run
+
+    def _ended(self, run: Run, record: dict[str, Any]) -> None:
+        self.in_flight.pop(run.run_id, None)
+        status, reason = record["status"], record["reason"]
+        self.result.statuses[run.run_id] = status
+        self.journal.transition(run, status, reason)
+        if status != FINISHED:
+            self.result.reasons[run.run_id] = reason
+            self.console.print(f"{run.step} [{run.index}] {run.run_id} {status}: {reason}", markup=False, soft_wrap=True)
+        if status in (FAILED, ABORTED):
+            self.failures += 1
+            if self.max_failures is not None and self.failures >= self.max_failures and not self.limit_reached:
+                self.limit_reached = True
+                if self.result.count(NOT_RUN) > len(self.in_flight):
+                    flag = "--fail-fast" if self.max_failures == 1 else f"--max-failures {self.max_failures}"
+                    self.console.print(f"stopping: {self.failures} run(s) failed or aborted ({flag}); no further run starts",
+                                       markup=False, soft_wrap=True)
+        self.rate["simulated_s"] += record.get("simulated_s", 0.0)
+        self.rate["wall_s"] += record.get("timing", {}).get("run_wall_s", 0.0)
+        if self.bar:
+            wall = self.rate["wall_s"]
+            speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
+            self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
 
 
 def _build_report(out_dir: Path) -> list[str]:
@@ -215,3 +529,58 @@ def _build_report(out_dir: Path) -> list[str]:
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
         return [f"report failed: {type(exc).__name__}: {' '.join(str(exc).split())}"]
     return []
+
+
+# --- the status table ---------------------------------------------------------------------------
+
+STATUS_COLUMNS = (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)
+
+
+def status_tables(result: CampaignResult, title: str = "") -> list[Table]:
+    """Counts per step (and in all), then one row per run that did not finish, with its reason."""
+    counts = Table(title=f"{title} status" if title else "status", title_justify="left")
+    counts.add_column("step")
+    for column in ("runs", *STATUS_COLUMNS, "kept"):
+        counts.add_column(column, justify="right")
+    steps: dict[str, list[Run]] = {}
+    for run in result.runs:
+        steps.setdefault(run.step, []).append(run)
+
+    def row(name: str, runs: list[Run]) -> list[str]:
+        statuses = [result.statuses.get(r.run_id, NOT_RUN) for r in runs]
+        return [name, str(len(runs)), *(str(statuses.count(s)) for s in STATUS_COLUMNS), str(sum(r.run_id in result.kept for r in runs))]
+
+    for name, runs in steps.items():
+        counts.add_row(*row(name, runs))
+    if len(steps) > 1:
+        counts.add_row(*row("all", result.runs), style="bold")  # step names match [a-z0-9_]+: no markup
+    tables = [counts]
+    ended = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) not in (FINISHED, NOT_RUN)]
+    not_run = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) == NOT_RUN]
+    if ended or not_run:
+        detail = Table(title="runs that did not finish", title_justify="left")
+        for column in ("step", "#", "run_id", "status", "reason"):
+            detail.add_column(column, overflow="fold")
+        for run in ended:
+            detail.add_row(run.step, str(run.index), run.run_id, result.statuses[run.run_id], Text(result.reasons.get(run.run_id, "")))
+        for step, runs in itertools.groupby(not_run, key=lambda r: r.step):  # one row per step: there may be hundreds
+            runs = list(runs)
+            which = runs[0].run_id if len(runs) == 1 else f"{len(runs)} runs"
+            indices = str(runs[0].index) if len(runs) == 1 else _ranges([r.index for r in runs])
+            detail.add_row(step, indices, which, NOT_RUN, _not_run_reason(result))
+        tables.append(detail)
+    return tables
+
+
+def _ranges(indices: list[int]) -> str:
+    """``[0, 1, 2, 5]`` -> ``0-2,5``."""
+    parts = []
+    for _, group in itertools.groupby(enumerate(indices), key=lambda p: p[1] - p[0]):
+        values = [v for _, v in group]
+        parts.append(str(values[0]) if len(values) == 1 else f"{values[0]}-{values[-1]}")
+    return ",".join(parts)
+
+
+def _not_run_reason(result: CampaignResult) -> str:
+    return {STOPPED_INTERRUPTED: "the campaign was interrupted first",
+            STOPPED_FAILURES: "the failure limit stopped the campaign first"}.get(result.stopped, "")

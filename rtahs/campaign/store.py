@@ -136,3 +136,15 @@ def _uniform_columns(frame: pd.DataFrame) -> pd.DataFrame:
         if len(kinds) > 1 and not kinds <= {int, float}:
             out[name] = out[name].map(lambda v: None if v is None or (isinstance(v, float) and math.isnan(v)) else str(v))
     return out
+
+
+def write_tick_timing(path: Path, compute_us: np.ndarray, late_us: np.ndarray) -> None:
+    """A paced run's per-tick compute time and lateness against the schedule, in microseconds."""
+    table = pa.table({"tick": pa.array(np.arange(compute_us.size, dtype=np.int32)),
+                      "compute_us": pa.array(np.asarray(compute_us, dtype=np.float32)),
+                      "late_us": pa.array(np.asarray(late_us, dtype=np.float32))})
+    write_bytes(path, _parquet_bytes(table))
+
+
+def read_tick_timing(path: Path) -> pd.DataFrame:
+    return pq.read_table(path).to_pandas()

@@ -27,6 +27,7 @@ from rtahs.recording import Recording
 RUNS_DIR = "runs"
 RUN_JSON = "run.json"
 TIMESERIES = "timeseries.parquet"
+TICK_TIMING = "tick_timing.parquet"  # real-time runs only: each tick's compute time and lateness
 RUNS_TABLE = "runs.parquet"
 SUMMARY_DIR = "summary"
 CAMPAIGN_YAML = "campaign.yaml"
@@ -54,6 +55,9 @@ def _flatten(mapping: dict[str, Any], prefix: str) -> dict[str, Any]:
 def row_of(record: dict[str, Any]) -> dict[str, Any]:
     """The runs.parquet row of one run.json record."""
     row = {key: record[key] for key in _BASE_COLUMNS}
+    row["trip_rule"] = record.get("trip_rule", "")
+    for key in ("time_s", "value", "limit"):
+        row[f"trip_{key}"] = (record.get("trip") or {}).get(key, float("nan"))
     row.update({key: _cell(value) for key, value in record["grid"].items() if not key.startswith("params.")})
     row.update(_flatten(record["params"], "params"))
     for name, value in record["metrics"].items():

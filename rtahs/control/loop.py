@@ -233,3 +233,10 @@ class Controller:
     def trip_rule(self) -> str:
         rule = int(self.guard[0]["rule"])
         return safety.RULES[rule][0] if rule else ""
+
+    def trip_values(self) -> dict[str, float]:
+        """When the trip happened and the value that tripped it against its limit (empty if none)."""
+        g = self.guard[0]
+        if not int(g["rule"]):
+            return {}
+        return {"time_s": int(g["trip_tick"]) * self.config.dt_s, "value": float(g["trip_value"]), "limit": float(g["trip_limit"])}

@@ -15,11 +15,35 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from rtahs.campaign.store import write_bytes
-from rtahs.campaign.tables import step_results
+from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
+from rtahs.campaign.tables import TICK_TIMING, step_results
+from rtahs.procedures.base import Figure
 from rtahs.procedures.registry import get_procedure
+from rtahs.report import plots
 
 FLOAT_FORMAT = "{:.4g}".format
+
+
+def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tuple[pd.DataFrame, Figure | None]:
+    """Compute time and lateness of every tick of the step's paced runs: a table and histograms."""
+    rows, compute, late = [], {}, {}
+    for run_id in runs["run_id"]:
+        path = results_dir / "runs" / run_id / TICK_TIMING
+        if not path.is_file():
+            continue
+        timing = read_tick_timing(path)
+        dt_us = 1e6 * float(read_json(results_dir / "runs" / run_id / "run.json")["controller"]["dt_s"])
+        missed = int(((timing["late_us"] + timing["compute_us"]) > dt_us).sum())
+        rows.append({"run_id": run_id, "ticks": len(timing), "compute_p50_us": timing["compute_us"].quantile(0.5),
+                     "compute_p99_us": timing["compute_us"].quantile(0.99), "compute_max_us": timing["compute_us"].max(),
+                     "late_p99_us": timing["late_us"].quantile(0.99), "late_max_us": timing["late_us"].max(), "missed_deadlines": missed})
+        compute[run_id] = timing["compute_us"].to_numpy()
+        late[run_id] = timing["late_us"].to_numpy()
+    if not rows:
+        return pd.DataFrame(), None
+    path = plots.histograms(out / f"{step}_realtime.png", [("compute time per tick (us)", compute), ("lateness against the 2 ms schedule (us)", late)],
+                            "Tick compute time and lateness (this machine is not a real-time system)")
+    return pd.DataFrame(rows), Figure(path, "Distribution of each tick's compute time and lateness; a tick whose lateness plus compute time exceeds dt missed its deadline")
 
 
 def _markdown_table(df: pd.DataFrame) -> str:
@@ -82,7 +106,13 @@ def build_report(results_dir: Path) -> Path:
             label = f"summary/{csv.name}"
             md += [f"### {label}\n", _markdown_table(table.head(200))]
             body += [f"<h3>{html.escape(label)}</h3>", _html_table(table.head(200))]
-        for figure in procedure.figures(results, out):
+        figures = procedure.figures(results, out)
+        timing_table, timing_figure = _realtime(results_dir, name, step_runs, out)
+        if timing_figure is not None:
+            md += ["### Real-time performance (runs paced at the wall clock)\n", _markdown_table(timing_table)]
+            body += ["<h3>Real-time performance (runs paced at the wall clock)</h3>", _html_table(timing_table)]
+            figures.append(timing_figure)
+        for figure in figures:
             md.append(f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n")
             encoded = base64.b64encode(figure.path.read_bytes()).decode()
             body.append(f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'

@@ -6,6 +6,7 @@ figure; the procedures decide what to plot.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -21,9 +22,13 @@ STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "
 
 
 def save(fig: plt.Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, metadata=PNG_METADATA)
+    """Render to memory, then write atomically: a report folder never holds half a PNG."""
+    from rtahs.campaign.store import write_bytes  # the store owns atomic writes
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110, metadata=PNG_METADATA)
     plt.close(fig)
+    write_bytes(path, buffer.getvalue())
     return path
 
 
@@ -77,5 +82,27 @@ def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str,
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def histograms(path: Path, panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], title: str, marker: float | None = None) -> Path:
+    """Stacked log-count histograms; ``panels`` = [(xlabel, {label: values})], ``marker`` a vertical line."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.6 * len(panels)), squeeze=False)
+    for k, (ax, (xlabel, series)) in enumerate(zip(axes[:, 0], panels)):
+        floor = 0.1  # us: logarithmic bins show the typical tick and the rare stall on one axis
+        top = max(float(np.max(values)) for values in series.values()) if series else 1.0
+        bins = np.logspace(np.log10(floor), np.log10(max(top, 10 * floor)), 80)
+        for (label, values), style in zip(series.items(), STYLES):
+            ax.hist(np.clip(values, floor, None), bins=bins, histtype="step", color=style["color"], label=label, log=True)
+        ax.set_xscale("log")
+        if marker is not None:
+            ax.axvline(marker, color="gray", ls="--", lw=1, label=f"{marker:g}")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("ticks")
+        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save(fig, path)

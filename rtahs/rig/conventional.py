@@ -108,4 +108,4 @@ class ConventionalRig:
         _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
              np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_ms,
              self.config.motor.encoder_resolution_um * 1e-6, self.dt_s, record)
-        return RunOutcome(record, self.dt_s, "finished", "", "", {"mode": 3.0})
+        return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")

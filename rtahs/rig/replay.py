@@ -12,9 +12,9 @@ nothing. What the rig "measures" at the next tick is what it measured when the r
 whatever the replayed controller commands: a different compensator can be studied offline for the
 commands it would send, not for the motion they would cause.
 
-The hardware limits the controller's safety layer enforces (stroke, sensor ranges, specimen mass)
-come from the run's stored rig configuration (``run.json`` ``rig``), the same numbers the
-simulated rig gave the controller when the run was made.
+The hardware limits the controller's safety layer enforces (stroke, sensor ranges, specimen mass,
+which channels carry noise) come from the run's stored rig configuration (``run.json`` ``rig``):
+the same numbers the rig gave the controller when the run was made.
 """
 
 from __future__ import annotations
@@ -25,19 +25,18 @@ from rtahs import channels as ch
 from rtahs.config import RigConfig
 from rtahs.recording import Recording
 from rtahs.rig.base import RigLimits
+from rtahs.rig.simulated import SimulatedRig
 
 
-def rig_limits(config: RigConfig) -> RigLimits:
-    """The limits a rig built from ``config`` gives its controller (as ``SimulatedRig`` computes them)."""
-    spec = config.specimen
-    return RigLimits(
-        stroke_m=config.motor.stroke_mm * 1e-3,
-        load_cell_range_n=config.load_cell.range_n,
-        accelerometer_range_ms2=config.accelerometer.range_ms2,
-        support_arm_m=spec.support_arm_m,
-        experimental_mass_kg=spec.mass_kg,
-        experimental_inertia_kgm2=spec.inertia_kgm2,
-    )
+def rig_limits(config: RigConfig, dt_s: float) -> RigLimits:
+    """The limits the rig that made a recording with ``config`` gave its controller.
+
+    For the simulated rig they are taken from the rig itself (so a limit it adds is replayed too);
+    any other kind gets ``RigLimits.from_config``.
+    """
+    if config.kind == "simulated":
+        return SimulatedRig(config, dt_s).limits
+    return RigLimits.from_config(config)
 
 
 class ReplayRig:
@@ -59,7 +58,7 @@ class ReplayRig:
         self.recording = recording
         self.config = rig
         self.dt_s = float(recording.dt_s)
-        self.limits = rig_limits(rig)
+        self.limits = rig_limits(rig, self.dt_s)
         self._measurements = np.ascontiguousarray(
             np.column_stack([np.asarray(recording[c.name]).astype(np.float64) for c in ch.MEASUREMENT_CHANNELS]))
         self._commands = np.full((self.n_ticks, ch.N_DOF), np.nan)

@@ -8,12 +8,18 @@ from typer.testing import CliRunner
 from rtahs.cli import app
 
 BAD = Path(__file__).parent.parent / "data" / "bad_campaigns"
+REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "procedures"
 runner = CliRunner()
 
 
 def expectations(path: Path) -> tuple[str, int]:
     text = path.read_text()
     return re.search(r"^# expect: (.+)$", text, re.M).group(1), int(re.search(r"^# line: (\d+)$", text, re.M).group(1))
+
+
+def procedures_for(path: Path) -> str:
+    """``# procedures: project`` uses the project's real procedures/, otherwise the test's fake ones."""
+    return str(REPO_PROCEDURES) if re.search(r"^# procedures: project$", path.read_text(), re.M) else "procedures"
 
 
 def listing(root: Path) -> list[str]:
@@ -24,7 +30,7 @@ def listing(root: Path) -> list[str]:
 def test_bad_campaign_exits_2_with_one_line_and_writes_nothing(project, path):
     expected, line = expectations(path)
     before = listing(project)
-    result = runner.invoke(app, ["campaign", str(path), "--out", "results", "--procedures", "procedures"])
+    result = runner.invoke(app, ["campaign", str(path), "--out", "results", "--procedures", procedures_for(path)])
     assert result.exit_code == 2, result.output
     message = result.stderr.strip()
     assert "\n" not in message
@@ -36,8 +42,12 @@ def test_bad_campaign_exits_2_with_one_line_and_writes_nothing(project, path):
 
 def test_bad_campaigns_cover_every_error_class():
     names = {p.stem for p in BAD.glob("*.yaml")}
+    assert len(names) >= 30
     assert {"unknown_procedure", "misspelled_field", "negative_mass", "wrong_type", "broken_yaml", "empty_grid",
-            "duplicate_steps"} <= names
+            "duplicate_steps", "missing_include", "unknown_top_key", "unknown_grid_key", "unknown_param", "zero_frequency",
+            "negative_target_mass", "cdm_unstable_dt", "initial_beyond_stroke", "wind_beyond_tunnel"} <= names
+    for path in BAD.glob("*.yaml"):
+        expectations(path)  # every file says what it must give
 
 
 @pytest.mark.parametrize("args, expected", [
@@ -45,6 +55,18 @@ def test_bad_campaigns_cover_every_error_class():
     (["--set", "rig.motr.x=1"], "--set rig.motr.x=1: rig.motr: unknown field; allowed: kind, motor, load_cell,"),
     (["--set", "steps.free.params.initial_mm=38"], "--set steps.free.params.initial_mm=38: steps.0.params.initial_mm = 38.0: must be inside the stroke"),
     (["--set", "novalue"], "--set novalue: expected KEY=VALUE"),
+    (["--set", "=3"], "--set =3: expected KEY=VALUE with a dotted KEY"),
+    (["--set", "a..b=1"], "--set a..b=1: expected KEY=VALUE with a dotted KEY"),
+    (["--set", "steps.nope.params.mass_kg=1"], "--set steps.nope.params.mass_kg=1: steps.nope: no item named 'nope'; names: free, other"),
+    (["--set", "name.x=1"], "--set name.x=1: name: cannot set inside a string"),
+    (["--set", "rig.motor.stroke_mm=[1"], "--set rig.motor.stroke_mm=[1: rig.motor.stroke_mm: invalid YAML value"),
+    (["--set", "steps.0.paramz.x=1"], "--set steps.0.paramz.x=1: steps.0.paramz: unknown field; allowed: name, procedure, params,"),
+    (["--set", "rig.motor.stroke_mm=-5"], "--set rig.motor.stroke_mm=-5: rig.motor.stroke_mm = -5: must be > 0"),
+    (["--set", "rig.tunnel.wind_speed_ms=40"], "--set rig.tunnel.wind_speed_ms=40: rig.tunnel.wind_speed_ms = 40: must be <= 23"),
+    (["--set", "steps.0.grid.product.mass_kg=[]"], "--set steps.0.grid.product.mass_kg=[]: steps.0.grid.product.mass_kg = []: must not be empty"),
+    (["--set", "steps.free.params.frequency_hz=0"], "--set steps.free.params.frequency_hz=0: steps.0.params.frequency_hz = 0: must be > 0"),
+    (["--set", "seed=abc"], "--set seed=abc: seed = 'abc': expected an integer, got a string"),
+    (["--set", "steps.1.procedure=nope"], "--set steps.1.procedure=nope: steps.1.procedure = 'nope': no procedures/nope.yaml; allowed: fake, plain"),
 ])
 def test_bad_set_exits_2(project, write_campaign, basic, args, expected):
     path = write_campaign(basic)
@@ -53,6 +75,7 @@ def test_bad_set_exits_2(project, write_campaign, basic, args, expected):
         result = runner.invoke(app, [command, str(path), *args])
         assert result.exit_code == 2
         assert result.stderr.startswith(expected), result.stderr
+        assert result.stderr.count("\n") == 1 and result.stdout == ""
         assert listing(project) == before
 
 

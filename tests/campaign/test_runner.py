@@ -1,3 +1,5 @@
+import os
+import signal
 from pathlib import Path
 
 import pandas as pd
@@ -7,6 +9,7 @@ import yaml
 from rtahs.campaign import runner
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.journal import last_states, read_journal
 from rtahs.campaign.store import read_json, read_timeseries
 from rtahs.campaign.tables import rebuild_from_store
 
@@ -26,7 +29,11 @@ def test_results_folder(project, planned):
     record = read_json(out / "runs" / runs[0].run_id / "run.json")
     assert record["status"] == "finished" and record["run_id"] == runs[0].run_id and record["seed"] == runs[0].seed
     assert record["params"]["mass_kg"] == 10.0 and record["rig"]["motor"]["stroke_mm"] == 35.0
-    assert record["versions"]["rtahs"] and "numba" in record["versions"] and "git_revision" in record["versions"]
+    assert set(record["versions"]) == {"numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs", "python"}
+    assert all(record["versions"].values())
+    assert set(record["git"]) == {"revision", "dirty"} and record["host"]
+    assert record["started_at"] <= record["finished_at"] and record["finished_at"].endswith("Z")
+    assert {"wall_s", "run_wall_s"} <= set(record["timing"]) and record["timing"]["pacing"] == "compiled"  # outcome.timing + the run's wall time
     assert record["simulated_s"] == pytest.approx(0.4) and record["timing"]["run_wall_s"] > 0
     assert read_timeseries(out / "runs" / runs[0].run_id / "timeseries.parquet").n_ticks == 200
     table = pd.read_parquet(out / "runs.parquet")
@@ -77,7 +84,9 @@ def test_an_aborted_run_keeps_its_trip_reason(project, write_campaign, basic, ca
     assert "aborted: " in printed
 
 
-def test_ctrl_c_keeps_what_finished(project, planned, monkeypatch):
+def test_ctrl_c_during_a_free_run_completes_it_and_stops(project, planned, monkeypatch):
+    """A real SIGINT to this process during the second (compiled, milliseconds) run: that run is
+    completed and stored as finished, nothing further starts, the tables are rebuilt, exit 130."""
     campaign, runs = planned
     real = runner.execute_run
     calls = []
@@ -85,16 +94,48 @@ def test_ctrl_c_keeps_what_finished(project, planned, monkeypatch):
     def interrupted_second(run, directory, **kwargs):
         calls.append(run.run_id)
         if len(calls) == 2:
-            raise KeyboardInterrupt
+            os.kill(os.getpid(), signal.SIGINT)  # the runner's handler defers it
         return real(run, directory, **kwargs)
 
     monkeypatch.setattr(runner, "execute_run", interrupted_second)
     out = project / "results" / "basic"
     result = run_campaign(campaign, runs, out, progress=False)
     assert result.interrupted and result.exit_code == 130
-    assert list(pd.read_parquet(out / "runs.parquet")["run_id"]) == [runs[0].run_id]
-    assert not (out / "runs" / runs[1].run_id / "run.json").exists()
+    assert len(calls) == 2
+    assert list(result.statuses.values()) == ["finished", "finished", "not run", "not run", "not run"]
+    assert list(pd.read_parquet(out / "runs.parquet")["run_id"]) == [runs[0].run_id, runs[1].run_id]
+    assert not (out / "runs" / runs[2].run_id).exists()
     assert rebuild_from_store(out) == []
+    assert not (out / "lock").exists()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is put back
+
+
+def test_a_second_ctrl_c_stops_at_once(project, planned, monkeypatch):
+    campaign, runs = planned
+    real = runner.execute_run
+    calls = []
+
+    def twice(run, directory, **kwargs):
+        calls.append(run.run_id)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGINT)  # raises KeyboardInterrupt here
+        return real(run, directory, **kwargs)
+
+    monkeypatch.setattr(runner, "execute_run", twice)
+    out = project / "results" / "basic"
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(campaign, runs, out, progress=False)
+    assert read_json(out / "runs" / runs[0].run_id / "run.json")["status"] == "finished"
+    assert not (out / "runs" / runs[1].run_id / "run.json").exists()
+    last = last_states(read_journal(out / "journal.jsonl"))
+    assert last[runs[0].run_id]["state"] == "finished"
+    assert last[runs[1].run_id]["state"] == "interrupted" and "second Ctrl-C" in last[runs[1].run_id]["reason"]
+    assert last[runs[2].run_id]["state"] == "planned"
+    assert not (out / "lock").exists()
+    monkeypatch.setattr(runner, "execute_run", real)
+    again = run_campaign(campaign, runs, out, progress=False)
+    assert again.exit_code == 0 and again.skipped == 1
 
 
 def test_progress_bar_runs(project, planned):

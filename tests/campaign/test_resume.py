@@ -1,0 +1,304 @@
+"""Resume, journal, lock, failure policy and provenance, in process on the fake procedures of conftest.
+
+The journal (``journal.jsonl``) records every run's transitions; ``run.json`` (status finished)
+decides what is kept; a changed campaign re-runs only the runs whose inputs changed; the results
+are byte-identical whatever ``jobs`` and however many sessions (wall-clock fields aside).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from rtahs.campaign import runner
+from rtahs.campaign.journal import JOURNAL, Journal, last_states, read_journal
+from rtahs.campaign.lock import CampaignLock, LockHeld
+from rtahs.campaign.plan import load_campaign, plan_runs
+from rtahs.campaign.runner import plan_actions, run_campaign, stale_runs
+from rtahs.campaign.store import read_json
+from rtahs.cli import app
+
+cli = CliRunner()
+WALL_CLOCK = ("timing", "started_at", "finished_at")
+
+
+def results(out: Path) -> dict[str, bytes]:
+    """Every stored file but journal and lock; run.json without its wall-clock fields."""
+    files = {}
+    for path in sorted(p for p in out.rglob("*") if p.is_file()):
+        name = str(path.relative_to(out))
+        if name in (JOURNAL, "lock"):
+            continue
+        if path.name == "run.json":
+            record = {k: v for k, v in json.loads(path.read_text()).items() if k not in WALL_CLOCK}
+            files[name] = json.dumps(record, sort_keys=True).encode()
+        else:
+            files[name] = path.read_bytes()
+    return files
+
+
+@pytest.fixture
+def planned(project, write_campaign, basic):
+    def plan(*sets: str):
+        campaign = load_campaign(write_campaign(basic), sets=list(sets))
+        return campaign, plan_runs(campaign)
+
+    return plan
+
+
+# --- journal ------------------------------------------------------------------------------------
+
+def test_journal_lines_states_and_sessions(project, planned):
+    campaign, runs = planned("steps.other.params.fail_analysis=true")
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs, out, progress=False, command="rtahs campaign x")
+    entries = read_journal(out / JOURNAL)
+    begin, end = entries[0], entries[-1]
+    assert begin["event"] == "begin" and begin["session"] == 1 and begin["pid"] == os.getpid()
+    assert begin["command"] == "rtahs campaign x" and (begin["runs"], begin["keep"], begin["to_run"]) == (5, 0, 5)
+    assert end["event"] == "end" and end["exit_code"] == 1 and end["failed"] == 1 and end["finished"] == 4
+    for run in runs:
+        states = [e["state"] for e in entries if e.get("run_id") == run.run_id]
+        assert states[0] == "planned" and states[1] == "started" and len(states) == 3
+    failed = [e for e in entries if e.get("state") == "failed"]
+    assert len(failed) == 1 and failed[0]["reason"].startswith("analysis failed: RuntimeError") and failed[0]["step"] == "other"
+    assert all(e["time"].endswith("Z") for e in entries)
+    # a second session only journals what it re-runs
+    run_campaign(campaign, runs, out, progress=False)
+    second = [e for e in read_journal(out / JOURNAL) if e["session"] == 2]
+    assert {e.get("run_id") for e in second if "run_id" in e} == {runs[-1].run_id}
+    assert second[0]["keep"] == 4
+
+
+def test_a_torn_journal_line_is_skipped_and_closed(tmp_path):
+    path = tmp_path / JOURNAL
+    path.write_bytes(b'{"session": 1, "event": "begin"}\n{"session": 1, "run_id": "a", "st')  # killed mid-write
+    assert read_journal(path) == [{"session": 1, "event": "begin"}]
+    with Journal(tmp_path) as journal:
+        assert journal.session == 2
+        journal.transition(type("R", (), {"run_id": "b", "step": "s", "index": 0})(), "started")
+    entries = read_journal(path)
+    assert [e.get("run_id") for e in entries] == [None, "b"] and last_states(entries)["b"]["state"] == "started"
+    assert path.read_bytes().endswith(b"\n")
+    with pytest.raises(ValueError, match="unknown run state"):
+        Journal(tmp_path).transition(type("R", (), {"run_id": "b", "step": "s", "index": 0})(), "done")
+
+
+# --- resume and changed campaigns ----------------------------------------------------------------
+
+def test_changed_campaign_reruns_only_changed_inputs_and_dry_run_says_why(project, write_campaign, basic, planned):
+    campaign, runs = planned()
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs, out, progress=False)
+    changed = basic.replace("[10.0, 20.0]", "[10.0, 25.0]")
+    write_campaign(changed)
+    (out / "runs" / runs[4].run_id / "run.json").unlink()  # as if killed before run.json
+    dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
+    assert dry.exit_code == 0, dry.output
+    lines = dry.stdout.splitlines()
+    assert lines[0] == "basic: 5 runs in 2 steps -> results/basic"
+    actions = [line.split("  ")[1].strip() for line in lines[1:6]]
+    assert actions == ["keep", "keep", "run (new inputs)", "run (new inputs)", "run (unfinished: finished, but its run.json is missing)"]
+    stale = [line for line in lines if line.lstrip().startswith("stale")]
+    assert len(stale) == 2 and all("free [" in line and "(finished)" in line for line in stale)
+    assert "kept, not in the tables" in stale[0]
+    assert lines[-1] == "2 keep, 2 run (new inputs), 1 run (unfinished), 2 stale"
+    assert not list((project / "results").rglob("lock"))
+    new_campaign = load_campaign("campaigns/test.yaml")
+    new_runs = plan_runs(new_campaign)
+    result = run_campaign(new_campaign, new_runs, out, progress=False)
+    assert result.exit_code == 0 and result.skipped == 2
+    assert {s.run_id for s in result.stale} == {runs[2].run_id, runs[3].run_id}
+    assert (out / "runs" / runs[2].run_id / "run.json").is_file()  # stale runs are not deleted ...
+    assert list(pd.read_parquet(out / "runs.parquet")["run_id"]) == [r.run_id for r in new_runs]  # ... nor tabled
+    assert [a.kind for a in plan_actions(out, new_runs)] == ["keep"] * 5
+    fresh = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run", "--fresh"])
+    assert "5 run (fresh start), 2 stale" in fresh.stdout and "(deleted by --fresh)" in fresh.stdout
+
+
+def test_resumed_and_parallel_results_are_byte_identical(project, planned):
+    campaign, runs = planned()
+    one, two, resumed = (project / "results" / name for name in ("one", "two", "resumed"))
+    assert run_campaign(campaign, runs, one, progress=False, jobs=1).exit_code == 0
+    assert run_campaign(campaign, runs, two, progress=False, jobs=2).exit_code == 0
+    assert run_campaign(campaign, runs[:2], resumed, progress=False).exit_code == 0  # a first session did two runs
+    again = run_campaign(campaign, runs, resumed, progress=False, jobs=2)
+    assert again.exit_code == 0 and again.skipped == 2
+    reference = results(one)
+    assert "runs.parquet" in reference and "summary/free.csv" in reference and len(reference) > 15
+    assert results(two) == reference
+    assert results(resumed) == reference
+
+
+def test_unfinished_run_is_rerun_from_an_empty_folder_and_temporaries_are_removed(project, planned):
+    campaign, runs = planned()
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs, out, progress=False)
+    folder = out / "runs" / runs[1].run_id
+    (folder / "run.json").unlink()
+    (folder / "leftover.csv").write_text("x\n")
+    (out / "summary" / ".free.csv.abc123.tmp").write_text("half")  # a temporary of a killed writer
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.skipped == 4 and result.exit_code == 0
+    assert not (folder / "leftover.csv").exists() and read_json(folder / "run.json")["status"] == "finished"
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_fresh_starts_over(project, planned):
+    campaign, runs = planned()
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs, out, progress=False)
+    result = run_campaign(campaign, runs, out, progress=False, resume=False)
+    assert result.skipped == 0
+    assert [e["session"] for e in read_journal(out / JOURNAL)][0] == 1  # a new journal
+
+
+# --- failure policy ------------------------------------------------------------------------------
+
+FAILING = ["--set", "steps.free.params.fail_analysis=true"]
+
+
+def test_keep_going_is_the_default_and_ends_with_a_status_table(project, write_campaign, basic):
+    write_campaign(basic)
+    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out", *FAILING])
+    assert result.exit_code == 1
+    out = result.stdout
+    assert out.count("failed: analysis failed: RuntimeError: analysis exploded [on purpose]") == 4  # shown as it happens
+    assert "basic status" in out and "runs that did not finish" in out
+    assert "basic: 1 finished (0 kept from before), 0 aborted, 4 failed -> out/basic" in out
+    assert "resume with: rtahs campaign test.yaml --out out --set steps.free.params.fail_analysis=true" in out
+    assert (Path("out") / "basic" / "report").is_dir()  # every run was attempted: the report is built
+
+
+def test_fail_fast_stops_after_the_first_failure(project, write_campaign, basic):
+    write_campaign(basic)
+    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out", "--fail-fast", *FAILING])
+    assert result.exit_code == 1, result.output
+    assert "stopping: 1 run(s) failed or aborted (--fail-fast); no further run starts" in result.stdout
+    assert "basic: 0 finished (0 kept from before), 0 aborted, 1 failed, 4 not run; stopped at the failure limit" in result.stdout
+    assert "the failure limit stopped" in result.stdout
+    assert "analysis exploded [on purpose]" in " ".join(result.stdout.replace("│", " ").split())  # table text is not markup
+    assert "resume with: rtahs campaign test.yaml --out out --set steps.free.params.fail_analysis=true --fail-fast" in result.stdout
+    assert len(pd.read_parquet(Path("out") / "basic" / "runs.parquet")) == 1
+    assert not (Path("out") / "basic" / "report").exists()
+
+
+def test_max_failures(project, write_campaign, basic):
+    write_campaign(basic)
+    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out", "--max-failures", "3", *FAILING])
+    assert result.exit_code == 1
+    assert "3 failed, 2 not run; stopped at the failure limit" in result.stdout
+    assert "(--max-failures 3)" in result.stdout
+    contradiction = cli.invoke(app, ["campaign", "test.yaml", "--fail-fast", "--max-failures", "2"])
+    assert contradiction.exit_code == 2 and contradiction.stderr.startswith("--fail-fast stops at the first failed or aborted run")
+    assert cli.invoke(app, ["campaign", "test.yaml", "--max-failures", "0"]).exit_code == 2
+
+
+def test_aborted_runs_count_as_failures(project, write_campaign, basic):
+    write_campaign(basic)
+    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out", "--fail-fast", "--set", "rig.load_cell.range_n=0.001"])
+    assert result.exit_code == 1
+    assert "aborted: load_cell_range" in result.stdout and "4 not run" in result.stdout
+
+
+# --- the lock ------------------------------------------------------------------------------------
+
+def dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def write_lock(out: Path, **fields) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    info = {"pid": os.getppid(), "host": socket.gethostname(), "started": "2025-01-01T00:00:00.000Z", "started_unix": 1e10, "command": "x"}
+    (out / "lock").write_text(json.dumps(info | fields) + "\n")
+
+
+def test_a_live_lock_stops_a_second_process_with_one_line(project, write_campaign, basic):
+    write_campaign(basic)
+    out = Path("out") / "basic"
+    write_lock(out)
+    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out"])
+    assert result.exit_code == 2 and result.stdout == ""
+    assert result.stderr == (f"out/basic: in use by another campaign (pid {os.getppid()} on host {socket.gethostname()}, started "
+                             "2025-01-01T00:00:00.000Z); wait for it to finish, or delete out/basic/lock if that process is gone\n")
+    assert sorted(p.name for p in out.iterdir()) == ["lock"]  # nothing written
+
+
+@pytest.mark.parametrize("fields, stale", [
+    ({"pid": "dead"}, True),
+    ({"started_unix": 0.0}, True),  # the pid is alive but its process started after the lock: reused
+    ({"host": "elsewhere"}, False),  # another host's pid means nothing here
+    ({}, False),
+])
+def test_stale_locks_are_taken_over_with_a_warning(project, fields, stale):
+    out = project / "out"
+    write_lock(out, **({"pid": dead_pid()} if fields.get("pid") == "dead" else fields))
+    lock = CampaignLock(out, "me")
+    if not stale:
+        with pytest.raises(LockHeld, match="in use by another campaign"):
+            lock.acquire()
+        return
+    with lock:
+        assert lock.warning.startswith(f"warning: {out}/lock: took over a stale lock (pid ")
+        assert lock.warning.endswith("is not running)")
+        assert json.loads((out / "lock").read_text())["pid"] == os.getpid()
+    assert not (out / "lock").exists()
+
+
+def test_unreadable_lock(project):
+    out = project / "out"
+    out.mkdir()
+    (out / "lock").write_text("")
+    with pytest.raises(LockHeld, match="is being written"):
+        CampaignLock(out).acquire()
+    os.utime(out / "lock", (1, 1))
+    with CampaignLock(out) as lock:
+        assert "unreadable lock" in lock.warning
+
+
+def test_one_lock_per_folder(project):
+    out = project / "out"
+    with CampaignLock(out, "first"):
+        with pytest.raises(LockHeld):
+            CampaignLock(out, "second").acquire()  # this very process: not taken over while held
+    with CampaignLock(out, "third") as again:
+        assert again.warning == ""
+
+
+# --- provenance ----------------------------------------------------------------------------------
+
+def test_provenance_in_run_json(project, planned):
+    campaign, runs = planned()
+    out = project / "results" / "basic"
+    run_campaign(campaign, runs[:1], out, progress=False)
+    record = read_json(out / "runs" / runs[0].run_id / "run.json")
+    versions = record["versions"]
+    assert set(versions) == {"numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs", "python"}
+    import numpy
+    import pyarrow
+    assert versions["numpy"] == numpy.__version__ and versions["pyarrow"] == pyarrow.__version__
+    assert versions["python"] == ".".join(map(str, sys.version_info[:3]))
+    git = record["git"]
+    assert git["revision"] is None or len(git["revision"]) == 40
+    assert git["dirty"] in (True, False, None) and (git["dirty"] is None) == (git["revision"] is None)
+    assert record["host"] == socket.gethostname() and record["seed"] == runs[0].seed
+    assert record["started_at"] <= record["finished_at"]
+    assert {"wall_s", "run_wall_s"} <= set(record["timing"]) and record["timing"]["pacing"] == "compiled"
+
+
+def test_git_state_outside_a_work_tree(tmp_path):
+    assert runner.git_state(tmp_path) == {"revision": None, "dirty": None}
+
+
+def test_stale_runs_of_an_empty_folder(tmp_path):
+    assert stale_runs(tmp_path, []) == []
