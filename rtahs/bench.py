@@ -131,8 +131,8 @@ def _without_clock(record: dict) -> dict:
     record = dict(record)
     record.pop("timing", None)
     record.pop("wall_s", None)
-    record.pop("started", None)
-    record.pop("finished", None)
+    record.pop("started_at", None)
+    record.pop("finished_at", None)
     return record
 
 

@@ -56,10 +56,10 @@ def cdm_step(
     current_term: np.ndarray,
     previous_term: np.ndarray,
     x_next: np.ndarray,
+    rhs: np.ndarray,
 ) -> None:
-    """One step of Eq. 2.5: writes x_{i+1} into ``x_next`` (vectors of the DOFs)."""
+    """One step of Eq. 2.5: writes x_{i+1} into ``x_next`` (vectors of the DOFs); ``rhs`` is work space."""
     n = x_current.shape[0]
-    rhs = np.empty(n)
     for r in range(n):
         acc = dt_s * dt_s * force[r]
         for c in range(n):

@@ -55,8 +55,10 @@ CONTROLLER_DTYPE = np.dtype(
         ("previous_term", np.float64, (ch.N_DOF, ch.N_DOF)),
         ("command", np.float64, (ch.N_DOF,)),
         ("wind_force", np.float64, (ch.N_DOF,)),
+        ("work", np.float64, (8, ch.N_DOF)),  # the tick's scratch vectors: no allocation per tick
     ]
 )
+W_TARGET_NOW, W_NEXT, W_FORCE, W_FED_NOW, W_FED_BEFORE, W_INTEGRATED, W_RHS, W_COMMAND = range(8)
 
 
 @nb.njit(cache=True)
@@ -97,25 +99,30 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
     ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
     ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
 
-    target_now = ctrl.x_current.copy()
+    work = ctrl.work
+    target_now = work[W_TARGET_NOW]
+    target_now[:] = ctrl.x_current
     if ctrl.status == STATUS_RUNNING:
-        x_next = prescribed_next.copy()
+        x_next = work[W_NEXT]
+        x_next[:] = prescribed_next
         if integrate:
-            force = applied_force.copy()
+            force = work[W_FORCE]
+            force[:] = applied_force
             if ctrl.force_feedback:
                 force += ctrl.wind_force
+            fed_now, fed_before = work[W_FED_NOW], work[W_FED_BEFORE]
             if ctrl.feedback_measured:
-                fed_now = measurement[: ch.N_DOF].copy()
-                fed_before = ctrl.measured_previous.copy()
+                fed_now[:] = measurement[: ch.N_DOF]
+                fed_before[:] = ctrl.measured_previous
             else:
-                fed_now = ctrl.x_current.copy()
-                fed_before = ctrl.x_previous.copy()
-            integrated = np.empty(ch.N_DOF)
-            cdm_step(fed_now, fed_before, force, ctrl.dt_s, ctrl.lhs_inverse, ctrl.current_term, ctrl.previous_term, integrated)
+                fed_now[:] = ctrl.x_current
+                fed_before[:] = ctrl.x_previous
+            integrated = work[W_INTEGRATED]
+            cdm_step(fed_now, fed_before, force, ctrl.dt_s, ctrl.lhs_inverse, ctrl.current_term, ctrl.previous_term, integrated, work[W_RHS])
             for d in range(ch.N_DOF):
                 if ctrl.integrate_dof[d]:
                     x_next[d] = integrated[d]
-        command = np.empty(ch.N_DOF)
+        command = work[W_COMMAND]
         for d in range(ch.N_DOF):
             command[d] = compensate(compensators[d], x_next[d], ctrl.x_current[d], measurement[d])
         if safety.check_command(guard, command, ctrl.command, i):

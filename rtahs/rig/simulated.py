@@ -74,6 +74,7 @@ RIG_DTYPE = np.dtype(
         ("fault_freeze", np.uint8, (MAX_FAULTS,)),
         ("fault_magnitude", np.float64, (MAX_FAULTS,)),
         ("fault_held", np.float64, (MAX_FAULTS,)),
+        ("work", np.float64, (8,)),  # scratch: no allocation per tick
     ]
 )
 
@@ -119,7 +120,7 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     (``send_and_advance``).
     """
     rig = rig_state[0]
-    accel = np.empty(ch.N_DOF)
+    accel = rig.work[: ch.N_DOF]
     for d in range(ch.N_DOF):
         velocity = rig.servo[d, 1]
         accel[d] = (velocity - rig.velocity_previous[d]) / rig.dt_s  # mean over the last tick
@@ -163,7 +164,7 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     measurement[ch.MEAS_PITCH_RAD] = np.float32((z_back - z_front) / (2.0 * e))
     measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(abs(z_front), abs(z_back)))
 
-    values = np.empty(N_TRUE)
+    values = rig.work[ch.N_DOF : ch.N_DOF + N_TRUE]
     for c in range(N_TRUE):
         delay = rig.load_cell_delay_ticks if c <= TRUE_MOMENT else rig.accelerometer_delay_ticks
         values[c] = np.float32(_delayed(rig, c, delay) + rig.noise_std[c] * noise[c])
@@ -192,11 +193,12 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
 
 @nb.njit(cache=True)
 def _integrate(rig, part, d: int, u_start: float, slope: float, force: float) -> None:
-    x = rig.servo[d].copy()
+    x0, x1, x2 = rig.servo[d, 0], rig.servo[d, 1], rig.servo[d, 2]  # the state before the step
     for r in range(3):
         acc = part[r, 3] * u_start + part[r, 4] * slope + part[r, 5] * force * rig.inverse_mass[d]
-        for k in range(3):
-            acc += part[r, k] * x[k]
+        acc += part[r, 0] * x0
+        acc += part[r, 1] * x1
+        acc += part[r, 2] * x2
         rig.servo[d, r] = acc
 
 

@@ -36,7 +36,7 @@ def simulate_sdof(frequency_hz: float, damping_ratio: float, n_steps: int, x0: f
     force = np.zeros(1)
     x_next = np.zeros(1)
     for k in range(n_steps):
-        cdm_step(x_current, x_previous, force, dt_s, lhs, current, previous, x_next)
+        cdm_step(x_current, x_previous, force, dt_s, lhs, current, previous, x_next, np.empty_like(x_next))
         x[k + 1] = x_next[0]
         x_previous[0] = x_current[0]
         x_current[0] = x_next[0]
