@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rtahs.campaign.store import write_json
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped
 from rtahs.procedures.registry import get_procedure
@@ -156,8 +157,7 @@ def main() -> None:
             report["campaign_jobs2"]["identical_to_jobs1"] = _same_results(workdir / "jobs1" / "free_vibration", workdir / "jobs2" / "free_vibration")
         finally:
             shutil.rmtree(workdir, ignore_errors=True)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "bench.json").write_text(json.dumps(report, indent=2) + "\n")
+    write_json(args.out / "bench.json", report)
     print(f"{'measure':44s} value")
     for section, values in report.items():
         for key, value in values.items():

@@ -62,10 +62,12 @@ class LoadCellConfig(Model):
 
 
 class AccelerometerConfig(Model):
-    """Accelerometer at the centre of the load cells (Kistler 8316A2D0, +-2 g).
+    """Accelerometers (Kistler 8316A2D0, +-2 g): a pair at the supports' chord positions +-e.
 
-    Measures the specimen's heave acceleration (and, for pitch, its angular acceleration) after
-    ``delay_ms`` with white noise of ``noise_ms2``. The skew between this delay and the load cell's
+    Heave is their mean (at the centre, where the thesis's single accelerometer sits), pitch their
+    difference over 2e, both after ``delay_ms``; ``noise_ms2`` is each sensor's white noise, so
+    heave reads noise/sqrt(2) and pitch noise/(sqrt(2) e). The range applies to each sensor,
+    |a_h| + e |theta''|. The skew between this delay and the load cell's
     is what adds damping in free vibration (Eq. 4.7); at least half a controller tick.
     """
 
@@ -138,6 +140,7 @@ class TunnelConfig(Model):
     viv: VivConfig = VivConfig()
 
 
+MAX_FAULTS = 8  # the compiled rig holds this many fault slots
 FaultKind = Literal["sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"]
 SensorChannel = Literal["measured_heave_m", "measured_pitch_rad", "force_drag_n", "force_lift_n", "force_moment_nm",
                         "accel_heave_ms2", "accel_pitch_rads2"]
@@ -171,7 +174,7 @@ class RigConfig(Model):
     accelerometer: AccelerometerConfig = AccelerometerConfig()
     specimen: SpecimenConfig = SpecimenConfig()
     tunnel: TunnelConfig = TunnelConfig()
-    faults: Annotated[list[FaultConfig], Field(max_length=8)] = []
+    faults: Annotated[list[FaultConfig], Field(max_length=MAX_FAULTS)] = []
 
 
 CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]

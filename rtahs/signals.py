@@ -6,8 +6,6 @@ a seed fixes every signal.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -46,12 +44,3 @@ def smooth_ramp(n_samples: int, start: float, end: float) -> np.ndarray:
         return np.full(max(n_samples, 0), end, dtype=float)
     shape = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_samples) / (n_samples - 1))
     return start + (end - start) * shape
-
-
-def cdm_sine_start(amplitude: float, frequency_hz: float, dt_s: float) -> float:
-    """x_{-1} that makes the undamped CDM recursion from x_0 = 0 a sine of exactly ``amplitude``.
-
-    The CDM oscillates at w_num = (2/dt) asin(w dt/2), and x_k = A sin(w_num k dt) solves it.
-    """
-    omega_numerical = 2.0 / dt_s * math.asin(2 * math.pi * frequency_hz * dt_s / 2.0)
-    return -amplitude * math.sin(omega_numerical * dt_s)

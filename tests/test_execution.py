@@ -98,9 +98,9 @@ def test_a_different_seed_changes_the_noise_only():
     for name in NOISE_CHANNELS:
         assert not np.array_equal(a.channel(name), b.channel(name)), name
         # the difference is noise-sized: a few sigma of the configured noise, not a different motion
-        sigma = 2 * rig.load_cell.noise_n if name.startswith("force") else rig.accelerometer.noise_ms2
+        sigma = 2 * rig.load_cell.noise_n if name.startswith("force") else rig.accelerometer.noise_ms2 / np.sqrt(2)
         if name.endswith("pitch_rads2"):
-            sigma = rig.accelerometer.noise_ms2 * np.sqrt(2) / (2 * rig.specimen.support_arm_m)
+            sigma = rig.accelerometer.noise_ms2 / (np.sqrt(2) * rig.specimen.support_arm_m)
         if name == "force_moment_nm":
             sigma = 2 * rig.load_cell.noise_n * rig.specimen.support_arm_m
         assert np.std(a.channel(name) - b.channel(name)) == pytest.approx(np.sqrt(2) * sigma, rel=0.1), name

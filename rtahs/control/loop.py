@@ -67,6 +67,8 @@ def apply_structure(controller_state, lhs_inverse, current_term, previous_term, 
 
     Scaling the velocity by w_new/w_old when the stiffness changes keeps the amplitude of an
     undamped oscillation: a^2 = x^2 + (v/w)^2 is unchanged (the sine sweep's frequency steps).
+    Only the target's own state is rescaled: with ``feedback="measured"`` the recursion runs on the
+    measured displacements, which no rescaling can change (that option is for study).
     """
     ctrl = controller_state[0]
     for r in range(ch.N_DOF):

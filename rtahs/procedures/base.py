@@ -19,7 +19,6 @@ from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
 
-
 COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
 
 
@@ -56,6 +55,23 @@ class StepResults:
     load_recording: Any  # callable run_id -> Recording
     reference: dict[str, Any] = field(default_factory=dict)  # the thesis's values, if given
     campaign_runs: pd.DataFrame | None = None  # every run of the campaign, for tables that join steps
+
+
+def finished_runs(step: "StepResults", columns: list[str]) -> pd.DataFrame:
+    """The step's finished runs with these columns (a metric no finished run has is NaN).
+
+    Aborted and interrupted runs are stored and listed in runs.parquet, but never enter a table
+    shaped like the thesis's.
+    """
+    runs = step.runs[step.runs["status"] == "finished"] if "status" in step.runs else step.runs.iloc[0:0]
+    return runs.reindex(columns=columns).reset_index(drop=True)
+
+
+def run_tables(step: "StepResults", name: str, columns: list[str]) -> pd.DataFrame:
+    """The per-run table ``name`` of every finished run, stacked, with its run_id (empty: the columns)."""
+    keep = set(finished_runs(step, ["run_id"])["run_id"])
+    parts = [tables[name].assign(run_id=run_id) for run_id, tables in step.tables.items() if name in tables and run_id in keep]
+    return pd.concat(parts, ignore_index=True).reindex(columns=columns) if parts else pd.DataFrame(columns=columns)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,16 @@ from pydantic import Field
 from rtahs import channels as ch
 from rtahs.analysis.frf import delay_from_phase, frequency_response
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.procedures.base import (
+    COMPARISON_COLUMNS,
+    Figure,
+    PlanError,
+    Procedure,
+    RunAnalysis,
+    StepResults,
+    finished_runs,
+    run_tables,
+)
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
@@ -87,8 +96,7 @@ class DelayIdentification(Procedure):
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         columns = ["run_id", "delay_ms", "phase_slope_deg_per_hz", "magnitude_mean"]
-        frf = pd.concat([tables["frf"].assign(run_id=run_id) for run_id, tables in step.tables.items() if "frf" in tables], ignore_index=True)
-        return {"": step.runs[columns], "frf": frf}
+        return {"": finished_runs(step, columns), "frf": run_tables(step, "frf", ["frequency_hz", "magnitude", "phase_deg", "coherence", "run_id"])}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         finished = step.runs[step.runs["status"] == "finished"]

@@ -18,7 +18,16 @@ from pydantic import Field
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
 from rtahs.config import ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults, with_compensation
+from rtahs.procedures.base import (
+    COMPARISON_COLUMNS,
+    Figure,
+    PlanError,
+    Procedure,
+    RunAnalysis,
+    StepResults,
+    finished_runs,
+    with_compensation,
+)
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
@@ -71,8 +80,7 @@ class ForceBalance(Procedure):
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         columns = ["wind_speed_ms", "attack_angle_deg", *COEFFICIENTS, *(f"{c}_configured" for c in COEFFICIENTS), "run_id"]
-        finished = step.runs[step.runs["status"] == "finished"]
-        return {"": finished[columns].sort_values(["wind_speed_ms", "attack_angle_deg"]).reset_index(drop=True)}
+        return {"": finished_runs(step, columns).sort_values(["wind_speed_ms", "attack_angle_deg"]).reset_index(drop=True)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         rows = []

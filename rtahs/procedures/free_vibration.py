@@ -25,12 +25,25 @@ import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from rtahs.analysis.damping import equivalent_damping_ratio, log_decrement, peak_frequency_hz
+from rtahs.analysis.damping import log_decrement, peak_frequency_hz
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.procedures.base import (
+    COMPARISON_COLUMNS,
+    Figure,
+    PlanError,
+    Procedure,
+    RunAnalysis,
+    StepResults,
+    finished_runs,
+)
+from rtahs.procedures.release import (
+    check_stability,
+    released_heave_plan,
+    skew_damping_pct,
+    structural_damping_pct,
+)
 from rtahs.recording import Recording
 from rtahs.report import plots
-from rtahs.procedures.release import check_stability, released_heave_plan
 from rtahs.runplan import RunPlan
 
 
@@ -49,12 +62,6 @@ class FreeVibrationParams(Model):
     start_fraction: Annotated[float, Field(gt=0, le=1, description="log decrement from this fraction of the initial amplitude")] = 0.9
     end_fraction: Annotated[float, Field(gt=0, lt=1, description="log decrement to this fraction of the initial amplitude")] = 0.2
     replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
-
-
-def skew_damping_pct(frequency_hz: float, mass_kg: float, rig: RigConfig) -> float:
-    """Damping the sensor skew adds on this rig (Eq. 4.7, from its configured sensor delays), in %."""
-    return 100 * equivalent_damping_ratio(frequency_hz, rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3,
-                                          rig.specimen.mass_kg, mass_kg)
 
 
 def predicted_damping_pct(params: "FreeVibrationParams", rig: RigConfig) -> float:
@@ -84,10 +91,7 @@ class FreeVibration(Procedure):
         if params.end_fraction >= params.start_fraction:
             raise PlanError("params.end_fraction", params.end_fraction, f"must be below start_fraction = {params.start_fraction}")
         check_stability(params.mass_kg, params.frequency_hz, dt)
-        structural_pct = params.damping_pct - (skew_damping_pct(params.frequency_hz, params.mass_kg, rig)
-                                               if params.correct_sensor_skew and rig.kind == "simulated" else 0.0)
-        if structural_pct < 0:
-            raise PlanError("params.damping_pct", params.damping_pct, "must exceed the sensor skew's added damping (Eq. 4.7) when correct_sensor_skew is set")
+        structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
         plan.metadata.update(damping_predicted_pct=predicted_damping_pct(params, rig), rig_kind=rig.kind,
@@ -114,7 +118,7 @@ class FreeVibration(Procedure):
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         columns = ["mass_kg", "frequency_target_hz", "damping_target_pct", "replicate", "frequency_measured_hz",
                    "damping_measured_pct", "damping_predicted_pct", "damping_additional_pct", "run_id"]
-        rows = step.runs[step.runs["status"] == "finished"][columns].sort_values(columns[:4], ascending=[False, True, True, True])
+        rows = finished_runs(step, columns).sort_values(columns[:4], ascending=[False, True, True, True])
         means = (rows.groupby(["frequency_target_hz", "damping_target_pct", "mass_kg"], as_index=False)
                  [["frequency_measured_hz", "damping_measured_pct", "damping_predicted_pct"]].mean())
         return {"": rows.reset_index(drop=True), "table_4_1": means.sort_values(["frequency_target_hz", "damping_target_pct", "mass_kg"],
@@ -140,7 +144,10 @@ class FreeVibration(Procedure):
     def notes(self, step: StepResults) -> list[str]:
         """The sensor skew each frequency's added damping implies, ours against the thesis's (Eq. 4.7 inverted)."""
         thesis = step.reference.get("damping_measured_pct", {})
-        finished = step.runs[step.runs["status"] == "finished"]
+        finished = finished_runs(step, ["run_id", "rig_kind", "params.correct_sensor_skew", "frequency_target_hz",
+                                        "damping_measured_pct", "damping_target_pct", "mass_kg"])
+        skewed = (finished["rig_kind"] == "simulated") & (finished["params.correct_sensor_skew"] != True)  # noqa: E712 (NaN-safe)
+        finished = finished[skewed]  # only hybrid runs whose target was not lowered by the prediction
         if finished.empty or not thesis:
             return []
         recording = step.load_recording(finished["run_id"].iloc[0])

@@ -14,18 +14,38 @@ import math
 import numpy as np
 
 from rtahs import channels as ch
+from rtahs.analysis.damping import equivalent_damping_ratio
+from rtahs.config import RigConfig
 from rtahs.control.integrator import cdm_stability_ratio
 from rtahs.procedures.base import PlanError
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
 
 
-def check_stability(mass_kg: float, frequency_hz: float, dt_s: float) -> None:
-    """PlanError unless the CDM is stable for this mode: dt/T_n < 1/pi (Eq. 2.6)."""
+def check_stability(mass_kg: float, frequency_hz: float, dt_s: float, field: str = "params.frequency_hz") -> None:
+    """PlanError (on ``field``) unless the CDM is stable for this mode: dt/T_n < 1/pi (Eq. 2.6)."""
     mass, _, stiffness = sdof_structure(mass_kg, frequency_hz, 0.0)
     ratio = cdm_stability_ratio(mass, stiffness, dt_s)
     if ratio >= 1 / math.pi:
-        raise PlanError("params.frequency_hz", frequency_hz, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt_s):.1f} Hz")
+        raise PlanError(field, frequency_hz, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt_s):.1f} Hz")
+
+
+def skew_damping_pct(frequency_hz: float, mass_kg: float, rig: RigConfig) -> float:
+    """Damping the sensor skew adds on this rig (Eq. 4.7, from its configured sensor delays), in %."""
+    return 100 * equivalent_damping_ratio(frequency_hz, rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3,
+                                          rig.specimen.mass_kg, mass_kg)
+
+
+def structural_damping_pct(damping_pct: float, frequency_hz: float, mass_kg: float, rig: RigConfig, correct_sensor_skew: bool) -> float:
+    """The target damping to integrate: the intended one, less Eq. 4.7's skew damping on a hybrid
+    rig when ``correct_sensor_skew`` (the thesis's preliminary-test correction, section 4.1.2)."""
+    if not (correct_sensor_skew and rig.kind == "simulated"):
+        return damping_pct
+    structural = damping_pct - skew_damping_pct(frequency_hz, mass_kg, rig)
+    if structural < 0:
+        raise PlanError("params.damping_pct", damping_pct, f"must exceed the sensor skew's added damping (Eq. 4.7: "
+                        f"{skew_damping_pct(frequency_hz, mass_kg, rig):.3f} %) when correct_sensor_skew is set")
+    return structural
 
 
 def released_heave_plan(mass_kg: float, frequency_hz: float, damping_pct: float, initial_displacement_mm: float, lead_in_s: float,

@@ -13,7 +13,6 @@ and figures count from the release.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -25,8 +24,17 @@ from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
-from rtahs.control.integrator import cdm_stability_ratio
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
+from rtahs.procedures.base import (
+    COMPARISON_COLUMNS,
+    Figure,
+    PlanError,
+    Procedure,
+    RunAnalysis,
+    StepResults,
+    finished_runs,
+    run_tables,
+)
+from rtahs.procedures.release import check_stability
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
@@ -60,10 +68,8 @@ class SineSweep(Procedure):
         lead_in = max(2, int(round(params.lead_in_s / dt)))
         segments = []
         for k, frequency in enumerate(params.frequencies_hz):
+            check_stability(params.mass_kg, frequency, dt, f"params.frequencies_hz.{k}")
             mass, damping, stiffness = sdof_structure(params.mass_kg, frequency, params.damping_pct / 100)
-            ratio = cdm_stability_ratio(mass, stiffness, dt)
-            if ratio >= 1 / math.pi:
-                raise PlanError(f"params.frequencies_hz.{k}", frequency, f"dt/T_n = {ratio:.3f} must be < 1/pi (Eq. 2.6): f < {1 / (math.pi * dt):.1f} Hz")
             scale = frequency / params.frequencies_hz[k - 1] if k else 1.0
             segments.append(StructureSegment(lead_in - 1 + k * ticks_per_segment, mass, damping, stiffness, scale))
         n_ticks = lead_in + ticks_per_segment * len(params.frequencies_hz)
@@ -100,42 +106,42 @@ class SineSweep(Procedure):
         return RunAnalysis(metrics, {"per_frequency": table})
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
-        compensation = step.runs.set_index("run_id")["compensation"]
-        per_frequency = pd.concat(
-            [tables["per_frequency"].assign(compensation=compensation[run_id], run_id=run_id)
-             for run_id, tables in step.tables.items() if "per_frequency" in tables], ignore_index=True)
-        columns = ["compensation", "frequency_hz", "delay_ms", "magnitude_ratio", "nrms_pct", "run_id"]
-        return {"": step.runs[["run_id", "compensation", "nrms_pct", "max_abs_delay_ms", "max_abs_magnitude_error"]],
-                "per_frequency": per_frequency[columns]}
+        runs = finished_runs(step, ["run_id", "compensation", "nrms_pct", "max_abs_delay_ms", "max_abs_magnitude_error"])
+        per_frequency = run_tables(step, "per_frequency", ["frequency_hz", "delay_ms", "magnitude_ratio", "nrms_pct", "run_id"])
+        per_frequency.insert(0, "compensation", per_frequency["run_id"].map(runs.set_index("run_id")["compensation"]))
+        return {"": runs, "per_frequency": per_frequency}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        finished = step.runs[step.runs["status"] == "finished"].set_index("compensation")
+        """Table 3.1 and Fig 3.6 per compensation method (the mean over its runs, if several)."""
+        means = self.summarize(step)[""].groupby("compensation").mean(numeric_only=True)
         rows = []
         for quantity, column in (("nrms_pct", "nrms_pct"), ("max |delay| (ms)", "max_abs_delay_ms"), ("max |magnitude - 1|", "max_abs_magnitude_error")):
             for compensation, thesis in step.reference.get(column, {}).items():
-                if compensation in finished.index:
-                    rows.append((quantity, compensation, float(finished.loc[compensation, column]), thesis))
+                if compensation in means.index:
+                    rows.append((quantity, compensation, float(means.loc[compensation, column]), thesis))
         return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         figures = []
-        finished = step.runs[step.runs["status"] == "finished"]
-        for _, run in finished.iterrows():
+        tables = self.summarize(step)
+        for _, run in tables[""].iterrows():
             recording = step.load_recording(run["run_id"])
             t = recording.time_s - recording.metadata["release_time_s"]
             segment_s = float(recording.metadata.get("segment_s", 10.0))
             zooms = [(b - 1.0, b + 1.0) for b in (segment_s, 2 * segment_s) if b + 1.0 <= t[-1]]
-            label = run["compensation"]
+            label = f"{run['compensation']} ({run['run_id']})"
             path = plots.timeseries_with_zooms(
-                out_dir / f"{step.name}_{label}_timeseries.png", t,
+                out_dir / f"{step.name}_{run['run_id']}_timeseries.png", t,
                 {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3}, zooms,
-                f"Sine sweep, compensation {label}: NRMS {run['nrms_pct']:.2f} % (cf. thesis Figs 3.4, 3.5)", "heave (mm)")
-            figures.append(Figure(path, f"Sine sweep with compensation '{label}' (cf. Fig 3.4 / 3.5)"))
-        tables = {run_id: t["per_frequency"] for run_id, t in step.tables.items() if "per_frequency" in t}
-        if tables:
-            compensation = step.runs.set_index("run_id")["compensation"]
-            delay = {compensation[r]: (tb["frequency_hz"].to_numpy(), tb["delay_ms"].to_numpy()) for r, tb in tables.items()}
-            ratio = {compensation[r]: (tb["frequency_hz"].to_numpy(), tb["magnitude_ratio"].to_numpy()) for r, tb in tables.items()}
+                f"Sine sweep, compensation {run['compensation']}: NRMS {run['nrms_pct']:.2f} % (cf. thesis Figs 3.4, 3.5)", "heave (mm)")
+            figures.append(Figure(path, f"Sine sweep with compensation {label} (cf. Fig 3.4 / 3.5)"))
+        per_frequency = tables["per_frequency"]
+        if not per_frequency.empty:
+            delay, ratio = {}, {}
+            for (compensation, run_id), table in per_frequency.groupby(["compensation", "run_id"], sort=False):
+                label = f"{compensation} ({run_id})"
+                delay[label] = (table["frequency_hz"].to_numpy(), table["delay_ms"].to_numpy())
+                ratio[label] = (table["frequency_hz"].to_numpy(), table["magnitude_ratio"].to_numpy())
             path = plots.line_panels(out_dir / f"{step.name}_per_frequency.png", [("delay (ms)", delay), ("magnitude ratio", ratio)],
                                      "frequency (Hz)", "Residual delay and magnitude per frequency (cf. thesis Fig 3.6)", markers=True)
             figures.append(Figure(path, "Delay and magnitude ratio per frequency, with and without compensation (cf. Fig 3.6)"))

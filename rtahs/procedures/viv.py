@@ -21,10 +21,21 @@ from pydantic import Field
 
 from rtahs.analysis.aero import scruton_number, va_curve
 from rtahs.analysis.damping import peak_frequency_hz
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import COMPARISON_COLUMNS, Figure, PlanError, Procedure, RunAnalysis, StepResults
-from rtahs.procedures.free_vibration import skew_damping_pct
-from rtahs.procedures.release import check_stability, released_heave_plan
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig, SpecimenConfig, TunnelConfig
+from rtahs.procedures.base import (
+    COMPARISON_COLUMNS,
+    Figure,
+    PlanError,
+    Procedure,
+    RunAnalysis,
+    StepResults,
+    finished_runs,
+)
+from rtahs.procedures.release import (
+    check_stability,
+    released_heave_plan,
+    structural_damping_pct,
+)
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
@@ -60,9 +71,7 @@ class Viv(Procedure):
         if params.initial_displacement_mm >= rig.motor.stroke_mm:
             raise PlanError("params.initial_displacement_mm", params.initial_displacement_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
         check_stability(params.mass_kg, params.frequency_hz, controller.dt_s)
-        structural_pct = params.damping_pct
-        if params.correct_sensor_skew and rig.kind == "simulated":
-            structural_pct -= skew_damping_pct(params.frequency_hz, params.mass_kg, rig)
+        structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, 1.0, 0.2, 0.04,
                                    params.duration_s, True, controller.dt_s)
         plan.metadata.update(rig_kind=rig.kind, span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
@@ -97,30 +106,32 @@ class Viv(Procedure):
                 for (kind, target), group in tests.groupby(["rig_kind", "damping_target_pct"])}
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
-        finished = step.runs[step.runs["status"] == "finished"].copy()
+        finished = finished_runs(step, ["run_id", "rig", "damping_target_pct", "wind_speed_ms", "amplitude_max_mm", "frequency_hz", "params.mass_kg"])
         identified = self._identified_damping(step)
-        meta = {"span_m": 0.75, "width_m": 0.30, "depth_m": 0.06, "air_density": 1.225}
-        if not finished.empty:
-            recording = step.load_recording(finished["run_id"].iloc[0])
-            meta = {k: recording.metadata[k] for k in meta}
-
-        def scruton(row: pd.Series) -> float:
-            zeta = identified.get((row["rig"], float(row["damping_target_pct"])), math.nan)
-            mass = float(row["params.mass_kg"]) if "params.mass_kg" in row else 15.0
-            return scruton_number(mass / meta["span_m"], zeta / 100, meta["air_density"], meta["width_m"], meta["depth_m"])
-
-        finished["damping_identified_pct"] = [identified.get((r, float(z)), math.nan) for r, z in zip(finished["rig"], finished["damping_target_pct"])]
-        finished["scruton"] = finished.apply(scruton, axis=1) if not finished.empty else []
+        geometry = {"span_m": SpecimenConfig().span_m, "width_m": SpecimenConfig().width_m, "depth_m": SpecimenConfig().depth_m,
+                    "air_density": TunnelConfig().air_density}
+        if not finished.empty:  # the geometry of the section that was actually tested
+            metadata = step.load_recording(finished["run_id"].iloc[0]).metadata
+            geometry = {key: metadata[key] for key in geometry}
+        finished["damping_identified_pct"] = [identified.get((rig, float(z)), math.nan) for rig, z in zip(finished["rig"], finished["damping_target_pct"])]
+        finished["scruton"] = [scruton_number(mass / geometry["span_m"], zeta / 100, geometry["air_density"], geometry["width_m"], geometry["depth_m"])
+                               for mass, zeta in zip(finished["params.mass_kg"].fillna(VivParams().mass_kg), finished["damping_identified_pct"])]
         columns = ["rig", "damping_target_pct", "damping_identified_pct", "scruton", "wind_speed_ms", "amplitude_max_mm", "frequency_hz", "run_id"]
         table = finished[columns].sort_values(["rig", "damping_target_pct", "wind_speed_ms"]).reset_index(drop=True)
         curves = []
         for (rig, damping), group in table.groupby(["rig", "damping_target_pct"]):
-            curve = va_curve(group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
-            curves.append({"rig": rig, "damping_target_pct": damping, "scruton": float(group["scruton"].iloc[0]),
-                           "peak_amplitude_mm": curve.peak_amplitude, "wind_speed_at_peak_ms": curve.wind_speed_at_peak_ms,
-                           "lock_in_lower_ms": curve.lock_in_lower_ms, "lock_in_upper_ms": curve.lock_in_upper_ms,
-                           "lock_in_closed": curve.lock_in_closed})
-        return {"": table, "va": pd.DataFrame(curves)}
+            row = {"rig": rig, "damping_target_pct": damping, "scruton": float(group["scruton"].iloc[0])}
+            try:
+                curve = va_curve(group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+            except ValueError:  # no amplitude at any speed: no VA curve to tell
+                curves.append(row)
+                continue
+            curves.append(row | {"peak_amplitude_mm": curve.peak_amplitude, "wind_speed_at_peak_ms": curve.wind_speed_at_peak_ms,
+                                 "lock_in_lower_ms": curve.lock_in_lower_ms, "lock_in_upper_ms": curve.lock_in_upper_ms,
+                                 "lock_in_closed": curve.lock_in_closed})
+        va_columns = ["rig", "damping_target_pct", "scruton", "peak_amplitude_mm", "wind_speed_at_peak_ms", "lock_in_lower_ms",
+                      "lock_in_upper_ms", "lock_in_closed"]
+        return {"": table, "va": pd.DataFrame(curves, columns=va_columns)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         va = self.summarize(step)["va"]

@@ -17,7 +17,7 @@ import yaml
 
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
-from rtahs.procedures.base import Figure
+from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
 from rtahs.report import plots
 
@@ -59,6 +59,40 @@ def _html_table(df: pd.DataFrame) -> str:
     return df.to_html(index=False, float_format=FLOAT_FORMAT, border=0, classes="t") if not df.empty else "<p><em>(no rows)</em></p>"
 
 
+def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: pd.DataFrame, reference: dict, procedure: Procedure,
+                  out: Path) -> tuple[list[str], list[str]]:
+    """Markdown and HTML of one step: ours beside the thesis, notes, its summary tables, figures."""
+    results = step_results(results_dir, name, runs, reference)
+    md = [f"## Step `{name}`: {procedure.description}\n"]
+    body = [f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>"]
+    comparison = procedure.compare(results)
+    if not comparison.empty:
+        md += ["### Ours beside the thesis\n", _markdown_table(comparison)]
+        body += ["<h3>Ours beside the thesis</h3>", _html_table(comparison)]
+    notes = procedure.notes(results)
+    if notes:
+        md += [f"- {note}" for note in notes] + [""]
+        body.append("<ul>" + "".join(f"<li>{html.escape(note)}</li>" for note in notes) + "</ul>")
+    for key in procedure.summarize(results):  # the files this step's summary wrote, and no other step's
+        csv = results_dir / "summary" / (f"{name}_{key}.csv" if key else f"{name}.csv")
+        if csv.is_file():
+            table = pd.read_csv(csv)
+            md += [f"### summary/{csv.name}\n", _markdown_table(table.head(200))]
+            body += [f"<h3>summary/{html.escape(csv.name)}</h3>", _html_table(table.head(200))]
+    figures = procedure.figures(results, out)
+    timing_table, timing_figure = _realtime(results_dir, name, step_runs, out)
+    if timing_figure is not None:
+        md += ["### Real-time performance (runs paced at the wall clock)\n", _markdown_table(timing_table)]
+        body += ["<h3>Real-time performance (runs paced at the wall clock)</h3>", _html_table(timing_table)]
+        figures.append(timing_figure)
+    for figure in figures:
+        md.append(f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n")
+        encoded = base64.b64encode(figure.path.read_bytes()).decode()
+        body.append(f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
+                    f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
+    return md, body
+
+
 def build_report(results_dir: Path) -> Path:
     """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html."""
     results_dir = Path(results_dir)
@@ -67,6 +101,8 @@ def build_report(results_dir: Path) -> Path:
     reference = campaign.get("reference") or {}
     out = results_dir / "report"
     out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob("*.png"):  # figures of steps or runs no longer in the campaign
+        stale.unlink()
 
     title = f"rtahs campaign: {campaign['name']}"
     counts = runs["status"].value_counts().to_dict()
@@ -87,36 +123,13 @@ def build_report(results_dir: Path) -> Path:
         if step_runs.empty:
             continue
         procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
-        results = step_results(results_dir, name, runs, reference)
-        md.append(f"## Step `{name}`: {procedure.description}\n")
-        body.append(f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>")
-        comparison = procedure.compare(results)
-        if not comparison.empty:
-            md += ["### Ours beside the thesis\n", _markdown_table(comparison)]
-            body += ["<h3>Ours beside the thesis</h3>", _html_table(comparison)]
-        notes = procedure.notes(results)
-        if notes:
-            md += [f"- {note}" for note in notes] + [""]
-            body.append("<ul>" + "".join(f"<li>{html.escape(note)}</li>" for note in notes) + "</ul>")
-        for csv in sorted((results_dir / "summary").glob(f"{name}*.csv")):
-            suffix = csv.stem[len(name):].lstrip("_")
-            if suffix and not csv.stem.startswith(f"{name}_"):
-                continue
-            table = pd.read_csv(csv)
-            label = f"summary/{csv.name}"
-            md += [f"### {label}\n", _markdown_table(table.head(200))]
-            body += [f"<h3>{html.escape(label)}</h3>", _html_table(table.head(200))]
-        figures = procedure.figures(results, out)
-        timing_table, timing_figure = _realtime(results_dir, name, step_runs, out)
-        if timing_figure is not None:
-            md += ["### Real-time performance (runs paced at the wall clock)\n", _markdown_table(timing_table)]
-            body += ["<h3>Real-time performance (runs paced at the wall clock)</h3>", _html_table(timing_table)]
-            figures.append(timing_figure)
-        for figure in figures:
-            md.append(f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n")
-            encoded = base64.b64encode(figure.path.read_bytes()).decode()
-            body.append(f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
-                        f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
+        try:
+            step_md, step_body = _step_section(results_dir, name, step_runs, runs, reference, procedure, out)
+        except Exception as exc:  # one procedure's bug must not cost the other steps their report
+            problem = f"the report of step {name!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
+            step_md, step_body = [f"## Step `{name}`\n", f"**{problem}**\n"], [f"<h2>Step <code>{html.escape(name)}</code></h2><p><strong>{html.escape(problem)}</strong></p>"]
+        md += step_md
+        body += step_body
 
     style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
              "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"

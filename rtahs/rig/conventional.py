@@ -5,8 +5,10 @@ and springs K. The model is held at the plan's prescribed position until release
 holding force ramped off as the plan's ``applied_force`` says), then moves under the tunnel's
 load, M y'' + C y' + K y = F_wind(y, y', t) + F_applied, solved directly: the linear part exactly
 (matrix exponential over ``substeps`` sub-steps a tick), the wind load held over each sub-step.
-Only displacement is measured (a laser sensor, quantised like the encoders); the force, acceleration
-and controller channels of the recording are NaN, because this rig has none of them.
+Only displacement is measured (a laser sensor, quantised like the encoders): the recording's
+measured displacement, its motor reach, its target (the model's true position: there is no other)
+and status are filled; the force, acceleration and compensator channels are NaN, because this rig
+has none of them.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def _transition(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h:
 
 @nb.njit(cache=True)
 def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrate_dof, wind_load, viv_state, wind_speed_ms,
-         resolution_m, dt_s, record) -> None:
+         resolution_m, support_arm_m, dt_s, record) -> None:
     n_ticks = record.shape[0]
     n = ch.N_DOF
     state = np.zeros(2 * n)
@@ -56,9 +58,9 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
                 y = resolution_m * round(y / resolution_m)
             record[i, ch.MEAS_HEAVE_M + d] = np.float32(y)
             record[i, ch.N_MEAS + ch.OUT_TARGET + d] = state[d]
-        record[i, ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(abs(state[0]))
+        record[i, ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(abs(state[0]) + support_arm_m * abs(state[1]))
         record[i, ch.N_MEAS + ch.OUT_STATUS] = 0.0
-        if i + 1 < release_tick or k < 0:
+        if i + 1 < release_tick or k < 0:  # held by hand until release
             for d in range(n):
                 state[d] = prescribed[i + 1, d]
                 state[n + d] = (prescribed[i + 1, d] - prescribed[i, d]) / dt_s
@@ -107,5 +109,5 @@ class ConventionalRig:
         record = np.zeros((plan.n_ticks, ch.N_RECORD))
         _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
              np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_ms,
-             self.config.motor.encoder_resolution_um * 1e-6, self.dt_s, record)
+             self.config.motor.encoder_resolution_um * 1e-6, self.config.specimen.support_arm_m, self.dt_s, record)
         return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")

@@ -27,12 +27,11 @@ import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import RigConfig
+from rtahs.config import MAX_FAULTS, RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, viv_lift
 
-MAX_FAULTS = 8
 FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
 DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
 SATURATED_SUBSTEPS = 20
@@ -312,8 +311,9 @@ class SimulatedRig:
         s["accelerometer_delay_ticks"] = acc_delay
         cell = cfg.load_cell.noise_n
         acc = cfg.accelerometer.noise_ms2
-        # four cells summed: lift and drag 2 sigma, moment e * 2 sigma; pitch from two accelerometers at +-e
-        s["noise_std"] = (2 * cell, 2 * cell, 2 * cell * e, acc, acc * math.sqrt(2) / (2 * e))
+        # four cells summed: lift and drag 2 sigma, moment e * 2 sigma; two accelerometers at +-e:
+        # heave their mean (sigma/sqrt 2), pitch their difference over 2e (sigma/(sqrt 2 e))
+        s["noise_std"] = (2 * cell, 2 * cell, 2 * cell * e, acc / math.sqrt(2), acc / (math.sqrt(2) * e))
         s["encoder_resolution_m"] = cfg.motor.encoder_resolution_um * 1e-6
         s["support_arm_m"] = e
         s["specimen_mass_kg"] = spec.mass_kg

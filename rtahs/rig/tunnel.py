@@ -15,7 +15,8 @@ for the moment), the load on the whole span ``span_m``:
   damping that limits itself at amplitude ~2D sqrt((1 - r)/eps), with r the ratio of structural to
   aerodynamic damping, so the amplitude falls with the Scruton number. Y1 is a bell over the
   reduced velocity U_r = U/(f D) of the *response*: f is tracked online from the running mean
-  squares of velocity and displacement, so lock-in follows whatever structure is in the tunnel.
+  squares of velocity and of the displacement about its running mean (a held or statically
+  deflected body has no response frequency), so lock-in follows whatever structure is in the tunnel.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ VIV_DTYPE = np.dtype(
         ("reduced_velocity_width", np.float64),
         ("epsilon", np.float64),
         ("averaging_s", np.float64),
+        ("mean_displacement", np.float64),
         ("mean_square_displacement", np.float64),
         ("mean_square_velocity", np.float64),
     ]
@@ -113,7 +115,9 @@ def viv_lift(viv_state, wind_speed_ms: float, displacement_m: float, velocity_ms
     if not s.enabled:
         return 0.0
     blend = dt_s / s.averaging_s
-    s.mean_square_displacement += (displacement_m * displacement_m - s.mean_square_displacement) * blend
+    s.mean_displacement += (displacement_m - s.mean_displacement) * blend
+    oscillation = displacement_m - s.mean_displacement  # a held or statically deflected body does not oscillate
+    s.mean_square_displacement += (oscillation * oscillation - s.mean_square_displacement) * blend
     s.mean_square_velocity += (velocity_ms * velocity_ms - s.mean_square_velocity) * blend
     if s.mean_square_displacement <= 1e-30 or s.mean_square_velocity <= 1e-30:
         return 0.0  # no motion yet: no response frequency, no self-excited force

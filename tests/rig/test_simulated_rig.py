@@ -161,10 +161,10 @@ def test_load_cell_wind_part_has_the_inertial_parts_timing():
 def test_sensor_noise_has_the_configured_size():
     rig = rig_config()  # noise on: 0.02 N per load-cell axis, 0.005 m/s^2
     outcome = run(prescribed_plan(np.zeros(10001)), rig, controller_config("none"))
-    # four cells summed: lift sigma = 2 x 0.02 N; the accelerometer's own 0.005 m/s^2
+    # four cells summed: lift sigma = 2 x 0.02 N; heave is the mean of two accelerometers: sigma/sqrt(2)
     assert np.std(outcome.channel("force_lift_n")) == pytest.approx(2 * rig.load_cell.noise_n, rel=0.03)
     assert np.std(outcome.channel("force_drag_n")) == pytest.approx(2 * rig.load_cell.noise_n, rel=0.03)
-    assert np.std(outcome.channel("accel_heave_ms2")) == pytest.approx(rig.accelerometer.noise_ms2, rel=0.03)
+    assert np.std(outcome.channel("accel_heave_ms2")) == pytest.approx(rig.accelerometer.noise_ms2 / np.sqrt(2), rel=0.03)
     # white: neighbouring samples uncorrelated
     accel = outcome.channel("accel_heave_ms2")
     assert abs(np.corrcoef(accel[1:], accel[:-1])[0, 1]) < 0.05
