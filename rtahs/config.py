@@ -12,12 +12,23 @@ a load cell that lags the accelerometer by 1 ms (Table 4.1 through Eq. 4.7), B/D
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+
+
+class ConfigError(ValueError):
+    """A configuration that is valid field by field but cannot run: names the field, its value and
+    what is allowed (the campaign loader turns it into a located one-line error)."""
+
+    def __init__(self, field: str, value: Any, allowed: str) -> None:
+        super().__init__(f"{field} = {value!r}: {allowed}")
+        self.field = field
+        self.value = value
+        self.allowed = allowed
 
 
 class Model(BaseModel):

@@ -23,14 +23,31 @@ import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import ControllerConfig
+from rtahs.config import ControllerConfig, RigConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
 from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import Rig
-from rtahs.rig.simulated import SimulatedRig, send_and_advance, sense
+from rtahs.rig.conventional import ConventionalRig
+from rtahs.rig.simulated import SimulatedRig, check_rig, send_and_advance, sense
 from rtahs.runplan import RunPlan
+
+
+RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
+RIG_CHECKS: dict[str, Callable[[RigConfig, float], None]] = {"simulated": check_rig}
+
+
+def build_rig(config: RigConfig, dt_s: float) -> Rig:
+    """The rig backend of ``config.kind``, ticking every ``dt_s``."""
+    return RIGS[config.kind](config, dt_s)
+
+
+def check_rig_config(config: RigConfig, dt_s: float) -> None:
+    """``ConfigError`` for a rig configuration its backend cannot run (validation time, no rig built)."""
+    check = RIG_CHECKS.get(config.kind)
+    if check is not None:
+        check(config, dt_s)
 
 
 def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Controller:

@@ -31,8 +31,8 @@ from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign
-from rtahs.config import ControllerConfig, Model, RigConfig
-from rtahs.procedures.base import PlanError
+from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
+from rtahs.execution import check_rig_config
 
 RUN_ID_HEX = 16
 REPLICATE = "replicate"
@@ -136,7 +136,8 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
         rig = layers["rig"].validate(RigConfig, procedure.rig_for_run(params, rig).model_dump())
         controller = layers["controller"].validate(ControllerConfig, procedure.controller_for_run(params, controller).model_dump())
         procedure.prepare(params, rig, controller)
-    except PlanError as exc:
+        check_rig_config(rig, controller.dt_s)
+    except ConfigError as exc:
         raise _located(exc, layers) from None
     params_json = params.model_dump(mode="json")
     seed = int.from_bytes(_sha256([campaign.spec.seed, step.name, params_json]), "big") % 2**32
@@ -146,7 +147,7 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid)
 
 
-def _located(exc: PlanError, layers: dict[str, Layered]) -> CampaignError:
+def _located(exc: ConfigError, layers: dict[str, Layered]) -> CampaignError:
     """A ``PlanError`` (field ``params.x``, ``rig.motor.y`` or a bare parameter) at its source."""
     section, _, rest = exc.field.partition(".")
     if section not in SECTIONS or not rest:

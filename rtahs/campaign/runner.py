@@ -68,20 +68,15 @@ from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import read_json, read_timeseries, write_json, write_tick_timing, write_timeseries, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
-from rtahs.config import RigConfig
-from rtahs.execution import execute
+from rtahs.execution import build_rig, execute
 from rtahs.procedures import registry
 from rtahs.recording import Recording
-from rtahs.rig.base import Rig
-from rtahs.rig.conventional import ConventionalRig
-from rtahs.rig.simulated import SimulatedRig
 
 __all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
            "plan_actions", "provenance", "run_campaign", "stale_runs", "status_tables"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 NOT_RUN = "not run"
-RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
 PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
 STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
@@ -215,11 +210,6 @@ def provenance() -> dict[str, Any]:
 
 
 # --- one run ------------------------------------------------------------------------------------
-
-def build_rig(config: RigConfig, dt_s: float) -> Rig:
-    """The rig backend of ``config.kind``, ticking every ``dt_s``."""
-    return RIGS[config.kind](config, dt_s)
-
 
 def _base_record(run: Run) -> dict[str, Any]:
     return {

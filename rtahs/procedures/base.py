@@ -15,21 +15,15 @@ from typing import Any, ClassVar
 
 import pandas as pd
 
-from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
 
 COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
 
 
-class PlanError(ValueError):
+class PlanError(ConfigError):
     """A parameter set that cannot run: names the field, its value and what is allowed."""
-
-    def __init__(self, field: str, value: Any, allowed: str) -> None:
-        super().__init__(f"{field} = {value!r}: {allowed}")
-        self.field = field
-        self.value = value
-        self.allowed = allowed
 
 
 def with_compensation(controller: ControllerConfig, method: str) -> ControllerConfig:

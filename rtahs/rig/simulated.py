@@ -27,7 +27,7 @@ import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import MAX_FAULTS, RigConfig
+from rtahs.config import MAX_FAULTS, ConfigError, RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, viv_lift
@@ -260,6 +260,20 @@ def send_and_advance(rig_state, command) -> None:
     rig.tick = i + 1
 
 
+def check_rig(config: RigConfig, dt_s: float) -> None:
+    """``ConfigError`` for a rig this simulator cannot run at ``dt_s`` (its fixed buffers, its filters)."""
+    spikes = max((f.magnitude for f in config.faults if f.kind == "delay_spike"), default=0.0)
+    longest_ms = 1e3 * (COMMAND_RING - 3) * dt_s
+    if config.motor.transport_delay_ms + spikes > longest_ms:
+        field = "rig.faults" if spikes else "rig.motor.transport_delay_ms"
+        raise ConfigError(field, config.motor.transport_delay_ms + spikes, f"transport delay (with delay spikes) must be at most {longest_ms:g} ms")
+    for name, sensor in (("load_cell", config.load_cell), ("accelerometer", config.accelerometer)):
+        if sensor.delay_ms < 500 * dt_s - 1e-9:
+            raise ConfigError(f"rig.{name}.delay_ms", sensor.delay_ms, f"must be at least half a tick ({500 * dt_s:g} ms): the anti-alias filter averages over one tick")
+        if sensor.delay_ms > 1e3 * (SENSOR_RING - 2) * dt_s:
+            raise ConfigError(f"rig.{name}.delay_ms", sensor.delay_ms, f"must be at most {1e3 * (SENSOR_RING - 2) * dt_s:g} ms")
+
+
 class SimulatedRig:
     """A virtual lab that behaves like the thesis's rig (DESIGN.md section 5)."""
 
@@ -284,8 +298,7 @@ class SimulatedRig:
         s = self.state[0]
         delay_s = cfg.motor.transport_delay_ms * 1e-3
         delay_ticks = int(math.floor(delay_s / dt + 1e-9))
-        if delay_ticks + 3 > COMMAND_RING:
-            raise ValueError(f"transport delay {cfg.motor.transport_delay_ms} ms exceeds {COMMAND_RING - 3} ticks")
+        check_rig(cfg, dt)
         fraction = max(0.0, delay_s - delay_ticks * dt)
         if fraction < 1e-12:
             fraction = 0.0
@@ -302,11 +315,7 @@ class SimulatedRig:
         )
         # the tick average is centred half a tick back: the rest of a sensor's delay is interpolated
         lc_delay, acc_delay = cfg.load_cell.delay_ms * 1e-3 / dt - 0.5, cfg.accelerometer.delay_ms * 1e-3 / dt - 0.5
-        if min(lc_delay, acc_delay) < -1e-9:
-            raise ValueError(f"sensor delays must be at least half a tick ({500 * dt:g} ms): the anti-alias filter averages over one tick")
         lc_delay, acc_delay = max(lc_delay, 0.0), max(acc_delay, 0.0)
-        if max(lc_delay, acc_delay) + 2 > SENSOR_RING:
-            raise ValueError(f"sensor delays beyond {SENSOR_RING - 2} ticks are not supported")
         s["load_cell_delay_ticks"] = lc_delay
         s["accelerometer_delay_ticks"] = acc_delay
         cell = cfg.load_cell.noise_n
@@ -330,8 +339,6 @@ class SimulatedRig:
             s["fault_channel"][f] = [c.name for c in ch.MEASUREMENT_CHANNELS].index(fault.channel)
             s["fault_freeze"][f] = fault.mode == "freeze"
             s["fault_magnitude"][f] = fault.magnitude
-        if delay_ticks + 3 + max((int(round(f.magnitude * 1e-3 / dt)) for f in cfg.faults if f.kind == "delay_spike"), default=0) > COMMAND_RING:
-            raise ValueError(f"transport delay plus delay spikes exceed {COMMAND_RING - 3} ticks")
 
     def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
         self.state[0] = np.zeros((), dtype=RIG_DTYPE)
