@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import fft, signal
+from scipy import fft
 
 __all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
 
@@ -83,6 +83,8 @@ def peak_frequency_hz(
     if not 0 <= f_min_hz < f_hi <= nyquist:
         raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
     n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
     windowed = (y - y.mean()) * signal.get_window(window, y.size, fftbins=True)
     magnitude = np.abs(fft.rfft(windowed, n=n_fft))
     freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
@@ -186,6 +188,8 @@ def log_decrement(
         raise ValueError("x is zero over its first cycle: no initial amplitude")
 
     half = max(1, int(round(period_samples * _REFINE_HALF_PERIOD_FRACTION)))
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
     peaks, _ = signal.find_peaks(y, height=0.0, distance=max(1, int(0.7 * period_samples)))
     peaks = peaks[(peaks >= i0) & (peaks >= half) & (peaks < y.size - half)]
     amplitude, shift = _refine_peaks(y, peaks, half)

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 __all__ = ["FrequencyResponse", "DelayFit", "frequency_response", "delay_from_phase"]
 
@@ -80,6 +79,8 @@ def frequency_response(
     if noverlap is None:
         noverlap = nperseg // 2
     kwargs = dict(fs=fs_hz, window="hann", nperseg=nperseg, noverlap=noverlap, detrend="constant")
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
     f, p_tt = signal.welch(x, **kwargs)
     _, p_mm = signal.welch(y, **kwargs)
     _, p_tm = signal.csd(x, y, **kwargs)  # scipy: P_xy = conj(X) Y, so H1 = P_xy / P_xx is y/x

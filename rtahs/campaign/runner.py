@@ -69,6 +69,7 @@ from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import read_json, read_timeseries, write_json, write_tick_timing, write_timeseries, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.execution import build_rig, execute
+from rtahs.report.plots import preload as preload_report
 from rtahs.procedures import registry
 from rtahs.recording import Recording
 
@@ -445,6 +446,7 @@ class _Session:
                 futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
                                                  provenance=self.provenance)] = run
                 self._started(run)
+            preload_report()  # the parent waits anyway: load the plotting library the report will need
             finished, _ = wait(futures, return_when=FIRST_COMPLETED)
             for future in finished:
                 run = futures.pop(future)

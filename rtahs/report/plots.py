@@ -10,24 +10,49 @@ import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 PNG_METADATA = {"Software": None}
 STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"},
           {"color": "tab:green", "lw": 1.0, "ls": "-."}, {"color": "tab:orange", "lw": 1.0}, {"color": "tab:purple", "lw": 1.0, "ls": "--"})
 
 
-def save(fig: plt.Figure, path: Path) -> Path:
+def _pyplot():
+    """matplotlib's pyplot on the headless Agg backend, imported on first use (it costs ~0.5 s at
+    start-up, which every `rtahs validate` and every campaign worker would otherwise pay)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _envelope(t: np.ndarray, y: np.ndarray, buckets: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """A long record reduced to each bucket's minimum and maximum, in time order: the same picture
+    (a 900-pixel axis cannot show 30 000 samples) for a fraction of the drawing time."""
+    if y.size <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, y.size, buckets + 1).astype(int)
+    at_low = np.array([a + np.argmin(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    at_high = np.array([a + np.argmax(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    first_low = at_low <= at_high
+    index = np.where(first_low[:, None], np.stack([at_low, at_high], 1), np.stack([at_high, at_low], 1)).ravel()
+    return t[index], y[index]
+
+
+def preload() -> None:
+    """Import the plotting library now (idle time), not when the first figure is due."""
+    _pyplot()
+
+
+def save(fig, path: Path) -> Path:
     """Render to memory, then write atomically: a report folder never holds half a PNG."""
     from rtahs.campaign.store import write_bytes  # the store owns atomic writes
 
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, metadata=PNG_METADATA)
-    plt.close(fig)
+    _pyplot().close(fig)
     write_bytes(path, buffer.getvalue())
     return path
 
@@ -35,13 +60,14 @@ def save(fig: plt.Figure, path: Path) -> Path:
 def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, np.ndarray], zooms: Sequence[tuple[float, float]],
                           title: str, ylabel: str) -> Path:
     """Panel (a): the whole record; panels (b), (c)...: the zoom windows (thesis Figs 3.1, 3.4, 3.5)."""
+    plt = _pyplot()
     n = 1 + len(zooms)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), squeeze=False)
     windows = [(float(time_s[0]), float(time_s[-1]))] + list(zooms)
     for k, (ax, (t0, t1)) in enumerate(zip(axes[:, 0], windows)):
         sel = (time_s >= t0) & (time_s <= t1)
         for (label, values), style in zip(series.items(), STYLES):
-            ax.plot(time_s[sel], values[sel], label=label, **style)
+            ax.plot(*_envelope(time_s[sel], np.asarray(values)[sel]), label=label, **style)
         ax.set_xlim(t0, t1)
         ax.set_ylabel(ylabel)
         ax.set_title(f"({chr(97 + k)}) {t0:g}-{t1:g} s", fontsize=9, loc="left")
@@ -56,6 +82,7 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
 def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
                 markers: bool = False) -> Path:
     """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})]."""
+    plt = _pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.8 * len(panels)), squeeze=False)
     for k, (ax, (ylabel, lines)) in enumerate(zip(axes[:, 0], panels)):
         for (label, (x, y)), style in zip(lines.items(), STYLES):
@@ -72,6 +99,7 @@ def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.nd
 
 def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str, ylabel: str, title: str, limit: float) -> Path:
     """Points against the 1:1 line (thesis Fig 4.4)."""
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.plot([0, limit], [0, limit], color="gray", lw=1, ls="--", label="1:1")
     ax.scatter(x, y, s=14, color="black", label="runs")
@@ -88,6 +116,7 @@ def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str,
 
 def histograms(path: Path, panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], title: str, marker: float | None = None) -> Path:
     """Stacked log-count histograms; ``panels`` = [(xlabel, {label: values})], ``marker`` a vertical line."""
+    plt = _pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.6 * len(panels)), squeeze=False)
     for k, (ax, (xlabel, series)) in enumerate(zip(axes[:, 0], panels)):
         floor = 0.1  # us: logarithmic bins show the typical tick and the rare stall on one axis
