@@ -11,9 +11,10 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import pandas as pd
+from pydantic import Field
 
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.recording import Recording
@@ -24,6 +25,18 @@ COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
 
 class PlanError(ConfigError):
     """A parameter set that cannot run: names the field, its value and what is allowed."""
+
+
+def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> None:
+    """PlanError unless a displacement the procedure will command stays inside the motors' stroke."""
+    if displacement_mm >= rig.motor.stroke_mm:
+        raise PlanError(field, displacement_mm, f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
+
+
+class ProcedureParams(Model):
+    """What every procedure's parameters have: the replicate index a campaign's ``replicates`` sets."""
+
+    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 def with_compensation(controller: ControllerConfig, method: str) -> ControllerConfig:

@@ -18,14 +18,16 @@ from pydantic import Field
 
 from rtahs import channels as ch
 from rtahs.analysis.frf import delay_from_phase, frequency_response
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
     PlanError,
     Procedure,
+    ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_inside_stroke,
     finished_runs,
     run_tables,
 )
@@ -35,7 +37,7 @@ from rtahs.runplan import RunPlan
 from rtahs.signals import band_limited_random
 
 
-class DelayIdentificationParams(Model):
+class DelayIdentificationParams(ProcedureParams):
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the random-signal record")] = 60.0
     f_min_hz: Annotated[float, Field(gt=0, description="lowest frequency of the signal and of the phase fit")] = 0.1
     f_max_hz: Annotated[float, Field(gt=0, description="highest frequency of the signal and of the phase fit")] = 10.0
@@ -46,7 +48,6 @@ class DelayIdentificationParams(Model):
     compensation: Annotated[CompensationMethod, Field(description="delay compensation during the test (none: identify the raw rig)")] = "none"
     segment_ticks: Annotated[int, Field(ge=64, description="Welch segment length of the H1 estimate")] = 4096
     min_coherence: Annotated[float, Field(gt=0, lt=1, description="bins below this coherence are left out of the fit")] = 0.9
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class DelayIdentification(Procedure):
@@ -60,8 +61,7 @@ class DelayIdentification(Procedure):
             raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
         if params.f_min_hz >= params.f_max_hz:
             raise PlanError("params.f_min_hz", params.f_min_hz, f"must be below f_max_hz = {params.f_max_hz}")
-        if params.peak_amplitude_mm >= rig.motor.stroke_mm:
-            raise PlanError("params.peak_amplitude_mm", params.peak_amplitude_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
+        check_inside_stroke("params.peak_amplitude_mm", params.peak_amplitude_mm, rig)
         n_ticks = int(round(params.duration_s / dt))
         if n_ticks < 2 * params.segment_ticks:
             raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt:g} s)")

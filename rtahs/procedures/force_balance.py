@@ -17,12 +17,13 @@ from pydantic import Field
 
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
-from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.config import ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
     PlanError,
     Procedure,
+    ProcedureParams,
     RunAnalysis,
     StepResults,
     finished_runs,
@@ -35,12 +36,11 @@ from rtahs.runplan import RunPlan
 COEFFICIENTS = ("cd", "cl", "cm")
 
 
-class ForceBalanceParams(Model):
+class ForceBalanceParams(ProcedureParams):
     wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20, description="attack angle (sets rig.tunnel.attack_angle_deg)")] = 0.0
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the averaged record")] = 60.0
     settle_s: Annotated[float, Field(ge=0, description="start of the record left out of the average")] = 1.0
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class ForceBalance(Procedure):

@@ -26,14 +26,16 @@ import pandas as pd
 from pydantic import Field
 
 from rtahs.analysis.damping import log_decrement, peak_frequency_hz
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
     PlanError,
     Procedure,
+    ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_inside_stroke,
     finished_runs,
 )
 from rtahs.procedures.release import (
@@ -47,7 +49,7 @@ from rtahs.report import plots
 from rtahs.runplan import RunPlan
 
 
-class FreeVibrationParams(Model):
+class FreeVibrationParams(ProcedureParams):
     mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 60.0
     frequency_hz: Annotated[float, Field(gt=0, description="target natural frequency f_t")] = 3.0
     damping_pct: Annotated[float, Field(ge=0, lt=100, description="target damping ratio zeta_t")] = 0.2
@@ -61,7 +63,6 @@ class FreeVibrationParams(Model):
     correct_sensor_skew: Annotated[bool, Field(description="lower the target damping by the sensor skew of Eq. 4.7")] = False
     start_fraction: Annotated[float, Field(gt=0, le=1, description="log decrement from this fraction of the initial amplitude")] = 0.9
     end_fraction: Annotated[float, Field(gt=0, lt=1, description="log decrement to this fraction of the initial amplitude")] = 0.2
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 def predicted_damping_pct(params: "FreeVibrationParams", rig: RigConfig) -> float:
@@ -85,9 +86,7 @@ class FreeVibration(Procedure):
 
     def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        if params.initial_displacement_mm >= rig.motor.stroke_mm:
-            raise PlanError("params.initial_displacement_mm", params.initial_displacement_mm,
-                            f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
+        check_inside_stroke("params.initial_displacement_mm", params.initial_displacement_mm, rig)
         if params.end_fraction >= params.start_fraction:
             raise PlanError("params.end_fraction", params.end_fraction, f"must be below start_fraction = {params.start_fraction}")
         check_stability(params.mass_kg, params.frequency_hz, dt)

@@ -23,14 +23,16 @@ from pydantic import Field
 from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
 from rtahs.analysis.sine_fit import delay_and_ratio
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
     PlanError,
     Procedure,
+    ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_inside_stroke,
     finished_runs,
     run_tables,
 )
@@ -41,7 +43,7 @@ from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
 
 
-class SineSweepParams(Model):
+class SineSweepParams(ProcedureParams):
     mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 60.0
     damping_pct: Annotated[float, Field(ge=0, lt=100, description="target damping ratio")] = 0.0
     frequencies_hz: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=1, description="frequencies of the sweep, one segment each")] = [1.0, 2.0, 3.0, 4.0]
@@ -50,7 +52,6 @@ class SineSweepParams(Model):
     compensation: Annotated[CompensationMethod, Field(description="delay compensation (none or improved_aic in Table 3.1)")] = "improved_aic"
     settle_s: Annotated[float, Field(ge=0, description="start of each segment left out of the per-frequency fit")] = 2.0
     lead_in_s: Annotated[float, Field(gt=0, description="smooth move to the amplitude before release")] = 2.0
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class SineSweep(Procedure):
@@ -60,8 +61,7 @@ class SineSweep(Procedure):
 
     def prepare(self, params: SineSweepParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        if params.amplitude_mm >= rig.motor.stroke_mm:
-            raise PlanError("params.amplitude_mm", params.amplitude_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
+        check_inside_stroke("params.amplitude_mm", params.amplitude_mm, rig)
         if params.settle_s >= params.segment_s:
             raise PlanError("params.settle_s", params.settle_s, f"must be shorter than segment_s = {params.segment_s}")
         ticks_per_segment = int(round(params.segment_s / dt))

@@ -21,14 +21,22 @@ from pydantic import Field
 
 from rtahs.analysis.aero import scruton_number, va_curve
 from rtahs.analysis.damping import peak_frequency_hz
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig, SpecimenConfig, TunnelConfig
+from rtahs.config import (
+    CompensationMethod,
+    ControllerConfig,
+    RigConfig,
+    SpecimenConfig,
+    TunnelConfig,
+)
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
     PlanError,
     Procedure,
+    ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_inside_stroke,
     finished_runs,
 )
 from rtahs.procedures.release import (
@@ -43,7 +51,7 @@ from rtahs.runplan import RunPlan
 RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
 
 
-class VivParams(Model):
+class VivParams(ProcedureParams):
     mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 15.0
     frequency_hz: Annotated[float, Field(gt=0, description="target heave frequency")] = 3.0
     damping_pct: Annotated[float, Field(ge=0, lt=100, description="intended damping ratio")] = 1.2
@@ -54,7 +62,6 @@ class VivParams(Model):
     correct_sensor_skew: Annotated[bool, Field(description="hybrid rig: lower the target damping by Eq. 4.7 so both rigs have the same damping")] = True
     compensation: Annotated[CompensationMethod, Field(description="delay compensation")] = "improved_aic"
     pretest_step: Annotated[str, Field(description="step whose free-vibration runs identified the damping (Scruton number)")] = "viv_pretest"
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
 class Viv(Procedure):
@@ -68,8 +75,7 @@ class Viv(Procedure):
     def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         if params.measure_s >= params.duration_s:
             raise PlanError("params.measure_s", params.measure_s, f"must be shorter than duration_s = {params.duration_s}")
-        if params.initial_displacement_mm >= rig.motor.stroke_mm:
-            raise PlanError("params.initial_displacement_mm", params.initial_displacement_mm, f"must be inside the stroke (< {rig.motor.stroke_mm} mm)")
+        check_inside_stroke("params.initial_displacement_mm", params.initial_displacement_mm, rig)
         check_stability(params.mass_kg, params.frequency_hz, controller.dt_s)
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, 1.0, 0.2, 0.04,

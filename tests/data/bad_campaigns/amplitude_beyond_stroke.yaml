@@ -1,4 +1,4 @@
-# expect: steps.0.params.amplitude_mm = 10.0: must be inside the stroke (< 8.0 mm)
+# expect: steps.0.params.amplitude_mm = 10.0: must be inside the motors' stroke (< 8.0 mm)
 # line: 11
 # procedures: project
 name: bad
