@@ -341,7 +341,7 @@ def _empty(out_dir: Path, keep: Sequence[str]) -> None:
 
 
 def _remove_temporaries(out_dir: Path) -> None:
-    """Delete the temporaries of ``store.write_bytes`` a killed process left (only ours: we hold the lock)."""
+    """Delete the temporaries of ``atomic.write_bytes`` a killed process left (only ours: we hold the lock)."""
     for path in out_dir.rglob(".*.tmp"):
         if path.is_file():
             path.unlink(missing_ok=True)

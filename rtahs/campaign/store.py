@@ -11,8 +11,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -22,29 +20,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
+from rtahs.atomic import write_bytes
 from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
 FLOAT_FORMAT = "%.10g"
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
-FILE_MODE = 0o666 & ~_UMASK  # what open() would have given (mkstemp makes 0600)
-
-
-def write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same directory, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-            os.fchmod(file.fileno(), FILE_MODE)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def jsonable(value: Any) -> Any:
     """``value`` as plain JSON data: numpy scalars and arrays unwrapped, NaN and infinities as null."""
     if isinstance(value, dict):

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rtahs.atomic import write_bytes
+
 PNG_METADATA = {"Software": None}
 STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"},
           {"color": "tab:green", "lw": 1.0, "ls": "-."}, {"color": "tab:orange", "lw": 1.0}, {"color": "tab:purple", "lw": 1.0, "ls": "--"})
@@ -48,8 +50,6 @@ def preload() -> None:
 
 def save(fig, path: Path) -> Path:
     """Render to memory, then write atomically: a report folder never holds half a PNG."""
-    from rtahs.campaign.store import write_bytes  # the store owns atomic writes
-
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, metadata=PNG_METADATA)
     _pyplot().close(fig)
