@@ -25,7 +25,8 @@ import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from rtahs.analysis.damping import log_decrement, peak_frequency_hz
+from rtahs.analysis.damping import equivalent_damping_ratio, log_decrement, peak_frequency_hz
+from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
@@ -41,7 +42,6 @@ from rtahs.procedures.base import (
 from rtahs.procedures.release import (
     check_stability,
     released_heave_plan,
-    skew_damping_pct,
     structural_damping_pct,
 )
 from rtahs.recording import Recording
@@ -65,10 +65,15 @@ class FreeVibrationParams(ProcedureParams):
     end_fraction: Annotated[float, Field(gt=0, lt=1, description="log decrement to this fraction of the initial amplitude")] = 0.2
 
 
-def predicted_damping_pct(params: "FreeVibrationParams", rig: RigConfig) -> float:
-    """The damping the run should show: the target plus Eq. 4.7, unless that was corrected for."""
-    hybrid = rig.kind == "simulated" and params.force_feedback
-    return params.damping_pct + (skew_damping_pct(params.frequency_hz, params.mass_kg, rig) if hybrid and not params.correct_sensor_skew else 0.0)
+def predicted_damping_pct(damping_pct: float, frequency_hz: float, mass_kg: float, residual_delay_s: float, metadata: dict) -> float:
+    """The damping the run should show (thesis section 4.1.2): the target, less any correction the
+    run applied, plus Eq. 4.7 with the delays behind the *target* of the measured force and
+    acceleration: the motors' residual lag (identified from the run) plus each sensor's own delay."""
+    if not metadata["hybrid"]:
+        return damping_pct
+    added = equivalent_damping_ratio(frequency_hz, residual_delay_s + metadata["load_cell_delay_s"],
+                                     residual_delay_s + metadata["accelerometer_delay_s"], metadata["experimental_mass_kg"], mass_kg)
+    return damping_pct - metadata["skew_correction_pct"] + 100 * added
 
 
 def _parse_key(key: str, frequency_hz: float) -> tuple[float | None, float]:
@@ -77,6 +82,9 @@ def _parse_key(key: str, frequency_hz: float) -> tuple[float | None, float]:
     if len(parts) != 3 or float(parts[0].removesuffix("Hz")) != float(frequency_hz):
         return None, 0.0
     return float(parts[1].removesuffix("pct")), float(parts[2].removesuffix("kg"))
+
+
+RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
 
 
 class FreeVibration(Procedure):
@@ -93,8 +101,9 @@ class FreeVibration(Procedure):
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
-        plan.metadata.update(damping_predicted_pct=predicted_damping_pct(params, rig), rig_kind=rig.kind,
-                             experimental_mass_kg=rig.specimen.mass_kg)
+        plan.metadata.update(rig_kind=rig.kind, hybrid=rig.kind == "simulated" and params.force_feedback,
+                             skew_correction_pct=params.damping_pct - structural_pct, experimental_mass_kg=rig.specimen.mass_kg,
+                             load_cell_delay_s=rig.load_cell.delay_ms * 1e-3, accelerometer_delay_s=rig.accelerometer.delay_ms * 1e-3)
         return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
@@ -105,10 +114,14 @@ class FreeVibration(Procedure):
         fs = 1.0 / recording.dt_s
         frequency = peak_frequency_hz(measured, fs, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz, window="boxcar")
         decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
+        early = (t_free >= RESIDUAL_WINDOW_S[0]) & (t_free <= RESIDUAL_WINDOW_S[1])
+        residual_ms, _ = delay_and_ratio(t_free[early], recording["target_heave_m"][free][early].astype(float), measured[early], frequency)
         metrics = {
             "mass_kg": params.mass_kg, "frequency_target_hz": params.frequency_hz, "damping_target_pct": params.damping_pct,
             "replicate": float(params.replicate), "frequency_measured_hz": frequency, "damping_measured_pct": decay.damping_pct,
-            "damping_predicted_pct": recording.metadata["damping_predicted_pct"],
+            "damping_predicted_pct": predicted_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, residual_ms * 1e-3,
+                                                           recording.metadata),
+            "residual_delay_ms": residual_ms,
             "damping_additional_pct": decay.damping_pct - params.damping_pct, "decay_cycles": float(decay.n_cycles),
             "rig_kind": recording.metadata.get("rig_kind", "simulated"),
         }

@@ -25,9 +25,10 @@ NO_SKEW = RigConfig(load_cell=LoadCellConfig(delay_ms=DEFAULT.accelerometer.dela
 
 
 def eq_4_7_pct(frequency_hz: float, mass_kg: float, load_cell_ms: float = 2.0, accelerometer_ms: float = 1.0,
-               specimen_kg: float = 2.974) -> float:
+               specimen_kg: float = 2.974, residual_ms: float = 0.0) -> float:
+    """Eq. 4.7 with the delays behind the target: the motors' residual lag plus each sensor's own."""
     w = 2 * math.pi * frequency_hz
-    return 100 * 0.5 * (math.sin(w * load_cell_ms * 1e-3) - math.sin(w * accelerometer_ms * 1e-3)) * specimen_kg / mass_kg
+    return 100 * 0.5 * (math.sin(w * (residual_ms + load_cell_ms) * 1e-3) - math.sin(w * (residual_ms + accelerometer_ms) * 1e-3)) * specimen_kg / mass_kg
 
 
 def free_vibration(mass: float, rig: RigConfig | None = None, frequency: float = 3.0, damping: float = 0.2, **params):
@@ -44,7 +45,8 @@ def test_hybrid_damping_is_target_plus_eq_4_7(mass):
     m = free_vibration(mass)
     assert m["rig_kind"] == "simulated"
     assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
-    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(3.0, mass), abs=1e-9)
+    assert abs(m["residual_delay_ms"]) < 0.2  # Improved AIC: the motors are on the target
+    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(3.0, mass, residual_ms=m["residual_delay_ms"]), abs=1e-9)
     assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.03, m
     assert m["damping_additional_pct"] == pytest.approx(m["damping_measured_pct"] - 0.2, abs=1e-12)
 
@@ -68,7 +70,9 @@ def test_without_sensor_skew_the_damping_is_the_target(mass):
 @pytest.mark.parametrize("mass", [15.0, 60.0])
 def test_correct_sensor_skew_gives_the_target_damping(mass):
     m = free_vibration(mass, correct_sensor_skew=True)
-    assert m["damping_predicted_pct"] == pytest.approx(0.2, abs=1e-12)
+    # the target was lowered by the zero-lag prediction; the prediction uses the identified lag
+    corrected = 0.2 - eq_4_7_pct(3.0, mass) + eq_4_7_pct(3.0, mass, residual_ms=m["residual_delay_ms"])
+    assert m["damping_predicted_pct"] == pytest.approx(corrected, abs=1e-9)
     assert abs(m["damping_measured_pct"] - 0.2) <= 0.03, m
     assert abs(m["frequency_measured_hz"] - 3.0) <= 0.01, m
 
@@ -90,7 +94,7 @@ def test_a_larger_skew_adds_more_damping():
     """
     skewed = RigConfig(load_cell=LoadCellConfig(delay_ms=3.0))
     m = free_vibration(60.0, skewed)
-    expected = 0.2 + eq_4_7_pct(3.0, 60.0, load_cell_ms=3.0)
+    expected = 0.2 + eq_4_7_pct(3.0, 60.0, load_cell_ms=3.0, residual_ms=m["residual_delay_ms"])
     assert m["damping_predicted_pct"] == pytest.approx(expected, abs=1e-9)
     assert abs(m["damping_measured_pct"] - expected) <= 0.03, m
     assert m["damping_additional_pct"] > 1.8 * free_vibration(60.0)["damping_additional_pct"]
@@ -100,7 +104,7 @@ def test_a_larger_skew_adds_more_damping():
 def test_five_hertz_from_five_millimetres(mass):
     m = free_vibration(mass, frequency=5.0, initial_displacement_mm=5.0)
     assert abs(m["frequency_measured_hz"] - 5.0) <= 0.01, m
-    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(5.0, mass), abs=1e-9)
+    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(5.0, mass, residual_ms=m["residual_delay_ms"]), abs=1e-9)
     assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.03, m
 
 
@@ -133,3 +137,14 @@ def test_skew_correction_larger_than_the_target_is_a_plan_error():
     with pytest.raises(PlanError) as info:
         prepare("free_vibration", mass_kg=15.0, frequency_hz=5.0, damping_pct=0.2, initial_displacement_mm=5.0, correct_sensor_skew=True)
     assert info.value.field == "params.damping_pct"
+
+
+def test_without_compensation_the_prediction_includes_the_motors_lag():
+    """Eq. 4.7 wants the delays behind the target (section 4.1.2): uncompensated, the motors lag
+    ~18 ms, cos(w 18 ms) = 0.94 at 3 Hz shrinks the skew's damping, and the prediction follows."""
+    m = free_vibration(15.0, compensation="none")
+    assert 17.0 < m["residual_delay_ms"] < 19.0
+    assert m["damping_predicted_pct"] == pytest.approx(0.2 + eq_4_7_pct(3.0, 15.0, residual_ms=m["residual_delay_ms"]), abs=1e-9)
+    assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.005, m
+    assert m["damping_predicted_pct"] < 0.2 + 0.97 * eq_4_7_pct(3.0, 15.0)  # visibly below the zero-lag prediction
+
