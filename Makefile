@@ -4,6 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
+JOBS    ?= $(shell nproc 2>/dev/null || echo 1)   # parallel runs; results are the same bytes for any value
 
 CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
@@ -40,7 +41,7 @@ recordings: $(STAMP)
 	$(BIN)/python -m rtahs.recordings --out tests/data/recordings
 
 $(CAMPAIGNS): $(STAMP)
-	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS)
+	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS) --jobs $(JOBS)
 
 $(REPORTS): $(STAMP)
 	$(BIN)/rtahs report $(RESULTS)/$(subst -,_,$(patsubst report-%,%,$@))
