@@ -4,7 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RESULTS ?= results
-JOBS    ?= $(shell nproc 2>/dev/null || echo 1)   # parallel runs; results are the same bytes for any value
+# parallel runs of a campaign; the results are the same bytes for any value
+JOBS    ?= $(shell nproc 2>/dev/null || echo 1)
 
 CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
