@@ -33,6 +33,13 @@ def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> N
         raise PlanError(field, displacement_mm, f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
 
 
+def check_below(params: Model, name: str, limit_name: str) -> None:
+    """PlanError unless parameter ``name`` is below parameter ``limit_name`` (e.g. settle_s < duration_s)."""
+    value, limit = getattr(params, name), getattr(params, limit_name)
+    if value >= limit:
+        raise PlanError(f"params.{name}", value, f"must be below {limit_name} = {limit}")
+
+
 class ProcedureParams(Model):
     """What every procedure's parameters have: the replicate index a campaign's ``replicates`` sets."""
 

@@ -27,6 +27,7 @@ from rtahs.procedures.base import (
     ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_below,
     check_inside_stroke,
     finished_runs,
     run_tables,
@@ -59,8 +60,7 @@ class DelayIdentification(Procedure):
         dt = controller.dt_s
         if params.f_max_hz >= 0.5 / dt:
             raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
-        if params.f_min_hz >= params.f_max_hz:
-            raise PlanError("params.f_min_hz", params.f_min_hz, f"must be below f_max_hz = {params.f_max_hz}")
+        check_below(params, "f_min_hz", "f_max_hz")
         check_inside_stroke("params.peak_amplitude_mm", params.peak_amplitude_mm, rig)
         n_ticks = int(round(params.duration_s / dt))
         if n_ticks < 2 * params.segment_ticks:

@@ -21,11 +21,11 @@ from rtahs.config import ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_below,
     finished_runs,
     with_compensation,
 )
@@ -57,8 +57,7 @@ class ForceBalance(Procedure):
 
     def prepare(self, params: ForceBalanceParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        if params.settle_s >= params.duration_s:
-            raise PlanError("params.settle_s", params.settle_s, f"must be shorter than duration_s = {params.duration_s}")
+        check_below(params, "settle_s", "duration_s")
         n_ticks = int(round(params.duration_s / dt))
         return RunPlan(n_ticks=n_ticks, dt_s=dt, prescribed_target=np.zeros((n_ticks + 1, ch.N_DOF)), release_tick=n_ticks + 1,
                        integrate_dof=(False, False), segments=(), force_feedback=False,

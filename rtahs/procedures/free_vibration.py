@@ -25,17 +25,21 @@ import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from rtahs.analysis.damping import equivalent_damping_ratio, log_decrement, peak_frequency_hz
+from rtahs.analysis.damping import (
+    equivalent_damping_ratio,
+    log_decrement,
+    peak_frequency_hz,
+)
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_below,
     check_inside_stroke,
     finished_runs,
 )
@@ -95,8 +99,7 @@ class FreeVibration(Procedure):
     def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
         check_inside_stroke("params.initial_displacement_mm", params.initial_displacement_mm, rig)
-        if params.end_fraction >= params.start_fraction:
-            raise PlanError("params.end_fraction", params.end_fraction, f"must be below start_fraction = {params.start_fraction}")
+        check_below(params, "end_fraction", "start_fraction")
         check_stability(params.mass_kg, params.frequency_hz, dt)
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,

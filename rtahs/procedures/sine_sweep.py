@@ -27,11 +27,11 @@ from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_below,
     check_inside_stroke,
     finished_runs,
     run_tables,
@@ -62,8 +62,7 @@ class SineSweep(Procedure):
     def prepare(self, params: SineSweepParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
         check_inside_stroke("params.amplitude_mm", params.amplitude_mm, rig)
-        if params.settle_s >= params.segment_s:
-            raise PlanError("params.settle_s", params.settle_s, f"must be shorter than segment_s = {params.segment_s}")
+        check_below(params, "settle_s", "segment_s")
         ticks_per_segment = int(round(params.segment_s / dt))
         lead_in = max(2, int(round(params.lead_in_s / dt)))
         segments = []

@@ -31,11 +31,11 @@ from rtahs.config import (
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
+    check_below,
     check_inside_stroke,
     finished_runs,
 )
@@ -73,8 +73,7 @@ class Viv(Procedure):
         return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms})})
 
     def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
-        if params.measure_s >= params.duration_s:
-            raise PlanError("params.measure_s", params.measure_s, f"must be shorter than duration_s = {params.duration_s}")
+        check_below(params, "measure_s", "duration_s")
         check_inside_stroke("params.initial_displacement_mm", params.initial_displacement_mm, rig)
         check_stability(params.mass_kg, params.frequency_hz, controller.dt_s)
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
