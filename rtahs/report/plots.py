@@ -80,12 +80,13 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
 
 
 def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
-                markers: bool = False) -> Path:
-    """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})]."""
+                markers: bool = False, styles: Sequence[Mapping] = STYLES) -> Path:
+    """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})], drawn in
+    ``styles`` order (matplotlib keyword sets)."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.8 * len(panels)), squeeze=False)
     for k, (ax, (ylabel, lines)) in enumerate(zip(axes[:, 0], panels)):
-        for (label, (x, y)), style in zip(lines.items(), STYLES):
+        for (label, (x, y)), style in zip(lines.items(), styles):
             ax.plot(x, y, label=label, marker="o" if markers else None, ms=4, **style)
         ax.set_ylabel(ylabel)
         ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
