@@ -15,7 +15,7 @@ from scipy import fft
 
 __all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
 
-_MIN_FFT_POINTS = 2**18
+_MIN_FFT_POINTS = 2**17
 _PEAK_TOP_FRACTION = 0.9  # bins within 10 % of the spectral peak refine its frequency
 # Half-width of the least-squares parabola that refines each peak, as a fraction of a period.
 # One sixteenth of a period (+-22.5 deg) keeps cos(theta) close to a parabola (the residual

@@ -16,8 +16,8 @@ Each call of ``run_campaign`` is a *session*:
    the results are byte-identical whatever ``jobs`` and however many sessions it took; when every
    run was attempted, build the report.
 
-One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (from the
-stored file) -> per-run tables -> ``run.json``, written last, with the provenance (package
+One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (the recording as
+stored: float32 channels, JSON metadata; tests check it equals an analysis of the file) -> per-run tables -> ``run.json``, written last, with the provenance (package
 versions, git revision and dirtiness, host, wall-clock times, tick timing). A Python exception
 inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
@@ -66,7 +66,7 @@ from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOUR
                                     read_journal)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import read_json, read_timeseries, write_json, write_tick_timing, write_timeseries, write_yaml
+from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.execution import build_rig, execute
 from rtahs.report.plots import preload as preload_report
@@ -240,14 +240,15 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
         plan = procedure.prepare(run.params, run.rig, run.controller)
         outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
                           stop_requested=stop_requested)
-        write_timeseries(directory / TIMESERIES, Recording.from_outcome(outcome, plan.metadata))
+        recording = as_stored(Recording.from_outcome(outcome, plan.metadata))
+        write_timeseries(directory / TIMESERIES, recording)
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
                       simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
             write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
         if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured
             stage = "analysis"
-            analysis = procedure.analyze(read_timeseries(directory / TIMESERIES), run.params)
+            analysis = procedure.analyze(recording, run.params)  # as stored: float32 channels, JSON metadata
             record["tables"] = write_run_tables(directory, analysis.tables)
             record["metrics"] = analysis.metrics
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on

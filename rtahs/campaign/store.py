@@ -86,6 +86,13 @@ def write_timeseries(path: Path, recording: Recording) -> None:
     write_bytes(path, _parquet_bytes(table))
 
 
+def as_stored(recording: Recording) -> Recording:
+    """The recording exactly as ``read_timeseries`` would give it back (its metadata through JSON):
+    what the analysis of a run sees, without reading the file it was just written to."""
+    return Recording(recording.dt_s, recording.channels, json.loads(json.dumps(jsonable(recording.metadata))),
+                     recording.status, recording.reason)
+
+
 def read_timeseries(path: Path) -> Recording:
     """A recording written by ``write_timeseries``, channels in their stored dtypes."""
     table = pq.read_table(path)
