@@ -45,7 +45,7 @@ $(CAMPAIGNS): $(STAMP)
 	$(BIN)/rtahs campaign campaigns/$(subst -,_,$@).yaml --out $(RESULTS) --jobs $(JOBS)
 
 $(REPORTS): $(STAMP)
-	$(BIN)/rtahs report $(RESULTS)/$(subst -,_,$(patsubst report-%,%,$@))
+	$(BIN)/rtahs report $(RESULTS)/$(subst -,_,$(patsubst report-%,%,$@)) --jobs $(JOBS)
 
 clean:
 	rm -rf $(RESULTS)/*/ build *.egg-info

@@ -20,7 +20,9 @@ table and, unless everything finished, the command that resumes it.
 
 from __future__ import annotations
 
+import os
 import shlex
+import sys
 from collections import Counter
 from pathlib import Path
 from typing import Annotated, NoReturn
@@ -190,7 +192,10 @@ def validate(
 
 
 @app.command()
-def report(directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/sine_sweep.")]) -> None:
+def report(
+    directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/sine_sweep.")],
+    jobs: Annotated[int, typer.Option(min=1, help="Draw the figures in this many processes. Same bytes as 1.")] = 1,
+) -> None:
     """Rebuild the summary tables and the report of a results folder from its stored data."""
     if not (directory / RUNS_TABLE).is_file():
         _invalid(f"{directory}: not a campaign results folder (no {RUNS_TABLE})")
@@ -202,7 +207,7 @@ def report(directory: Annotated[Path, typer.Argument(help="A campaign's results 
     except ImportError:
         typer.echo("rtahs.report.build_report is not available: tables rebuilt, no report", err=True)
         raise typer.Exit(EXIT_FAILED) from None
-    console.print(str(build_report(directory)))
+    console.print(str(build_report(directory, jobs)))
     if problems:
         raise typer.Exit(EXIT_FAILED)
 
@@ -228,5 +233,28 @@ def procedures_command(
 app.command("replay")(replay_command)
 
 
+def main() -> NoReturn:
+    """The ``rtahs`` console script: run ``app``, then leave without the interpreter's teardown.
+
+    When a command returns, everything it wrote is complete and closed: files are written whole
+    (``rtahs.atomic``), the journal is closed, the lock released and worker pools shut down. What
+    teardown would still do is free every module and object one by one, 0.3-0.5 s after a
+    campaign on the bench machine, which nobody waits for gladly. So the console streams are
+    flushed and the process exits with the command's code. A command that ends in an uncaught
+    exception, or a non-integer ``SystemExit``, leaves the normal way (traceback and all).
+    """
+    try:
+        app()
+    except SystemExit as exit_:
+        code = 0 if exit_.code is None else exit_.code
+        if not isinstance(code, int):
+            raise
+    else:
+        code = 0
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    app()
+    main()

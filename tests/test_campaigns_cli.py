@@ -128,6 +128,33 @@ def test_report_rebuilds_byte_identically(delay_dir, tmp_path):
     assert set(after) == set(before)
 
 
+def test_report_figures_drawn_in_two_processes_are_the_same_bytes(free_dir, tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    for copy in (one, two):
+        shutil.copytree(free_dir, copy)
+        shutil.rmtree(copy / "report")
+    invoke("report", one)
+    invoke("report", two, "--jobs", "2")
+    drawn = {name: data for name, data in files(two).items() if name.startswith("report/")}
+    assert sum(name.endswith(".png") for name in drawn) == 3
+    assert drawn == {name: data for name, data in files(one).items() if name.startswith("report/")}
+
+
+def test_a_figure_that_fails_in_a_worker_fails_its_step_only(free_dir, tmp_path, monkeypatch):
+    from rtahs.report import plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no ink")
+
+    monkeypatch.setitem(plots._DRAWERS, "scatter_with_identity", broken)  # the forked workers inherit it
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    invoke("report", copy, "--jobs", "2")
+    index = (copy / "report" / "index.html").read_text(encoding="utf-8")
+    assert "the report of step &#x27;free_vibration&#x27; failed: RuntimeError: no ink" in index
+    assert "Runs: 36" in index
+
+
 def test_report_on_a_folder_that_is_not_a_results_folder(tmp_path):
     result = runner.invoke(app, ["report", str(tmp_path)])
     assert result.exit_code == 2

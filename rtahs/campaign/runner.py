@@ -419,7 +419,7 @@ class _Session:
         finally:
             self._close_pool(at_once=False)
         if not result.stopped:
-            result.problems += _build_report(self.out_dir)
+            result.problems += _build_report(self.out_dir, self.jobs)
         for problem in result.problems:
             self.console.print(problem, markup=False, soft_wrap=True)
         journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
@@ -511,14 +511,14 @@ class _Session:
             self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
 
 
-def _build_report(out_dir: Path) -> list[str]:
-    """Build the report if ``rtahs.report.build_report`` exists; its failure as one line."""
+def _build_report(out_dir: Path, jobs: int) -> list[str]:
+    """Build the report (figures drawn in ``jobs`` processes) if ``rtahs.report.build_report`` exists; its failure as one line."""
     try:
         from rtahs.report import build_report
     except ImportError:
         return []
     try:
-        build_report(out_dir)
+        build_report(out_dir, jobs)
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
         return [f"report failed: {type(exc).__name__}: {' '.join(str(exc).split())}"]
     return []

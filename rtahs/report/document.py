@@ -10,11 +10,16 @@ from __future__ import annotations
 
 import base64
 import html
+import multiprocessing
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
 import yaml
 
+from rtahs.campaign.interrupt import ignore_sigint
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.procedures.base import Figure, Procedure
@@ -60,8 +65,8 @@ def _html_table(df: pd.DataFrame) -> str:
 
 
 def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: pd.DataFrame, reference: dict, procedure: Procedure,
-                  out: Path) -> tuple[list[str], list[str]]:
-    """Markdown and HTML of one step: ours beside the thesis, notes, its summary tables, figures."""
+                  out: Path) -> tuple[list[str], list[str], list[Figure]]:
+    """Markdown and HTML of one step (ours beside the thesis, notes, its summary tables) and its figures."""
     results = step_results(results_dir, name, runs, reference)
     md = [f"## Step `{name}`: {procedure.description}\n"]
     body = [f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>"]
@@ -85,16 +90,43 @@ def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: p
         md += ["### Real-time performance (runs paced at the wall clock)\n", _markdown_table(timing_table)]
         body += ["<h3>Real-time performance (runs paced at the wall clock)</h3>", _html_table(timing_table)]
         figures.append(timing_figure)
-    for figure in figures:
-        md.append(f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n")
-        encoded = base64.b64encode(figure.path.read_bytes()).decode()
-        body.append(f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
-                    f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
-    return md, body
+    return md, body, figures
 
 
-def build_report(results_dir: Path) -> Path:
-    """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html."""
+def _figure_parts(figure: Figure) -> tuple[str, str]:
+    """The markdown and the HTML (PNG embedded) of a drawn figure."""
+    encoded = base64.b64encode(figure.path.read_bytes()).decode()
+    return (f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n",
+            f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
+            f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
+
+
+def _failed_step(name: str, exc: BaseException) -> tuple[list[str], list[str]]:
+    problem = f"the report of step {name!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
+    return [f"## Step `{name}`\n", f"**{problem}**\n"], [f"<h2>Step <code>{html.escape(name)}</code></h2><p><strong>{html.escape(problem)}</strong></p>"]
+
+
+@contextmanager
+def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
+    """``jobs`` forked processes drawing the figures (None: drawn in this process, one after another).
+
+    Forked after pyplot is imported here, so that no worker imports it again; like the campaign's
+    workers they leave Ctrl-C to this process.
+    """
+    if jobs <= 1:
+        yield None
+        return
+    plots.preload()
+    with (ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_sigint) as executor,
+          plots.drawn_by(executor) as queue):
+        yield queue
+
+
+def build_report(results_dir: Path, jobs: int = 1) -> Path:
+    """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html.
+
+    ``jobs`` > 1 draws the figures in that many forked processes; the files are the same bytes.
+    """
     results_dir = Path(results_dir)
     campaign = yaml.safe_load((results_dir / "campaign.yaml").read_text())
     runs = pd.read_parquet(results_dir / "runs.parquet")
@@ -117,19 +149,28 @@ def build_report(results_dir: Path) -> Path:
         md += ["## Runs that did not finish\n", _markdown_table(table)]
         body += ["<h2>Runs that did not finish</h2>", _html_table(table)]
 
-    for step in campaign["steps"]:
-        name = step["name"]
-        step_runs = runs[runs["step"] == name]
-        if step_runs.empty:
-            continue
-        procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
-        try:
-            step_md, step_body = _step_section(results_dir, name, step_runs, runs, reference, procedure, out)
-        except Exception as exc:  # one procedure's bug must not cost the other steps their report
-            problem = f"the report of step {name!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
-            step_md, step_body = [f"## Step `{name}`\n", f"**{problem}**\n"], [f"<h2>Step <code>{html.escape(name)}</code></h2><p><strong>{html.escape(problem)}</strong></p>"]
-        md += step_md
-        body += step_body
+    sections: list[tuple[str, list[str], list[str], list[Figure]]] = []
+    with _figure_workers(jobs) as queue:
+        for step in campaign["steps"]:
+            name = step["name"]
+            step_runs = runs[runs["step"] == name]
+            if step_runs.empty:
+                continue
+            procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
+            try:
+                sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, out)))
+            except Exception as exc:  # one procedure's bug must not cost the other steps their report
+                sections.append((name, *_failed_step(name, exc), []))
+        for name, step_md, step_body, figures in sections:
+            error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
+            if error is not None:  # a figure drawn in a worker failed: as if the step's figures had raised here
+                step_md, step_body = _failed_step(name, error)
+            else:
+                for figure in figures:
+                    figure_md, figure_html = _figure_parts(figure)
+                    step_md, step_body = step_md + [figure_md], step_body + [figure_html]
+            md += step_md
+            body += step_body
 
     style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
              "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"

@@ -1,13 +1,19 @@
 """Figure helpers shared by the procedures: time series with zooms, and line charts.
 
 Headless (Agg), deterministic (no timestamps in the PNG metadata), one function per kind of
-figure; the procedures decide what to plot.
+figure; the procedures decide what to plot. Each figure function takes the PNG's path first and
+returns it. Called plainly it draws at once; inside ``drawn_by(executor)`` it queues the drawing
+on the executor's workers and returns the path at once, so that a report's figures are drawn in
+parallel while its tables are built (the caller asks ``FigureQueue.error`` before it uses a PNG).
 """
 
 from __future__ import annotations
 
+import functools
 import io
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import Executor, Future
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +49,58 @@ def _envelope(t: np.ndarray, y: np.ndarray, buckets: int = 2000) -> tuple[np.nda
     return t[index], y[index]
 
 
+_DRAWERS: dict[str, Callable[..., Path]] = {}  # figure kind -> its drawing function, looked up by name in a worker
+
+
+class FigureQueue:
+    """Figures being drawn by an executor's workers, by PNG path."""
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+        self.futures: dict[Path, Future] = {}
+
+    def submit(self, kind: str, path: Path, args: tuple, kwargs: dict) -> Path:
+        self.futures[Path(path)] = self.executor.submit(_draw, kind, path, args, kwargs)
+        return path
+
+    def error(self, path: Path) -> BaseException | None:
+        """Wait for the figure at ``path`` (if it was queued here); the exception its drawing raised, or None."""
+        future = self.futures.get(Path(path))
+        return None if future is None else future.exception()
+
+
+_queue: FigureQueue | None = None
+
+
+@contextmanager
+def drawn_by(executor: Executor) -> Iterator[FigureQueue]:
+    """Within the block, figure functions queue their drawing on ``executor`` (see the module docstring)."""
+    global _queue
+    previous, _queue = _queue, FigureQueue(executor)
+    try:
+        yield _queue
+    finally:
+        _queue = previous
+
+
+def _figure(draw: Callable[..., Path]) -> Callable[..., Path]:
+    """Register ``draw(path, ...)`` as a kind of figure: drawn now, or queued inside ``drawn_by``."""
+    _DRAWERS[draw.__name__] = draw
+
+    @functools.wraps(draw)
+    def figure(path: Path, *args, **kwargs) -> Path:
+        if _queue is None:
+            return draw(path, *args, **kwargs)
+        return _queue.submit(draw.__name__, path, args, kwargs)
+
+    return figure
+
+
+def _draw(kind: str, path: Path, args: tuple, kwargs: dict) -> Path:
+    """A queued figure, in a worker."""
+    return _DRAWERS[kind](path, *args, **kwargs)
+
+
 def preload() -> None:
     """Import the plotting library now (idle time), not when the first figure is due."""
     _pyplot()
@@ -57,6 +115,7 @@ def save(fig, path: Path) -> Path:
     return path
 
 
+@_figure
 def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, np.ndarray], zooms: Sequence[tuple[float, float]],
                           title: str, ylabel: str) -> Path:
     """Panel (a): the whole record; panels (b), (c)...: the zoom windows (thesis Figs 3.1, 3.4, 3.5)."""
@@ -79,6 +138,7 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
     return save(fig, path)
 
 
+@_figure
 def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
                 markers: bool = False, styles: Sequence[Mapping] = STYLES) -> Path:
     """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})], drawn in
@@ -98,6 +158,7 @@ def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.nd
     return save(fig, path)
 
 
+@_figure
 def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str, ylabel: str, title: str, limit: float) -> Path:
     """Points against the 1:1 line (thesis Fig 4.4)."""
     plt = _pyplot()
@@ -115,6 +176,7 @@ def scatter_with_identity(path: Path, x: np.ndarray, y: np.ndarray, xlabel: str,
     return save(fig, path)
 
 
+@_figure
 def histograms(path: Path, panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], title: str, marker: float | None = None) -> Path:
     """Stacked log-count histograms; ``panels`` = [(xlabel, {label: values})], ``marker`` a vertical line."""
     plt = _pyplot()

@@ -122,3 +122,18 @@ def test_procedures_lists_parameters_with_units_and_defaults(project):
     row = next(line for line in result.stdout.splitlines() if "duration_s" in line)
     assert " s " in row and "0.4" in row
     assert re.search(r"mass_kg\s+.\s+kg\s+.\s+15\.0", result.stdout)
+
+
+def test_console_script_flushes_its_output_and_keeps_the_exit_code(tmp_path):
+    """``rtahs.cli.main`` leaves by ``os._exit``: what a command printed must still reach a pipe."""
+    import subprocess
+    import sys
+
+    script = [sys.executable, "-c", "from rtahs.cli import main; main()"]
+    listed = subprocess.run([*script, "procedures"], cwd=Path(__file__).resolve().parents[2], capture_output=True, text=True)
+    assert listed.returncode == 0, listed.stderr
+    assert listed.stdout.count("(kind ") == 5  # every procedure, down to the last table's bottom line
+    assert listed.stdout.rstrip().splitlines()[-1].startswith("└")
+    missing = subprocess.run([*script, "validate", "nothing.yaml"], cwd=tmp_path, capture_output=True, text=True)
+    assert missing.returncode == 2
+    assert missing.stderr.strip().splitlines() == ["nothing.yaml: no such campaign file (looked in ./ and campaigns/)"]
