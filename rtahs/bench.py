@@ -7,8 +7,14 @@ Measures, each as simulated seconds per wall second where that applies:
   Python loop through the Rig protocol (``run_stepped``, what a hardware rig needs);
 * the controller tick alone, called from Python once per tick (p50/p99/max in microseconds), and
   a whole stepped loop tick (read + tick + command);
-* the 108-case free-vibration campaign through the CLI, storage and report included, with
-  ``--jobs 1`` and ``--jobs 2``: wall time, simulated-time ratio, peak memory, bytes on disk.
+* the 108-case free-vibration campaign, storage and report included, with ``--jobs 1`` and
+  ``--jobs 2``, alternately ``--repeats`` times each (the median is reported, every trial listed):
+  - as a user runs it, a fresh ``rtahs campaign`` process each time: wall time, simulated-time
+    ratio, where the time went (start-up, runs, tables and report, exit: from the journal), peak
+    memory, bytes on disk, and whether the two give the same bytes;
+  - through ``run_campaign`` in this already warm process (imports, compiled code and plotting
+    loaded; forked workers inherit them), as each step of a multi-step campaign after the first
+    sees it: the part of the work that ``--jobs`` can share.
 
 Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machines here are noisy.
 """
@@ -24,10 +30,12 @@ import subprocess
 import sys
 import tempfile
 import time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
+from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
 from rtahs.campaign.store import write_json
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped
@@ -35,6 +43,7 @@ from rtahs.procedures.registry import get_procedure
 from rtahs.rig.simulated import SimulatedRig
 
 PROJECT = Path(__file__).resolve().parent.parent
+CAMPAIGN = PROJECT / "campaigns" / "free_vibration.yaml"
 
 
 def _free_vibration_plan():
@@ -85,31 +94,80 @@ def _disk_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def campaign(jobs: int, workdir: Path) -> dict[str, float]:
+def _simulated_s(results: Path) -> float:
+    import pandas as pd
+
+    runs = pd.read_parquet(results / "runs.parquet")
+    return sum(float(json.loads((results / "runs" / run_id / "run.json").read_text()).get("simulated_s", 0.0))
+               for run_id in runs["run_id"])
+
+
+def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, float]:
+    """Where a campaign process's wall time went, from its journal's time stamps [s]: start-up (interpreter,
+    imports, planning), runs (first run started to last finished; includes each worker's first-run
+    warm-up), tables and report, and exit."""
+    entries = read_journal(results / JOURNAL)
+    stamp = [datetime.fromisoformat(e["time"].replace("Z", "+00:00")).timestamp() for e in entries]
+    begin = next(t for t, e in zip(stamp, entries) if e.get("event") == "begin")
+    last_run = max(t for t, e in zip(stamp, entries) if e.get("state") in END_STATES)
+    end = next(t for t, e in zip(stamp, entries) if e.get("event") == "end")
+    return {"startup_s": begin - launched_at, "runs_s": last_run - begin, "tables_and_report_s": end - last_run,
+            "exit_s": ended_at - end}
+
+
+def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
+    """The 108-case campaign as a user runs it: a fresh ``rtahs campaign`` process, report included."""
     out = workdir / f"jobs{jobs}"
-    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(PROJECT / "campaigns" / "free_vibration.yaml"),
-               "--out", str(out), "--fresh", "--jobs", str(jobs)]
+    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(CAMPAIGN), "--out", str(out), "--fresh", "--jobs", str(jobs)]
+    launched_at = time.time()
     started = time.perf_counter()
     completed = subprocess.run(command, capture_output=True, text=True, cwd=PROJECT)
     wall = time.perf_counter() - started
+    ended_at = time.time()
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     if completed.returncode != 0:
         raise RuntimeError(f"campaign with --jobs {jobs} exited {completed.returncode}: {completed.stderr[-2000:]}")
     results = out / "free_vibration"
-    import pandas as pd
-
-    runs = pd.read_parquet(results / "runs.parquet")
-    simulated = 0.0
-    for run_id in runs["run_id"]:
-        meta = json.loads((results / "runs" / run_id / "run.json").read_text())
-        simulated += float(meta.get("simulated_s", meta.get("duration_s", 0.0)))
+    simulated = _simulated_s(results)
     return {
-        "jobs": jobs, "runs": len(runs), "wall_s": wall, "simulated_s": simulated,
-        "realtime_ratio": simulated / wall if wall else float("nan"),
+        "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
+        **_phases(results, launched_at, ended_at),
         "peak_memory_mb_children": usage.ru_maxrss / 1024,
         "disk_mb": _disk_bytes(results) / 1e6,
-        "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated if simulated else float("nan"),
+        "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated,
     }
+
+
+def campaign_in_process(jobs: int, workdir: Path) -> dict[str, float]:
+    """The same campaign through ``run_campaign`` in this (already warm) process: what every step of a
+    multi-step campaign after the first, or a notebook, sees; forked workers inherit the imports."""
+    from rtahs.campaign.plan import load_campaign, plan_runs
+    from rtahs.campaign.runner import run_campaign
+
+    campaign_plan = load_campaign(CAMPAIGN)
+    results = workdir / f"warm{jobs}" / "free_vibration"
+    started = time.perf_counter()
+    outcome = run_campaign(campaign_plan, plan_runs(campaign_plan), results, resume=False, progress=False, jobs=jobs)
+    wall = time.perf_counter() - started
+    if not outcome.complete:
+        raise RuntimeError(f"in-process campaign with jobs={jobs} did not complete: {outcome.statuses}")
+    simulated = _simulated_s(results)
+    return {"jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall}
+
+
+def _alternating(measure, workdir: Path, repeats: int) -> dict[str, dict]:
+    """``measure(jobs, workdir)`` for jobs 1 and 2, alternately, ``repeats`` times each; the run with
+    the median wall time of each, every wall time, and the ratio of the medians."""
+    trials: dict[int, list[dict]] = {1: [], 2: []}
+    for _ in range(repeats):
+        for jobs in trials:
+            trials[jobs].append(measure(jobs, workdir))
+    section = {}
+    for jobs, runs in trials.items():
+        median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
+        section[f"jobs{jobs}"] = dict(median, wall_s_trials=[r["wall_s"] for r in runs])
+    section["speedup_jobs2_over_jobs1"] = section["jobs1"]["wall_s"] / section["jobs2"]["wall_s"]
+    return section
 
 
 def _same_results(a: Path, b: Path) -> bool:
@@ -137,10 +195,20 @@ def _without_clock(record: dict) -> dict:
     return record
 
 
+def _rows(prefix: str, value: object):
+    """(dotted name, leaf value) of a nested report; lists of numbers printed as they are."""
+    if isinstance(value, dict):
+        for key, inner in value.items():
+            yield from _rows(f"{prefix}.{key}" if prefix else key, inner)
+    else:
+        yield prefix, [round(v, 3) for v in value] if isinstance(value, list) else value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
     parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--repeats", type=int, default=3, help="campaigns per jobs setting, alternating (median reported)")
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
     report["single_run"] = single_run()
@@ -151,17 +219,17 @@ def main() -> None:
     if not args.skip_campaign:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:
-            report["campaign_jobs1"] = campaign(1, workdir)
-            report["campaign_jobs2"] = campaign(2, workdir)
-            report["campaign_jobs2"]["speedup_over_jobs1"] = report["campaign_jobs1"]["wall_s"] / report["campaign_jobs2"]["wall_s"]
-            report["campaign_jobs2"]["identical_to_jobs1"] = _same_results(workdir / "jobs1" / "free_vibration", workdir / "jobs2" / "free_vibration")
+            report["campaign_cli"] = _alternating(campaign_cli, workdir, args.repeats)
+            report["campaign_cli"]["identical_jobs1_jobs2"] = _same_results(workdir / "jobs1" / "free_vibration",
+                                                                            workdir / "jobs2" / "free_vibration")
+            campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting
+            report["campaign_in_process"] = _alternating(campaign_in_process, workdir, args.repeats)
         finally:
             shutil.rmtree(workdir, ignore_errors=True)
     write_json(args.out / "bench.json", report)
-    print(f"{'measure':44s} value")
-    for section, values in report.items():
-        for key, value in values.items():
-            print(f"{section + '.' + key:44s} {value:.4g}" if isinstance(value, float) else f"{section + '.' + key:44s} {value}")
+    print(f"{'measure':56s} value")
+    for name, value in _rows("", report):
+        print(f"{name:56s} {value:.4g}" if isinstance(value, float) else f"{name:56s} {value}")
     print(f"written {args.out / 'bench.json'}")
 
 

@@ -105,11 +105,11 @@ class Journal:
 
     def planned(self, runs: Sequence[RunLike]) -> None:
         """``planned`` for every run of ``runs``, in one write."""
-        self.write([_line(run, PLANNED) for run in runs])
+        self.write([run_line(run, PLANNED) for run in runs])
 
     def transition(self, run: RunLike, state: str, reason: str = "") -> None:
         """One run moves to ``state`` (``reason`` kept for failed, aborted and interrupted runs)."""
-        self.write([_line(run, state, reason)])
+        self.write([run_line(run, state, reason)])
 
     def close(self) -> None:
         if self._fd >= 0:
@@ -123,7 +123,8 @@ class Journal:
         self.close()
 
 
-def _line(run: RunLike, state: str, reason: str = "") -> dict[str, Any]:
+def run_line(run: RunLike, state: str, reason: str = "") -> dict[str, Any]:
+    """The journal line of ``run`` moving to ``state``, for ``Journal.write`` (several in one write)."""
     if state not in STATES:
         raise ValueError(f"unknown run state {state!r}; allowed: {', '.join(STATES)}")
     line: dict[str, Any] = {"run_id": run.run_id, "step": run.step, "index": run.index, "state": state}

@@ -11,7 +11,9 @@ Each call of ``run_campaign`` is a *session*:
    ``stale``: listed, never deleted, left out of the tables;
 3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
    rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
-   interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition);
+   interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition; with
+   ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
+   the freed workers have their next runs);
 4. after each step rebuild ``runs.parquet`` and the summaries from stored data, in plan order, so
    the results are byte-identical whatever ``jobs`` and however many sessions it took; when every
    run was attempted, build the report.
@@ -63,7 +65,7 @@ from rich.text import Text
 import rtahs
 from rtahs.campaign.interrupt import DeferredInterrupt, ignore_sigint
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
-                                    read_journal)
+                                    read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
@@ -438,17 +440,19 @@ class _Session:
             self._ended(run, record)
 
     def _run_parallel(self, pending: list[Run]) -> None:
-        """At most ``jobs`` runs in flight, submitted in plan order; nothing new once a stop is asked for."""
+        """At most ``jobs`` runs in flight, submitted in plan order; nothing new once a stop is asked for.
+
+        When runs finish, their results are taken in, the freed workers get their next runs, and
+        only then is the journal written, once, for both: a worker never waits for an fsync.
+        """
         queue = deque(pending)
         futures: dict[Future, Run] = {}
-        while futures or (queue and not self.stop_reason()):
-            while queue and len(futures) < self.jobs and not self.stop_reason():
-                run = queue.popleft()
-                futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
-                                                 provenance=self.provenance)] = run
-                self._started(run)
+        lines = self._submit(queue, futures)
+        while futures:
+            self.journal.write(lines)
             preload_report()  # the parent waits anyway: load the plotting library the report will need
             finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+            ended = []
             for future in finished:
                 run = futures.pop(future)
                 try:
@@ -457,7 +461,21 @@ class _Session:
                     if isinstance(exc, BrokenProcessPool):
                         self._close_pool(at_once=True)
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
-                self._ended(run, record)
+                ended.append(self._settle(run, record))
+            lines = self._submit(queue, futures)
+            lines[:0] = ended
+        self.journal.write(lines)
+
+    def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> list[dict[str, Any]]:
+        """Fill the free workers from ``queue`` (unless stopping); their journal lines, to write."""
+        lines = []
+        while queue and len(futures) < self.jobs and not self.stop_reason():
+            run = queue.popleft()
+            futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
+                                             provenance=self.provenance)] = run
+            self.in_flight[run.run_id] = run
+            lines.append(run_line(run, STARTED))
+        return lines
 
     def _open_pool(self) -> ProcessPoolExecutor:
         if self.pool is None:  # forked: the workers share the compiled code; they leave Ctrl-C to us
@@ -488,10 +506,14 @@ class _Session:
         self.in_flight[run.run_id] = run
 
     def _ended(self, run: Run, record: dict[str, Any]) -> None:
+        self.journal.write([self._settle(run, record)])
+
+    def _settle(self, run: Run, record: dict[str, Any]) -> dict[str, Any]:
+        """Take in a run's result: its status, the failure count and limit, the screen. Returns its
+        journal line, for the caller to write."""
         self.in_flight.pop(run.run_id, None)
         status, reason = record["status"], record["reason"]
         self.result.statuses[run.run_id] = status
-        self.journal.transition(run, status, reason)
         if status != FINISHED:
             self.result.reasons[run.run_id] = reason
             self.console.print(f"{run.step} [{run.index}] {run.run_id} {status}: {reason}", markup=False, soft_wrap=True)
@@ -509,6 +531,7 @@ class _Session:
             wall = self.rate["wall_s"]
             speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
             self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
+        return run_line(run, status, reason)
 
 
 def _build_report(out_dir: Path, jobs: int) -> list[str]:

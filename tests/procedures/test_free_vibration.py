@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from rtahs.config import AccelerometerConfig, LoadCellConfig, MotorConfig, RigConfig
+from rtahs.config import LoadCellConfig, MotorConfig, RigConfig
 from rtahs.procedures.base import PlanError
 
 from .runs import CONVENTIONAL, prepare, run_procedure

@@ -16,7 +16,6 @@ import math
 import numpy as np
 import pytest
 
-from rtahs import channels as ch
 from rtahs.analysis.sine_fit import fit_sine
 from rtahs.execution import execute
 from rtahs.procedures.delay_identification import DelayIdentification
