@@ -116,9 +116,11 @@ def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, flo
 
 
 def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
-    """The 108-case campaign as a user runs it: a fresh ``rtahs campaign`` process, report included."""
+    """The 108-case campaign as a user runs it: a fresh ``rtahs campaign`` process, report included,
+    into an empty results folder (the previous trial's is deleted first, outside the timing)."""
     out = workdir / f"jobs{jobs}"
-    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(CAMPAIGN), "--out", str(out), "--fresh", "--jobs", str(jobs)]
+    shutil.rmtree(out, ignore_errors=True)
+    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(CAMPAIGN), "--out", str(out), "--jobs", str(jobs)]
     launched_at = time.time()
     started = time.perf_counter()
     completed = subprocess.run(command, capture_output=True, text=True, cwd=PROJECT)
@@ -146,8 +148,9 @@ def campaign_in_process(jobs: int, workdir: Path) -> dict[str, float]:
 
     campaign_plan = load_campaign(CAMPAIGN)
     results = workdir / f"warm{jobs}" / "free_vibration"
+    shutil.rmtree(results, ignore_errors=True)  # an empty folder, as campaign_cli
     started = time.perf_counter()
-    outcome = run_campaign(campaign_plan, plan_runs(campaign_plan), results, resume=False, progress=False, jobs=jobs)
+    outcome = run_campaign(campaign_plan, plan_runs(campaign_plan), results, progress=False, jobs=jobs)
     wall = time.perf_counter() - started
     if not outcome.complete:
         raise RuntimeError(f"in-process campaign with jobs={jobs} did not complete: {outcome.statuses}")

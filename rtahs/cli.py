@@ -10,8 +10,8 @@
 Exit codes: 0 all runs finished; 1 some run failed or aborted (or did not run: the failure limit
 stopped the campaign); 2 invalid input (one line on stderr, nothing written: every run is
 validated and prepared before any folder is created) or the results folder is in use by another
-process; 130 interrupted (what finished is kept; the first Ctrl-C lets the run in flight end
-safely, a second stops at once).
+process; 130 interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in
+flight end safely, a second stops at once).
 
 ``campaign`` resumes by default: finished runs are kept, the others run (``--dry-run`` says which
 and why, and lists stored runs the campaign no longer has as ``stale``). It ends with a status
@@ -130,7 +130,7 @@ def _summary(name: str, result: CampaignResult) -> str:
         if result.count(status):
             line += f", {result.count(status)} {status}"
     if result.interrupted:
-        line += "; stopped by Ctrl-C"
+        line += f"; stopped by {result.stopped_by or 'Ctrl-C'}"
     elif result.stopped == STOPPED_FAILURES:
         line += "; stopped at the failure limit"
     return f"{line} -> {result.out_dir}"
@@ -170,8 +170,8 @@ def campaign_command(
                               command=command + ("" if resume else " --fresh"))
     except LockHeld as error:
         _invalid(str(error))
-    except KeyboardInterrupt:  # the second Ctrl-C
-        typer.echo(f"{campaign.spec.name}: stopped at once (second Ctrl-C); finished runs are intact; resume with: {command}", err=True)
+    except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
+        typer.echo(f"{campaign.spec.name}: {stop or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     for table in status_tables(result, campaign.spec.name):
         console.print(table)

@@ -1,13 +1,15 @@
-"""Ctrl-C during a campaign, after QCoDeS's ``DelayedKeyboardInterrupt``: the first is deferred, the second is not.
+"""Ctrl-C and SIGTERM during a campaign, after QCoDeS's ``DelayedKeyboardInterrupt``: the first is deferred, the second is not.
 
-Inside ``DeferredInterrupt`` the first SIGINT only sets ``requested`` (and says so on stderr): the
-runner lets the run in flight end safely (a stepped run ramps to rest, see
-``rtahs.execution``), stores it, starts nothing more and exits 130. A second SIGINT raises
-``KeyboardInterrupt`` at once. Outside the main thread (where Python cannot install signal
-handlers) the context does nothing and Ctrl-C behaves as usual.
+Inside ``DeferredInterrupt`` the first SIGINT (Ctrl-C) or SIGTERM (``kill``, a job scheduler, a
+CI cancel) only sets ``requested`` and ``signal_name`` (and says so on stderr): the runner lets
+the run in flight end safely (a stepped run ramps to rest, see ``rtahs.execution``), stores it,
+starts nothing more and exits 130. A second one of either raises ``KeyboardInterrupt`` at once.
+Outside the main thread (where Python cannot install signal handlers) the context does nothing
+and the signals behave as usual.
 
-Worker processes of ``--jobs`` ignore SIGINT (``ignore_sigint`` as the pool's initializer): a
-terminal's Ctrl-C reaches the whole process group, and only the parent decides what stops.
+Worker processes (``--jobs``, report figures) ignore both (``ignore_stop_signals`` as the pools'
+initializer): a terminal's Ctrl-C, or a SIGTERM to the process group, reaches every process, and
+only the parent decides what stops; it stops workers at once with SIGKILL.
 """
 
 from __future__ import annotations
@@ -18,44 +20,47 @@ import threading
 from types import FrameType
 from typing import Any, Self
 
-FIRST_NOTICE = ("\nCtrl-C: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
-                "press Ctrl-C again to stop at once\n")
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+FIRST_NOTICE = ("\n{signal}: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
+                "press Ctrl-C (or send SIGTERM) again to stop at once\n")
+SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}
 
 
 class DeferredInterrupt:
-    """SIGINT handler for the duration of a ``with`` block; ``requested`` after the first Ctrl-C."""
+    """SIGINT and SIGTERM handler for the duration of a ``with`` block; ``requested`` after the first."""
 
     def __init__(self, notice: str = FIRST_NOTICE) -> None:
         self.notice = notice
         self.requested = False
-        self._previous: Any = None
-        self._installed = False
+        self.signal_name = ""  # "Ctrl-C" or "SIGTERM": the latest stop signal
+        self._previous: dict[int, Any] = {}
 
     def __call__(self) -> bool:
         """Whether a stop was requested (the ``stop_requested`` callable of ``rtahs.execution``)."""
         return self.requested
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.signal_name = SIGNAL_NAMES.get(signum, signal.Signals(signum).name)
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
         try:
-            os.write(2, self.notice.encode())  # unbuffered: never re-enters a Python stream mid-write
+            os.write(2, self.notice.format(signal=self.signal_name).encode())  # unbuffered: never re-enters a Python stream mid-write
         except OSError:
             pass
 
     def __enter__(self) -> Self:
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-            self._installed = True
+            self._previous = {signum: signal.signal(signum, self._handle) for signum in STOP_SIGNALS}
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._installed:
-            signal.signal(signal.SIGINT, self._previous)
-            self._installed = False
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous = {}
 
 
-def ignore_sigint() -> None:
-    """Initializer of worker processes: Ctrl-C is the parent's business."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def ignore_stop_signals() -> None:
+    """Initializer of worker processes: Ctrl-C and SIGTERM are the parent's business."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)

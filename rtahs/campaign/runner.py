@@ -24,16 +24,16 @@ versions, git revision and dirtiness, host, wall-clock times, tick timing). A Py
 inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
-Ctrl-C (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
+Ctrl-C or SIGTERM (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
 rig without the compiled loop) finishes its tick, the controller ramps to rest (rule
 ``operator_stop``) and the partial run is stored with status ``interrupted`` (time series
 readable, no analysis). A compiled free run cannot be stopped inside, but lasts milliseconds: it
 completes and is stored and analyzed as usual, ``finished``. Then no further run starts, the
 tables are rebuilt and the session ends ``interrupted`` (exit 130). With ``jobs`` > 1 the workers
-ignore SIGINT; the parent submits no more runs and waits for the ones in flight (compiled free
-runs: they finish). A second Ctrl-C raises ``KeyboardInterrupt`` at once: the journal marks the
-runs in flight interrupted, workers are terminated, the lock is released and the exception
-propagates. Finished runs are never touched: every file is written whole or not at all.
+ignore both signals; the parent submits no more runs and waits for the ones in flight (compiled
+free runs: they finish). A second signal raises ``KeyboardInterrupt`` at once: the journal marks
+the runs in flight interrupted, workers are killed, the lock is released and the exception
+propagates (its message: the reason). Finished runs are never touched: every file is written whole or not at all.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.campaign.interrupt import DeferredInterrupt, ignore_sigint
+from rtahs.campaign.interrupt import DeferredInterrupt, ignore_stop_signals
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
@@ -83,7 +83,11 @@ NOT_RUN = "not run"
 PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
 STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
-SECOND_CTRL_C = "stopped at once by a second Ctrl-C"
+
+
+def stopped_at_once(signal_name: str) -> str:
+    """The reason of the runs a second stop signal cut short (``signal_name``: "Ctrl-C" or "SIGTERM")."""
+    return f"stopped at once by a second {signal_name or 'Ctrl-C'}"
 
 
 # --- what a session will do -------------------------------------------------------------------
@@ -277,7 +281,8 @@ class CampaignResult:
     kept: set[str] = field(default_factory=set)  # finished runs found and kept (resume)
     problems: list[str] = field(default_factory=list)  # summary or report failures, one line each
     stale: list[StaleRun] = field(default_factory=list)
-    stopped: str = ""  # "" (every run attempted), "interrupted" (Ctrl-C) or "failures" (max_failures reached)
+    stopped: str = ""  # "" (every run attempted), "interrupted" (Ctrl-C, SIGTERM) or "failures" (max_failures reached)
+    stopped_by: str = ""  # the signal that interrupted the session: "Ctrl-C" or "SIGTERM"
 
     @property
     def skipped(self) -> int:
@@ -311,10 +316,10 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
     processes (forced to 1 in real time or on a rig a process cannot own). ``max_failures`` stops
     the session after that many failed or aborted runs (None: keep going). ``command`` is stored
     in the lock and the journal. Raises ``LockHeld`` if another live process holds the folder,
-    ``KeyboardInterrupt`` on a second Ctrl-C.
+    ``KeyboardInterrupt`` on a second Ctrl-C or SIGTERM.
     """
     console = Console(highlight=False)
-    with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C only stops the session cleanly
+    with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C or SIGTERM only stops the session cleanly
         lock = CampaignLock(out_dir, command).acquire()
         try:
             if lock.warning:
@@ -371,7 +376,7 @@ class _Session:
         self.limit_reached = False
 
     def stop_reason(self) -> str:
-        """Why no further run may start: "interrupted" (Ctrl-C), "failures" (the limit), or ""."""
+        """Why no further run may start: "interrupted" (Ctrl-C, SIGTERM), "failures" (the limit), or ""."""
         if self.interrupt.requested:
             return STOPPED_INTERRUPTED
         return STOPPED_FAILURES if self.limit_reached else ""
@@ -411,13 +416,15 @@ class _Session:
                         break
                 left = result.count(NOT_RUN) > 0
                 result.stopped = self.stop_reason() if self.interrupt.requested or left else ""
+                result.stopped_by = self.interrupt.signal_name if self.interrupt.requested else ""
         except KeyboardInterrupt:
+            reason = stopped_at_once(self.interrupt.signal_name)
             for run in list(self.in_flight.values()):
                 self.result.statuses[run.run_id] = INTERRUPTED
-                self.journal.transition(run, INTERRUPTED, SECOND_CTRL_C)
+                self.journal.transition(run, INTERRUPTED, reason)
             self._close_pool(at_once=True)
-            journal.end(outcome=SECOND_CTRL_C, exit_code=EXIT_INTERRUPTED)
-            raise
+            journal.end(outcome=reason, exit_code=EXIT_INTERRUPTED)
+            raise KeyboardInterrupt(reason) from None
         finally:
             self._close_pool(at_once=False)
         if not result.stopped:
@@ -478,8 +485,8 @@ class _Session:
         return lines
 
     def _open_pool(self) -> ProcessPoolExecutor:
-        if self.pool is None:  # forked: the workers share the compiled code; they leave Ctrl-C to us
-            self.pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_sigint)
+        if self.pool is None:  # forked: the workers share the compiled code; they leave Ctrl-C and SIGTERM to us
+            self.pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_stop_signals)
         return self.pool
 
     def _close_pool(self, *, at_once: bool) -> None:
@@ -491,7 +498,7 @@ class _Session:
             pool.shutdown(wait=False, cancel_futures=True)
             for process in processes:
                 if process.is_alive():
-                    process.terminate()
+                    process.kill()  # they ignore SIGTERM (see rtahs.campaign.interrupt)
         else:
             pool.shutdown(wait=True, cancel_futures=True)
 

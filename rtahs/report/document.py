@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from rtahs.campaign.interrupt import ignore_sigint
+from rtahs.campaign.interrupt import ignore_stop_signals
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.procedures.base import Figure, Procedure
@@ -111,13 +111,13 @@ def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
     """``jobs`` forked processes drawing the figures (None: drawn in this process, one after another).
 
     Forked after pyplot is imported here, so that no worker imports it again; like the campaign's
-    workers they leave Ctrl-C to this process.
+    workers they leave Ctrl-C and SIGTERM to this process.
     """
     if jobs <= 1:
         yield None
         return
     plots.preload()
-    with (ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_sigint) as executor,
+    with (ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_stop_signals) as executor,
           plots.drawn_by(executor) as queue):
         yield queue
 

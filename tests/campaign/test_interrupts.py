@@ -12,6 +12,7 @@ procedures file in the test's project), paced at the wall clock (``--realtime``,
 * ``--jobs 2``: a terminal's Ctrl-C reaches the whole process group; the workers ignore it, the
   parent submits nothing more and lets the runs in flight finish; exit 130; resumed with
   ``--jobs 2`` the results are byte-identical to ``--jobs 1``;
+* SIGTERM (a scheduler, ``kill``, a CI cancel) does what Ctrl-C does, alone or to the group;
 * a second process on the same results folder stops at once with one line and exit 2.
 """
 
@@ -178,7 +179,7 @@ def test_second_ctrl_c_stops_at_once(lab):
     stdout, stderr = process.communicate(timeout=30)
     assert process.returncode == 130, (stdout, stderr)
     assert time.perf_counter() - sent < 2.0  # ~0.3 s of it is the interpreter's exit; the run had ~2.5 s to go
-    assert "tiny: stopped at once (second Ctrl-C); finished runs are intact; resume with: rtahs campaign campaigns/tiny.yaml" in stderr
+    assert "tiny: stopped at once by a second Ctrl-C; finished runs are intact; resume with: rtahs campaign campaigns/tiny.yaml" in stderr
     last = last_states(read_journal(out / "journal.jsonl"))
     first, second_run, third = last
     assert read_json(out / "runs" / first / "run.json")["status"] == "finished"
@@ -194,11 +195,45 @@ def test_second_ctrl_c_stops_at_once(lab):
     assert resumed.exit_code == 0 and "3 finished (1 kept from before)" in resumed.stdout, resumed.output
 
 
-def test_ctrl_c_with_two_jobs_lets_the_runs_in_flight_finish(lab):
+def test_sigterm_stops_like_the_first_ctrl_c_and_a_second_stops_at_once(lab):
+    """A scheduler's or CI's SIGTERM: the stepped run ramps to rest and is stored ``interrupted``, exit
+    130; a second SIGTERM (in the next session) cuts the run in flight short."""
+    out = lab / "out" / "tiny"
+    process = start(lab, "campaigns/tiny.yaml", "--out", "out", "--realtime")
+    wait_for(out / "journal.jsonl", "started", 2, process)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGTERM)
+    stdout, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130, (stdout, stderr)
+    assert "SIGTERM: finishing the run in flight safely" in stderr
+    assert "stopped by SIGTERM" in stdout
+    first, second_run, third = (e["run_id"] for e in read_journal(out / "journal.jsonl") if e.get("state") == "planned")
+    record = read_json(out / "runs" / second_run / "run.json")
+    assert record["status"] == "interrupted" and record["trip_rule"] == "operator_stop"
+    assert read_timeseries(out / "runs" / second_run / "timeseries.parquet")["command_heave_m"][-1] == 0.0  # at rest
+    assert not (out / "runs" / third).exists() and not (out / "lock").exists()
+
+    again = start(lab, "campaigns/tiny.yaml", "--out", "out", "--realtime")  # re-runs the interrupted run first
+    wait_for(out / "journal.jsonl", "started", 3, again)
+    time.sleep(0.3)
+    again.send_signal(signal.SIGTERM)
+    time.sleep(0.1)
+    again.send_signal(signal.SIGTERM)
+    stdout, stderr = again.communicate(timeout=30)
+    assert again.returncode == 130, (stdout, stderr)
+    assert "tiny: stopped at once by a second SIGTERM; finished runs are intact" in stderr
+    last = last_states(read_journal(out / "journal.jsonl"))
+    assert last[second_run] == {**last[second_run], "state": "interrupted", "reason": "stopped at once by a second SIGTERM"}
+    assert read_json(out / "runs" / first / "run.json")["status"] == "finished"
+    assert not (out / "lock").exists()
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
+def test_a_stop_signal_with_two_jobs_lets_the_runs_in_flight_finish(lab, stop):
     out = lab / "out" / "many"
     process = start(lab, "campaigns/many.yaml", "--out", "out", "--jobs", "2", new_session=True)
     wait_for(out / "journal.jsonl", "finished", 3, process)
-    os.killpg(process.pid, signal.SIGINT)  # as a terminal does: the parent and its workers
+    os.killpg(process.pid, stop)  # as a terminal (or a SIGTERM to the group) does: the parent and its workers
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, (stdout, stderr)
     entries = read_journal(out / "journal.jsonl")
