@@ -211,7 +211,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
     parser.add_argument("--skip-campaign", action="store_true")
-    parser.add_argument("--repeats", type=int, default=3, help="campaigns per jobs setting, alternating (median reported)")
+    parser.add_argument("--repeats", type=int, default=5, help="campaigns per jobs setting, alternating (median reported)")
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
     report["single_run"] = single_run()
