@@ -46,6 +46,7 @@ import platform
 import shutil
 import socket
 import subprocess
+import threading
 import time
 import traceback
 from collections import deque
@@ -369,6 +370,7 @@ class _Session:
         self.failures = 0
         self.in_flight: dict[str, Run] = {}
         self.pool: ProcessPoolExecutor | None = None
+        self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
         self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
                             TimeElapsedColumn(), console=console) if progress else None
@@ -427,6 +429,8 @@ class _Session:
             raise KeyboardInterrupt(reason) from None
         finally:
             self._close_pool(at_once=False)
+        if self.preloading is not None:
+            self.preloading.join()  # before the report forks its figure workers
         if not result.stopped:
             result.problems += _build_report(self.out_dir, self.jobs)
         for problem in result.problems:
@@ -455,9 +459,11 @@ class _Session:
         queue = deque(pending)
         futures: dict[Future, Run] = {}
         lines = self._submit(queue, futures)
+        if self.preloading is None:  # the parent mostly waits: meanwhile import the plotting library the report needs,
+            self.preloading = threading.Thread(target=preload_report, name="preload-report", daemon=True)
+            self.preloading.start()  # in a thread, so that a finished run is never kept waiting for it
         while futures:
             self.journal.write(lines)
-            preload_report()  # the parent waits anyway: load the plotting library the report will need
             finished, _ = wait(futures, return_when=FIRST_COMPLETED)
             ended = []
             for future in finished:
