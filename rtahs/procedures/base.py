@@ -16,7 +16,7 @@ from typing import Annotated, Any, ClassVar
 import pandas as pd
 from pydantic import Field
 
-from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
+from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
 
@@ -31,6 +31,22 @@ def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> N
     """PlanError unless a displacement the procedure will command stays inside the motors' stroke."""
     if displacement_mm >= rig.motor.stroke_mm:
         raise PlanError(field, displacement_mm, f"must be inside the motors' stroke (< {rig.motor.stroke_mm} mm)")
+
+
+def in_the_wind(procedure: str, rig: RigConfig, **settings: float) -> RigConfig:
+    """``rig`` with its tunnel set as ``procedure``'s parameters say (e.g. ``wind_speed_ms=10.0``).
+
+    The procedure owns those tunnel fields: a campaign that also sets one of them in
+    ``rig.tunnel`` (to anything but its default) gets a PlanError pointing at that setting, not a
+    value silently replaced.
+    """
+    defaults = TunnelConfig()
+    for name, value in settings.items():
+        configured = getattr(rig.tunnel, name)
+        if configured != getattr(defaults, name) and configured != value:
+            raise PlanError(f"rig.tunnel.{name}", configured, f"is ignored: {procedure} sets the tunnel from params.{name} "
+                                                              f"(here {value:g}); set that instead")
+    return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update=settings)})
 
 
 def check_below(params: Model, name: str, limit_name: str) -> None:

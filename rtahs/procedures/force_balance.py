@@ -27,6 +27,7 @@ from rtahs.procedures.base import (
     StepResults,
     check_below,
     finished_runs,
+    in_the_wind,
     with_compensation,
 )
 from rtahs.recording import Recording
@@ -49,8 +50,7 @@ class ForceBalance(Procedure):
     Params = ForceBalanceParams
 
     def rig_for_run(self, params: ForceBalanceParams, rig: RigConfig) -> RigConfig:
-        tunnel = rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms, "attack_angle_deg": params.attack_angle_deg})
-        return rig.model_copy(update={"tunnel": tunnel})
+        return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms, attack_angle_deg=params.attack_angle_deg)
 
     def controller_for_run(self, params: ForceBalanceParams, controller: ControllerConfig) -> ControllerConfig:
         return with_compensation(controller, "none")  # the model is held still: nothing to compensate

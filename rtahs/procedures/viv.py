@@ -38,6 +38,7 @@ from rtahs.procedures.base import (
     check_below,
     check_inside_stroke,
     finished_runs,
+    in_the_wind,
 )
 from rtahs.procedures.release import (
     check_stability,
@@ -70,7 +71,7 @@ class Viv(Procedure):
     Params = VivParams
 
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
-        return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update={"wind_speed_ms": params.wind_speed_ms})})
+        return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms)
 
     def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         check_below(params, "measure_s", "duration_s")
