@@ -10,12 +10,13 @@ JOBS    ?= $(shell nproc 2>/dev/null || echo 1)
 CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
 
-.PHONY: help install test bench recordings clean $(CAMPAIGNS) $(REPORTS)
+.PHONY: help install test bench crash-test recordings clean $(CAMPAIGNS) $(REPORTS)
 
 help:
 	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
 	@echo "make test             set up .venv and run the tests"
 	@echo "make bench            speed benchmark -> results/bench/bench.json"
+	@echo "make crash-test       the 108-case campaign SIGKILLed 10 times and resumed -> results/crash_test/"
 	@echo "make recordings       regenerate the golden recordings in tests/data/recordings"
 	@echo "make <campaign>        run a campaign: $(CAMPAIGNS)"
 	@echo "make report-<campaign> rebuild a campaign's report from stored data"
@@ -36,6 +37,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench
+
+crash-test: $(STAMP)
+	$(BIN)/python -m rtahs.crashtest --out $(RESULTS)/crash_test --jobs $(JOBS)
 
 # golden recordings replayed by the tests: regenerate when the format or the physics changes on purpose
 recordings: $(STAMP)

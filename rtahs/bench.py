@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
 from rtahs.campaign.store import write_json
 from rtahs.config import ControllerConfig, RigConfig
@@ -173,31 +174,6 @@ def _alternating(measure, workdir: Path, repeats: int) -> dict[str, dict]:
     return section
 
 
-def _same_results(a: Path, b: Path) -> bool:
-    """Every file byte-identical, run.json compared without its wall-clock fields."""
-    files_a = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
-    if files_a != sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file()):
-        return False
-    for rel in files_a:
-        left, right = (a / rel).read_bytes(), (b / rel).read_bytes()
-        if rel.name == "run.json":
-            left, right = (_without_clock(json.loads(x)) for x in (left, right))
-        elif rel.name == "journal.jsonl":
-            continue  # transition times
-        if left != right:
-            return False
-    return True
-
-
-def _without_clock(record: dict) -> dict:
-    record = dict(record)
-    record.pop("timing", None)
-    record.pop("wall_s", None)
-    record.pop("started_at", None)
-    record.pop("finished_at", None)
-    return record
-
-
 def _rows(prefix: str, value: object):
     """(dotted name, leaf value) of a nested report; lists of numbers printed as they are."""
     if isinstance(value, dict):
@@ -223,8 +199,8 @@ def main() -> None:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:
             report["campaign_cli"] = _alternating(campaign_cli, workdir, args.repeats)
-            report["campaign_cli"]["identical_jobs1_jobs2"] = _same_results(workdir / "jobs1" / "free_vibration",
-                                                                            workdir / "jobs2" / "free_vibration")
+            report["campaign_cli"]["identical_jobs1_jobs2"] = not differences(workdir / "jobs1" / "free_vibration",
+                                                                              workdir / "jobs2" / "free_vibration")
             campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting
             report["campaign_in_process"] = _alternating(campaign_in_process, workdir, args.repeats)
         finally:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -248,6 +249,30 @@ def test_a_stop_signal_with_two_jobs_lets_the_runs_in_flight_finish(lab, stop):
     reference = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "reference", "--jobs", "1"])
     assert reference.exit_code == 0, reference.output
     assert stored(out) == stored(lab / "reference" / "many")
+
+
+@pytest.mark.parametrize("finished", [2, 7])
+def test_sigkill_of_parent_and_workers_leaves_no_half_written_file_and_resumes_to_the_same_bytes(lab, finished):
+    """What ``make crash-test`` does ten times on the 108-case campaign, once here on a small one:
+    SIGKILL to the process group (a power cut) once ``finished`` runs have finished."""
+    from rtahs.campaign.compare import differences, unreadable
+
+    out = lab / "out" / "many"
+    process = start(lab, "campaigns/many.yaml", "--out", "out", "--jobs", "2", new_session=True)
+    wait_for(out / "journal.jsonl", "finished", finished, process)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.communicate(timeout=30)
+    assert process.returncode == -signal.SIGKILL
+    assert unreadable(out) == []
+    assert (out / "lock").exists()  # left by the killed process: stale, taken over below
+    resumed = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "out", "--jobs", "2"])
+    assert resumed.exit_code == 0, resumed.output
+    kept = int(re.search(r"12 finished \((\d+) kept from before\)", resumed.stdout).group(1))
+    assert finished <= kept < 12  # a run may have finished between the look at the journal and the kill
+    assert not list(out.rglob("*.tmp"))
+    reference = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "reference", "--jobs", "1"])
+    assert reference.exit_code == 0, reference.output
+    assert differences(out, lab / "reference" / "many") == []
 
 
 def test_operator_stop_is_the_safety_ramp_with_its_own_rule():
