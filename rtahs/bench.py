@@ -103,6 +103,14 @@ def _simulated_s(results: Path) -> float:
                for run_id in runs["run_id"])
 
 
+def _first_run_extra_s(results: Path) -> float:
+    """How much longer the first run of a process took than the median run [s]: loading the compiled
+    code and the libraries' first use, paid once per process (each worker's, with --jobs)."""
+    walls = {int(meta["index"]): float(meta["timing"]["run_wall_s"])
+             for meta in (json.loads(p.read_text()) for p in (results / "runs").glob("*/run.json"))}
+    return walls[min(walls)] - float(np.median(list(walls.values())))
+
+
 def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, float]:
     """Where a campaign process's wall time went, from its journal's time stamps [s]: start-up (interpreter,
     imports, planning), runs (first run started to last finished; includes each worker's first-run
@@ -134,7 +142,7 @@ def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
     simulated = _simulated_s(results)
     return {
         "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
-        **_phases(results, launched_at, ended_at),
+        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(results),
         "peak_memory_mb_children": usage.ru_maxrss / 1024,
         "disk_mb": _disk_bytes(results) / 1e6,
         "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated,
@@ -174,6 +182,16 @@ def _alternating(measure, workdir: Path, repeats: int) -> dict[str, dict]:
     return section
 
 
+def amdahl_bound(jobs1: dict[str, float]) -> dict[str, float]:
+    """About what two processes could at best do for the cold campaign, from its --jobs 1 phases [s]:
+    the part a second process does not share (start-up, the first run's extra, which every worker
+    pays again, tables and report, exit) and the rest shared perfectly. An estimate, not a bound:
+    the report's figures, drawn in parallel with --jobs 2, are counted serial (~0.3 s)."""
+    serial = jobs1["startup_s"] + jobs1["first_run_extra_s"] + jobs1["tables_and_report_s"] + jobs1["exit_s"]
+    return {"serial_s": serial, "parallel_s": jobs1["wall_s"] - serial,
+            "estimated_best_speedup_with_2_jobs": jobs1["wall_s"] / (serial + (jobs1["wall_s"] - serial) / 2)}
+
+
 def _rows(prefix: str, value: object):
     """(dotted name, leaf value) of a nested report; lists of numbers printed as they are."""
     if isinstance(value, dict):
@@ -199,6 +217,7 @@ def main() -> None:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:
             report["campaign_cli"] = _alternating(campaign_cli, workdir, args.repeats)
+            report["campaign_cli"]["amdahl"] = amdahl_bound(report["campaign_cli"]["jobs1"])
             report["campaign_cli"]["identical_jobs1_jobs2"] = not differences(workdir / "jobs1" / "free_vibration",
                                                                               workdir / "jobs2" / "free_vibration")
             campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting

@@ -16,6 +16,9 @@ inside the campaign however busy the machine is. After each kill:
   the reference: ``summary/``, ``runs.parquet``, every run's Parquet, tables, run.json (clock
   fields aside) and the report (``rtahs.campaign.compare.differences``).
 
+Leave the source tree alone while it runs: ``run.json`` records whether the tree was dirty, so an
+edit between the reference and a resumption shows up as ``run.json (git)`` differences.
+
 Writes ``<out>/crash_test.json`` (one record per trial) and prints a line per trial; exits 1 if
 any trial failed. The record says how many runs had finished when each kill landed.
 """

@@ -41,14 +41,19 @@ def without_clock(record: dict[str, Any]) -> dict[str, Any]:
 
 
 def differences(a: Path, b: Path) -> list[str]:
-    """Relative paths of the files that differ between folders ``a`` and ``b`` or are in one only (sorted)."""
+    """The files that differ between folders ``a`` and ``b`` or are in one only, as relative paths
+    (sorted); a ``run.json`` with the fields that differ, e.g. ``runs/x/run.json (git, metrics)``
+    (``git`` alone: the source tree changed between the two, as provenance should say)."""
     left, right = _compared(a), _compared(b)
-    differ = sorted(set(left) ^ set(right))
-    for name in sorted(set(left) & set(right)):
+    differ = [f"{name} (in one folder only)" for name in set(left) ^ set(right)]
+    for name in set(left) & set(right):
         x, y = left[name].read_bytes(), right[name].read_bytes()
         if left[name].name == RUN_JSON:
             x, y = (without_clock(json.loads(data)) for data in (x, y))
-        if x != y:
+            keys = sorted(key for key in x.keys() | y.keys() if x.get(key) != y.get(key))
+            if keys:
+                differ.append(f"{name} ({', '.join(keys)})")
+        elif x != y:
             differ.append(name)
     return sorted(differ)
 

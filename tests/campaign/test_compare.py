@@ -29,11 +29,11 @@ def test_the_clock_aside_two_folders_of_the_same_work_are_the_same(tmp_path):
 
 def test_a_changed_metric_a_changed_sample_and_a_missing_file_are_differences(tmp_path):
     a = results(tmp_path / "a")
-    assert differences(a, results(tmp_path / "b", metric=1.5)) == ["runs/abc/run.json"]
+    assert differences(a, results(tmp_path / "b", metric=1.5)) == ["runs/abc/run.json (metrics)"]
     assert differences(a, results(tmp_path / "c", value=2.5)) == ["runs/abc/timeseries.parquet"]
     d = results(tmp_path / "d")
     (d / "summary" / "step.csv").unlink()
-    assert differences(a, d) == ["summary/step.csv"]
+    assert differences(a, d) == ["summary/step.csv (in one folder only)"]
 
 
 def test_half_written_files_are_found_and_a_crash_s_expected_leftovers_are_not(tmp_path):
