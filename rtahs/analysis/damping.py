@@ -3,11 +3,6 @@
 Thesis section 4.1: "The apparent frequency of the vibration was achieved through the FFT of the
 measured time-series data, and the apparent damping ratio was calculated by the logarithmic
 decrement using measured displacement data from 90% to 20% of the initial displacement."
-
-``scipy.signal`` is not imported here: its import alone takes ~0.6 s, the time of ~15
-free-vibration runs, in every campaign process and worker. Its two tools this module needs are
-one line each on top of numpy and ``scipy.ndimage`` (see ``_WINDOWS`` and ``_positive_peaks``),
-and a test checks them against ``scipy.signal`` itself.
 """
 
 from __future__ import annotations
@@ -16,14 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import fft, ndimage
+from scipy import fft
 
 __all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
 
-_WINDOWS = {  # name -> periodic window of n points, as scipy.signal.get_window(name, n, fftbins=True)
-    "hann": lambda n: np.hanning(n + 1)[:-1],
-    "boxcar": np.ones,
-}
 _MIN_FFT_POINTS = 2**17
 _PEAK_TOP_FRACTION = 0.9  # bins within 10 % of the spectral peak refine its frequency
 # Half-width of the least-squares parabola that refines each peak, as a fraction of a period.
@@ -66,9 +57,9 @@ def peak_frequency_hz(
     """Frequency [Hz] of the largest spectral peak of ``x`` in ``[f_min_hz, f_max_hz]``.
 
     Inputs: 1-D record ``x`` (any unit) sampled at ``fs_hz`` [Hz]; band limits [Hz]
-    (``f_max_hz`` defaults to Nyquist); ``window``: ``"hann"`` or ``"boxcar"``.
-    Method: remove the mean, apply the window, ``rfft`` zero-padded to at least 2^18 points
-    (0.0019 Hz bins at 500 Hz), then refine the largest bin by a least-squares parabola through
+    (``f_max_hz`` defaults to Nyquist); ``window``: a ``scipy.signal.get_window`` name.
+    Method: remove the mean, apply the window, ``rfft`` zero-padded to at least 2^17 points
+    (0.0038 Hz bins at 500 Hz), then refine the largest bin by a least-squares parabola through
     the log-magnitudes of the bins around it that stay within 10 % of the peak (at least the bin
     and its two neighbours; a 3-bin parabola on the broad peak of a well-damped decay is at the
     mercy of the noise). A steady sine in a 60 s record at 500 Hz comes out within ~1e-5 Hz.
@@ -80,8 +71,7 @@ def peak_frequency_hz(
     damping ratio zeta lies within ~0.6 f zeta^2 of the damped frequency f sqrt(1 - zeta^2)
     (between resonance and natural frequency, depending on the initial phase): 1e-3 Hz at 5 Hz
     and 2 %.
-    Raises ValueError for fewer than 4 samples, a bad band, an unknown window or a record with no
-    power in the band.
+    Raises ValueError for fewer than 4 samples, a bad band or a record with no power in the band.
     """
     y = np.asarray(x, dtype=float)
     if y.ndim != 1 or y.size < 4:
@@ -92,10 +82,10 @@ def peak_frequency_hz(
     f_hi = nyquist if f_max_hz is None else f_max_hz
     if not 0 <= f_min_hz < f_hi <= nyquist:
         raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
-    if window not in _WINDOWS:
-        raise ValueError(f"window must be one of {', '.join(_WINDOWS)}, got {window!r}")
     n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
-    windowed = (y - y.mean()) * _WINDOWS[window](y.size)
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
+    windowed = (y - y.mean()) * signal.get_window(window, y.size, fftbins=True)
     magnitude = np.abs(fft.rfft(windowed, n=n_fft))
     freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
     band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_hi))
@@ -122,19 +112,6 @@ def peak_frequency_hz(
         return float(freqs[k])
     shift = float(np.clip(-c1 / (2.0 * c2), -half, half))  # vertex of the parabola, in bins
     return float((k + shift) * fs_hz / n_fft)
-
-
-def _positive_peaks(x: NDArray[np.float64], spacing: int) -> NDArray[np.intp]:
-    """Indices of the positive samples of ``x`` that are its largest within +-``spacing`` samples.
-
-    ``scipy.ndimage``'s running maximum does the work; of equal maxima closer than ``spacing``
-    (a plateau) the first is kept. On an oscillating record with ``spacing`` under 3/4 of a period
-    these are the peaks of ``scipy.signal.find_peaks(x, height=0, distance=spacing)``: a peak of a
-    decaying sine is its largest sample within +-3/4 period.
-    """
-    running_max = ndimage.maximum_filter1d(x, size=2 * spacing + 1, mode="constant", cval=-np.inf)
-    candidates = 1 + np.flatnonzero((x[1:-1] == running_max[1:-1]) & (x[1:-1] > 0))  # a peak has a sample on each side
-    return candidates[np.diff(candidates, prepend=-spacing - 1) > spacing]
 
 
 def _refine_peaks(x: NDArray[np.float64], idx: NDArray[np.intp], half: int) -> tuple[NDArray, NDArray]:
@@ -169,7 +146,7 @@ def log_decrement(
 
     Method:
       1. initial amplitude A0 = the largest |x| sample within the first period;
-      2. positive peaks at least 0.7 period apart (``_positive_peaks``), each
+      2. positive peaks by ``scipy.signal.find_peaks`` with a minimum spacing of 0.7 period, each
          refined by a least-squares parabola over +-1/16 period of samples (at least the 3 samples
          around it) -- wider than a 3-point parabola so the sensor noise averages out;
       3. the peaks used run from the first one at or below ``start_fraction * A0`` to the first
@@ -211,7 +188,9 @@ def log_decrement(
         raise ValueError("x is zero over its first cycle: no initial amplitude")
 
     half = max(1, int(round(period_samples * _REFINE_HALF_PERIOD_FRACTION)))
-    peaks = _positive_peaks(y, max(1, int(0.7 * period_samples)))
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
+    peaks, _ = signal.find_peaks(y, height=0.0, distance=max(1, int(0.7 * period_samples)))
     peaks = peaks[(peaks >= i0) & (peaks >= half) & (peaks < y.size - half)]
     amplitude, shift = _refine_peaks(y, peaks, half)
     times = t[peaks] + shift * dt

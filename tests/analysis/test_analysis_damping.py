@@ -117,38 +117,3 @@ def test_equivalent_damping_hand_calculation():
     assert equivalent_damping_ratio(3.0, 0.002, 0.001, 2.974, 15.0) == pytest.approx(zeta, rel=1e-3)
     assert equivalent_damping_ratio(3.0, 0.0, 0.001, 2.974, 15.0) == pytest.approx(-zeta)
     assert equivalent_damping_ratio(5.0, 0.001, 0.001, 2.974, 15.0) == 0.0
-
-
-@pytest.mark.parametrize(("frequency_hz", "damping_ratio"), CASES)
-@pytest.mark.parametrize("noise", [0.0, 1e-3, 1e-2])
-def test_peaks_and_windows_are_scipy_signals(frequency_hz, damping_ratio, noise):
-    """The module's stand-ins for scipy.signal (kept out of every campaign process for its import time)
-    give scipy.signal's answers: get_window(fftbins=True), and find_peaks(height=0, distance) on the
-    part of a decay that a log decrement can use (envelope above 5 % of the start, where 20 % is the
-    lowest it measures to; not within a spacing of the record's ends, which the decrement skips),
-    with and without quantisation into plateaus. Where only noise is left they differ by design."""
-    from scipy import signal
-
-    from rtahs.analysis.damping import _WINDOWS, _positive_peaks
-
-    x, _ = free_decay(frequency_hz, damping_ratio)
-    envelope = np.exp(-damping_ratio * 2 * np.pi * frequency_hz * T_S)
-    rng = np.random.default_rng(int(frequency_hz * 100 + damping_ratio * 1e5 + noise * 1e6))
-    noisy = x + noise * 0.01 * rng.standard_normal(x.size)
-    spacing = int(0.7 * FS_HZ / frequency_hz)
-    usable = np.flatnonzero(envelope > 0.05)
-    lo, hi = spacing, min(usable[-1], x.size - spacing)
-    for record in (noisy, np.round(noisy / 2e-6) * 2e-6):  # a 2 um encoder: peaks flattened into plateaus
-        expected, _ = signal.find_peaks(record, height=0.0, distance=spacing)
-        found = _positive_peaks(record, spacing)
-        expected, found = (p[(p >= lo) & (p < hi)] for p in (expected, found))
-        assert found.size == expected.size > 10
-        np.testing.assert_array_equal(record[found], record[expected])  # of equal maxima, scipy may keep another
-    for name, window in _WINDOWS.items():
-        np.testing.assert_allclose(window(x.size), signal.get_window(name, x.size, fftbins=True), rtol=0, atol=1e-15)
-
-
-def test_unknown_window_is_refused():
-    x, _ = free_decay(3.0, 0.005)
-    with pytest.raises(ValueError, match="window must be one of hann, boxcar, got 'hamming'"):
-        peak_frequency_hz(x, FS_HZ, window="hamming")
