@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -132,18 +131,21 @@ def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
     command = [sys.executable, "-m", "rtahs.cli", "campaign", str(CAMPAIGN), "--out", str(out), "--jobs", str(jobs)]
     launched_at = time.time()
     started = time.perf_counter()
-    completed = subprocess.run(command, capture_output=True, text=True, cwd=PROJECT)
-    wall = time.perf_counter() - started
-    ended_at = time.time()
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if completed.returncode != 0:
-        raise RuntimeError(f"campaign with --jobs {jobs} exited {completed.returncode}: {completed.stderr[-2000:]}")
+    with tempfile.TemporaryFile() as log:
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT)
+        _, status, usage = os.wait4(process.pid, 0)  # this process's own peak memory, its workers' included
+        wall = time.perf_counter() - started
+        ended_at = time.time()
+        process.returncode = os.waitstatus_to_exitcode(status)
+        if process.returncode != 0:
+            log.seek(0)
+            raise RuntimeError(f"campaign with --jobs {jobs} exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
     results = out / "free_vibration"
     simulated = _simulated_s(results)
     return {
         "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
         **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(results),
-        "peak_memory_mb_children": usage.ru_maxrss / 1024,
+        "peak_memory_mb": usage.ru_maxrss / 1024,
         "disk_mb": _disk_bytes(results) / 1e6,
         "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated,
     }

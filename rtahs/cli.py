@@ -171,7 +171,7 @@ def campaign_command(
     except LockHeld as error:
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
-        typer.echo(f"{campaign.spec.name}: {stop or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
+        typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
     for table in status_tables(result, campaign.spec.name):
         console.print(table)

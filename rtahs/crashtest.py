@@ -20,7 +20,8 @@ Leave the source tree alone while it runs: ``run.json`` records whether the tree
 edit between the reference and a resumption shows up as ``run.json (git)`` differences.
 
 Writes ``<out>/crash_test.json`` (one record per trial) and prints a line per trial; exits 1 if
-any trial failed. The record says how many runs had finished when each kill landed.
+any trial failed (a trial whose campaign ended before its kill tested nothing: it is reported,
+neither passed nor failed). The record says how many runs had finished when each kill landed.
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ class Trial:
 
     @property
     def passed(self) -> bool:
-        return not self.unreadable and self.resume_exit == 0 and not self.differences
+        """Killed inside the campaign, nothing half-written, resumed to the reference's bytes."""
+        return not self.exited_before_kill and not self.unreadable and self.resume_exit == 0 and not self.differences
 
 
 def campaign_command(campaign: Path, out: Path, jobs: int, extra: list[str]) -> list[str]:
@@ -144,17 +146,19 @@ def main(argv: list[str] | None = None) -> int:
             print(f"trial {k}: killed {1e3 * trial.kill_delay_s:.0f} ms after {trial.kill_at_finished} finished runs, with "
                   f"{trial.finished_at_kill} runs finished, "
                   f"{trial.temporaries} temporaries, {len(trial.unreadable)} unreadable files; resume exit {trial.resume_exit}, "
-                  f"{len(trial.differences)} files differ from the reference: {'ok' if trial.passed else 'FAILED'}"
-                  + (" (the campaign had ended before the kill)" if trial.exited_before_kill else ""))
+                  f"{len(trial.differences)} files differ from the reference: "
+                  + ("not killed (the campaign had ended first)" if trial.exited_before_kill else "ok" if trial.passed else "FAILED"))
             for problem in trial.unreadable + trial.differences:
                 print(f"    {problem}")
         write_json(args.out / "crash_test.json", {"campaign": str(args.campaign), "jobs": args.jobs, "seed": args.seed, "sets": args.sets,
                                                   "reference_wall_s": reference_s, "runs": n_runs,
                                                   "trials": [asdict(t) | {"passed": t.passed} for t in trials]})
         passed = sum(t.passed for t in trials)
-        killed = sum(not t.exited_before_kill for t in trials)
-        print(f"{passed} of {len(trials)} trials passed ({killed} killed mid-campaign); written {args.out / 'crash_test.json'}")
-        return 0 if passed == len(trials) else 1
+        untested = sum(t.exited_before_kill for t in trials)
+        print(f"{passed} of {len(trials)} trials passed" + (f" ({untested} not killed: the campaign ended first)" if untested else "")
+              + f"; written {args.out / 'crash_test.json'}")
+        failed = [t for t in trials if not t.passed and not t.exited_before_kill]
+        return 1 if failed or not passed else 0
     finally:
         if args.work is None:
             shutil.rmtree(work, ignore_errors=True)

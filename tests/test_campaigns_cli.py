@@ -10,6 +10,7 @@ within 1 ms and magnitude within 1.4 % (Fig 3.6).
 from __future__ import annotations
 
 import itertools
+import os
 import shutil
 from pathlib import Path
 
@@ -138,6 +139,37 @@ def test_report_figures_drawn_in_two_processes_are_the_same_bytes(free_dir, tmp_
     drawn = {name: data for name, data in files(two).items() if name.startswith("report/")}
     assert sum(name.endswith(".png") for name in drawn) == 3
     assert drawn == {name: data for name, data in files(one).items() if name.startswith("report/")}
+
+
+def test_with_two_jobs_the_figures_are_drawn_in_other_processes(free_dir, tmp_path, monkeypatch):
+    from rtahs.report import plots
+
+    drawn_by = tmp_path / "pids"
+    drawn_by.mkdir()
+    original = plots._DRAWERS["line_panels"]
+
+    def recording(path, *args, **kwargs):
+        (drawn_by / str(os.getpid())).touch()
+        return original(path, *args, **kwargs)
+
+    monkeypatch.setitem(plots._DRAWERS, "line_panels", recording)  # the forked workers inherit it
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    invoke("report", copy, "--jobs", "2")
+    pids = {int(p.name) for p in drawn_by.iterdir()}
+    assert pids and os.getpid() not in pids
+
+
+def test_a_figure_that_never_reached_the_disk_fails_its_step_only(free_dir, tmp_path, monkeypatch):
+    from rtahs.procedures.base import Figure
+    from rtahs.procedures.free_vibration import FreeVibration
+
+    monkeypatch.setattr(FreeVibration, "figures", lambda self, step, out: [Figure(out / "nowhere.png", "lost")])
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    invoke("report", copy)
+    index = (copy / "report" / "index.html").read_text(encoding="utf-8")
+    assert "the report of step &#x27;free_vibration&#x27; failed: FileNotFoundError" in index
 
 
 def test_a_figure_that_fails_in_a_worker_fails_its_step_only(free_dir, tmp_path, monkeypatch):

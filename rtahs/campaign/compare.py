@@ -75,7 +75,7 @@ def _problem(path: Path) -> str | None:
         elif path.suffix == ".html" and not data.rstrip().endswith(b"</html>"):
             return "no closing </html>"
         elif path.name == JOURNAL:
-            for line in data.split(b"\n")[:-1][:-1]:  # every line but a torn last one
+            for line in data.split(b"\n")[:-1]:  # every complete line (what follows the last newline may be torn)
                 json.loads(line)
     except Exception as exc:  # what a reader would meet
         return f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"

@@ -7,16 +7,22 @@ starts nothing more and exits 130. A second one of either raises ``KeyboardInter
 Outside the main thread (where Python cannot install signal handlers) the context does nothing
 and the signals behave as usual.
 
-Worker processes (``--jobs``, report figures) ignore both (``ignore_stop_signals`` as the pools'
-initializer): a terminal's Ctrl-C, or a SIGTERM to the process group, reaches every process, and
-only the parent decides what stops; it stops workers at once with SIGKILL.
+Worker processes (``--jobs``, report figures) ignore both (``worker_pool``'s initializer): a
+terminal's Ctrl-C, or a SIGTERM to the process group, reaches every process, and only the parent
+decides what stops. It stops them at once with ``kill_pool`` (SIGKILL). A worker also dies with
+its parent (Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``), so a parent killed alone (the OOM
+killer) leaves no worker blocked forever on its queue; elsewhere such workers need a SIGKILL.
 """
 
 from __future__ import annotations
 
+import ctypes
+import multiprocessing
 import os
 import signal
+import sys
 import threading
+from concurrent.futures import ProcessPoolExecutor
 from types import FrameType
 from typing import Any, Self
 
@@ -60,7 +66,30 @@ class DeferredInterrupt:
         self._previous = {}
 
 
-def ignore_stop_signals() -> None:
-    """Initializer of worker processes: Ctrl-C and SIGTERM are the parent's business."""
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _init_worker(parent_pid: int) -> None:
+    """Initializer of worker processes: Ctrl-C and SIGTERM are the parent's business; die with it."""
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+
+
+def worker_pool(jobs: int) -> ProcessPoolExecutor:
+    """``jobs`` forked worker processes (they share the parent's imports and compiled code) that
+    ignore stop signals and die with this process."""
+    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker,
+                               initargs=(os.getpid(),))
+
+
+def kill_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.kill()

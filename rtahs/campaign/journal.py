@@ -1,4 +1,8 @@
-"""The results folder's journal: one JSON line per run state transition, on disk before it is acted on.
+"""The results folder's journal: one JSON line per run state transition, fsync'd as the runner takes it in.
+
+A run is journalled ``started`` before it runs in this process, and right after it was handed to a
+worker with ``--jobs``; there the lines of the runs that ended and of those that replaced them go
+out in one write, after the replacements were handed over, so that no worker waits on the disk.
 
 ``journal.jsonl`` is append-only. A run line::
 

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import itertools
-import multiprocessing
 import os
 import platform
 import shutil
@@ -56,7 +55,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -64,7 +63,7 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.campaign.interrupt import DeferredInterrupt, ignore_stop_signals
+from rtahs.campaign.interrupt import DeferredInterrupt, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
@@ -371,6 +370,7 @@ class _Session:
         self.in_flight: dict[str, Run] = {}
         self.pool: ProcessPoolExecutor | None = None
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
+        self.unwritten: list[dict[str, Any]] = []  # journal lines of runs that ended or started since the last write
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
         self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
                             TimeElapsedColumn(), console=console) if progress else None
@@ -420,24 +420,33 @@ class _Session:
                 result.stopped = self.stop_reason() if self.interrupt.requested or left else ""
                 result.stopped_by = self.interrupt.signal_name if self.interrupt.requested else ""
         except KeyboardInterrupt:
-            reason = stopped_at_once(self.interrupt.signal_name)
-            for run in list(self.in_flight.values()):
-                self.result.statuses[run.run_id] = INTERRUPTED
-                self.journal.transition(run, INTERRUPTED, reason)
-            self._close_pool(at_once=True)
-            journal.end(outcome=reason, exit_code=EXIT_INTERRUPTED)
-            raise KeyboardInterrupt(reason) from None
+            self._stop_at_once()
         finally:
             self._close_pool(at_once=False)
         if self.preloading is not None:
             self.preloading.join()  # before the report forks its figure workers
         if not result.stopped:
-            result.problems += _build_report(self.out_dir, self.jobs)
+            try:
+                result.problems += _build_report(self.out_dir, self.jobs)
+            except KeyboardInterrupt:  # every run is stored; the report is not
+                self._stop_at_once()
         for problem in result.problems:
             self.console.print(problem, markup=False, soft_wrap=True)
         journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
                     **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)})
         return result
+
+    def _stop_at_once(self) -> NoReturn:
+        """A second stop signal: the journal's pending lines, then the runs in flight marked
+        interrupted and the session's end; workers killed; ``KeyboardInterrupt(reason)``."""
+        reason = stopped_at_once(self.interrupt.signal_name)
+        self.journal.write(self.unwritten + [run_line(run, INTERRUPTED, reason) for run in self.in_flight.values()])
+        self.unwritten = []
+        for run in self.in_flight.values():
+            self.result.statuses[run.run_id] = INTERRUPTED
+        self._close_pool(at_once=True)
+        self.journal.end(outcome=reason, exit_code=EXIT_INTERRUPTED)
+        raise KeyboardInterrupt(reason) from None
 
     # -- running --------------------------------------------------------------------------------
 
@@ -458,14 +467,13 @@ class _Session:
         """
         queue = deque(pending)
         futures: dict[Future, Run] = {}
-        lines = self._submit(queue, futures)
+        self._submit(queue, futures)
         if self.preloading is None:  # the parent mostly waits: meanwhile import the plotting library the report needs,
             self.preloading = threading.Thread(target=preload_report, name="preload-report", daemon=True)
             self.preloading.start()  # in a thread, so that a finished run is never kept waiting for it
         while futures:
-            self.journal.write(lines)
+            self._write_unwritten()
             finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-            ended = []
             for future in finished:
                 run = futures.pop(future)
                 try:
@@ -474,25 +482,28 @@ class _Session:
                     if isinstance(exc, BrokenProcessPool):
                         self._close_pool(at_once=True)
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
-                ended.append(self._settle(run, record))
-            lines = self._submit(queue, futures)
-            lines[:0] = ended
-        self.journal.write(lines)
+                self.unwritten.append(self._settle(run, record))
+            self._submit(queue, futures)
+        self._write_unwritten()
 
-    def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> list[dict[str, Any]]:
-        """Fill the free workers from ``queue`` (unless stopping); their journal lines, to write."""
-        lines = []
+    def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> None:
+        """Fill the free workers from ``queue`` (unless stopping); their journal lines join the unwritten ones."""
         while queue and len(futures) < self.jobs and not self.stop_reason():
             run = queue.popleft()
             futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
                                              provenance=self.provenance)] = run
             self.in_flight[run.run_id] = run
-            lines.append(run_line(run, STARTED))
-        return lines
+            self.unwritten.append(run_line(run, STARTED))
+
+    def _write_unwritten(self) -> None:
+        lines, self.unwritten = self.unwritten, []
+        self.journal.write(lines)
 
     def _open_pool(self) -> ProcessPoolExecutor:
-        if self.pool is None:  # forked: the workers share the compiled code; they leave Ctrl-C and SIGTERM to us
-            self.pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_stop_signals)
+        if self.pool is None:
+            if self.preloading is not None:
+                self.preloading.join()  # a replacement pool (the last one broke): never fork in the middle of an import
+            self.pool = worker_pool(self.jobs)
         return self.pool
 
     def _close_pool(self, *, at_once: bool) -> None:
@@ -500,11 +511,7 @@ class _Session:
         if pool is None:
             return
         if at_once:
-            processes = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                if process.is_alive():
-                    process.kill()  # they ignore SIGTERM (see rtahs.campaign.interrupt)
+            kill_pool(pool)
         else:
             pool.shutdown(wait=True, cancel_futures=True)
 

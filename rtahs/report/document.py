@@ -10,16 +10,14 @@ from __future__ import annotations
 
 import base64
 import html
-import multiprocessing
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
 import yaml
 
-from rtahs.campaign.interrupt import ignore_stop_signals
+from rtahs.campaign.interrupt import kill_pool, worker_pool
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.procedures.base import Figure, Procedure
@@ -27,6 +25,7 @@ from rtahs.procedures.registry import get_procedure
 from rtahs.report import plots
 
 FLOAT_FORMAT = "{:.4g}".format
+MAX_FIGURE_WORKERS = 8  # a report has a handful of figures per step: more processes only cost forks
 
 
 def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tuple[pd.DataFrame, Figure | None]:
@@ -117,9 +116,14 @@ def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
         yield None
         return
     plots.preload()
-    with (ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_stop_signals) as executor,
-          plots.drawn_by(executor) as queue):
-        yield queue
+    executor = worker_pool(min(jobs, MAX_FIGURE_WORKERS))
+    try:
+        with plots.drawn_by(executor) as queue:
+            yield queue
+    except BaseException:  # a bug, or a second Ctrl-C: drop the drawings, do not wait for them
+        kill_pool(executor)
+        raise
+    executor.shutdown(wait=True)
 
 
 def build_report(results_dir: Path, jobs: int = 1) -> Path:
@@ -162,15 +166,15 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
             except Exception as exc:  # one procedure's bug must not cost the other steps their report
                 sections.append((name, *_failed_step(name, exc), []))
         for name, step_md, step_body, figures in sections:
-            error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
-            if error is not None:  # a figure drawn in a worker failed: as if the step's figures had raised here
-                step_md, step_body = _failed_step(name, error)
-            else:
-                for figure in figures:
-                    figure_md, figure_html = _figure_parts(figure)
-                    step_md, step_body = step_md + [figure_md], step_body + [figure_html]
-            md += step_md
-            body += step_body
+            try:
+                error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
+                if error is not None:  # a figure drawn in a worker failed: as if the step's figures had raised here
+                    raise error
+                parts = [_figure_parts(figure) for figure in figures]
+            except Exception as exc:  # one step's figures must not cost the other steps their report
+                step_md, step_body, parts = *_failed_step(name, exc), []
+            md += step_md + [figure_md for figure_md, _ in parts]
+            body += step_body + [figure_html for _, figure_html in parts]
 
     style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
              "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"

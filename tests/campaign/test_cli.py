@@ -126,6 +126,7 @@ def test_procedures_lists_parameters_with_units_and_defaults(project):
 
 def test_console_script_flushes_its_output_and_keeps_the_exit_code(tmp_path):
     """``rtahs.cli.main`` leaves by ``os._exit``: what a command printed must still reach a pipe."""
+    import os
     import subprocess
     import sys
 
@@ -134,6 +135,13 @@ def test_console_script_flushes_its_output_and_keeps_the_exit_code(tmp_path):
     assert listed.returncode == 0, listed.stderr
     assert listed.stdout.count("(kind ") == 5  # every procedure, down to the last table's bottom line
     assert listed.stdout.rstrip().splitlines()[-1].startswith("└")
+    # a bare print() to a pipe sits in Python's buffer until main() flushes it
+    printing = [sys.executable, "-c", "from rtahs.cli import app, main\n"
+                "app.command('hello')(lambda: print('hello, lab', end=''))\n"
+                "main()", "hello"]
+    buffered = {key: value for key, value in os.environ.items() if key != "PYTHONUNBUFFERED"}
+    hello = subprocess.run(printing, cwd=tmp_path, capture_output=True, text=True, env=buffered)
+    assert (hello.returncode, hello.stdout) == (0, "hello, lab"), hello.stderr
     missing = subprocess.run([*script, "validate", "nothing.yaml"], cwd=tmp_path, capture_output=True, text=True)
     assert missing.returncode == 2
     assert missing.stderr.strip().splitlines() == ["nothing.yaml: no such campaign file (looked in ./ and campaigns/)"]

@@ -275,6 +275,43 @@ def test_sigkill_of_parent_and_workers_leaves_no_half_written_file_and_resumes_t
     assert differences(out, lab / "reference" / "many") == []
 
 
+def _children(pid: int) -> list[int]:
+    kids = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
+        except OSError:
+            continue
+        if fields.get("PPid", "").strip() == str(pid):
+            kids.append(int(status.parent.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines() if line.startswith("State:"))
+    except (OSError, StopIteration):
+        return False
+    return "Z" not in state.split()[1]  # a zombie has died: only its exit status is left to collect
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers die with their parent through Linux's PR_SET_PDEATHSIG")
+def test_workers_die_with_a_parent_killed_alone(lab):
+    """The OOM killer takes the parent only: its workers, which ignore SIGINT and SIGTERM, must not
+    stay behind blocked on their queue."""
+    out = lab / "out" / "many"
+    process = start(lab, "campaigns/many.yaml", "--out", "out", "--jobs", "2")
+    wait_for(out / "journal.jsonl", "finished", 2, process)
+    workers = _children(process.pid)
+    assert len(workers) >= 2, workers
+    process.kill()
+    process.communicate(timeout=30)
+    deadline = time.perf_counter() + 10
+    while any(_alive(pid) for pid in workers) and time.perf_counter() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in workers)
+
+
 def test_operator_stop_is_the_safety_ramp_with_its_own_rule():
     """In-process oracle: the stepped loop asked to stop before tick k ramps exactly like a trip at k."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))

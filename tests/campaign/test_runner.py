@@ -138,6 +138,34 @@ def test_a_second_ctrl_c_stops_at_once(project, planned, monkeypatch):
     assert again.exit_code == 0 and again.skipped == 1
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_second_ctrl_c_in_the_report_ends_the_journal_and_names_itself(project, planned, monkeypatch, jobs):
+    """Every run is stored when the report starts; a second stop signal there still closes the
+    session's journal and says what stopped it (also through the CLI)."""
+    campaign, runs = planned
+
+    def report(out_dir, jobs):
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGINT)  # raises KeyboardInterrupt here
+        raise AssertionError("not reached")
+
+    monkeypatch.setattr(runner, "_build_report", report)
+    out = project / "results" / "basic"
+    with pytest.raises(KeyboardInterrupt, match="^stopped at once by a second Ctrl-C$"):
+        run_campaign(campaign, runs, out, progress=False, jobs=jobs)
+    entries = read_journal(out / "journal.jsonl")
+    assert entries[-1]["event"] == "end" and entries[-1]["outcome"] == "stopped at once by a second Ctrl-C"
+    assert {e["state"] for e in last_states(entries).values()} == {"finished"}
+    assert not (out / "lock").exists()
+    from typer.testing import CliRunner
+
+    from rtahs.cli import app
+
+    result = CliRunner().invoke(app, ["campaign", "campaigns/test.yaml", "--out", "again", "--jobs", str(jobs)])
+    assert result.exit_code == 130
+    assert result.stderr.startswith("basic: stopped at once by a second Ctrl-C; finished runs are intact; resume with: rtahs campaign")
+
+
 def test_progress_bar_runs(project, planned):
     campaign, runs = planned
     assert run_campaign(campaign, runs[:1], Path("results") / "basic", progress=True).exit_code == 0
