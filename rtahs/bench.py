@@ -145,7 +145,7 @@ def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
     return {
         "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
         **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(results),
-        "peak_memory_mb": usage.ru_maxrss / 1024,
+        "peak_memory_mb_largest_process": usage.ru_maxrss / 1024,  # parent or one worker (wait4: the maximum, not the sum)
         "disk_mb": _disk_bytes(results) / 1e6,
         "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated,
     }
