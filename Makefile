@@ -25,6 +25,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# the editable install is not byte-compiled by pip; where PYTHONDONTWRITEBYTECODE is set, every
+	@# start would compile rtahs again (~0.1 s): compile it once (a later edit is recompiled in memory)
+	$(BIN)/python -m compileall -q rtahs
 	touch $(STAMP)
 
 install: $(STAMP)
