@@ -30,6 +30,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FIRST_NOTICE = ("\n{signal}: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
                 "press Ctrl-C (or send SIGTERM) again to stop at once\n")
 SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}
+REPORT_NOTICE = ("\n{signal}: every run is stored; finishing the report, which takes seconds; "
+                 "press Ctrl-C (or send SIGTERM) again to stop at once\n")
 
 
 class DeferredInterrupt:

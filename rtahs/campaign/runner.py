@@ -63,7 +63,7 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.campaign.interrupt import DeferredInterrupt, kill_pool, worker_pool
+from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
@@ -426,6 +426,7 @@ class _Session:
         if self.preloading is not None:
             self.preloading.join()  # before the report forks its figure workers
         if not result.stopped:
+            self.interrupt.notice = REPORT_NOTICE  # a first signal from here on has no run to stop
             try:
                 result.problems += _build_report(self.out_dir, self.jobs)
             except KeyboardInterrupt:  # every run is stored; the report is not

@@ -138,6 +138,21 @@ def test_a_second_ctrl_c_stops_at_once(project, planned, monkeypatch):
     assert again.exit_code == 0 and again.skipped == 1
 
 
+def test_a_first_ctrl_c_in_the_report_lets_it_finish_and_says_so(project, planned, monkeypatch, capfd):
+    campaign, runs = planned
+    real = runner._build_report
+
+    def report(out_dir, jobs):
+        os.kill(os.getpid(), signal.SIGINT)
+        return real(out_dir, jobs)
+
+    monkeypatch.setattr(runner, "_build_report", report)
+    result = run_campaign(campaign, runs, project / "results" / "basic", progress=False)
+    assert result.complete and result.exit_code == 0  # nothing was left to stop
+    assert (project / "results" / "basic" / "report" / "index.html").is_file()
+    assert "Ctrl-C: every run is stored; finishing the report" in capfd.readouterr().err
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_second_ctrl_c_in_the_report_ends_the_journal_and_names_itself(project, planned, monkeypatch, jobs):
     """Every run is stored when the report starts; a second stop signal there still closes the
