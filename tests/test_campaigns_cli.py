@@ -10,8 +10,10 @@ within 1 ms and magnitude within 1.4 % (Fig 3.6).
 from __future__ import annotations
 
 import itertools
+import multiprocessing
 import os
 import shutil
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -158,6 +160,27 @@ def test_with_two_jobs_the_figures_are_drawn_in_other_processes(free_dir, tmp_pa
     invoke("report", copy, "--jobs", "2")
     pids = {int(p.name) for p in drawn_by.iterdir()}
     assert pids and os.getpid() not in pids
+
+
+def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp_path, monkeypatch):
+    import signal
+    import threading
+
+    from rtahs.report import build_report, plots
+
+    def slow(*args, **kwargs):
+        time.sleep(60)
+
+    monkeypatch.setitem(plots._DRAWERS, "line_panels", slow)  # the forked workers inherit it
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    before = set(multiprocessing.active_children())
+    threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+    started = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        build_report(copy, jobs=2)
+    assert time.perf_counter() - started < 15  # not the 60 s a drawing takes
+    assert set(multiprocessing.active_children()) <= before  # killed and reaped
 
 
 def test_a_figure_that_never_reached_the_disk_fails_its_step_only(free_dir, tmp_path, monkeypatch):

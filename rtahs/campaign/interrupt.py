@@ -57,6 +57,11 @@ class DeferredInterrupt:
         except OSError:
             pass
 
+    def ignore_further(self) -> None:
+        """From now on (until the block ends) stop signals are ignored: the session is stopping already."""
+        for signum in self._previous:
+            signal.signal(signum, signal.SIG_IGN)
+
     def __enter__(self) -> Self:
         if threading.current_thread() is threading.main_thread():
             self._previous = {signum: signal.signal(signum, self._handle) for signum in STOP_SIGNALS}
@@ -89,9 +94,11 @@ def worker_pool(jobs: int) -> ProcessPoolExecutor:
 
 
 def kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM)."""
+    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM) and reaped."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.kill()
+    for process in processes:
+        process.join(timeout=5)  # reaped: no zombie outlives the pool

@@ -85,6 +85,10 @@ PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
 STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
 
 
+class StoppedAtOnce(KeyboardInterrupt):
+    """A second stop signal ended the session; its message is the reason, already journalled."""
+
+
 def stopped_at_once(signal_name: str) -> str:
     """The reason of the runs a second stop signal cut short (``signal_name``: "Ctrl-C" or "SIGTERM")."""
     return f"stopped at once by a second {signal_name or 'Ctrl-C'}"
@@ -395,9 +399,28 @@ class _Session:
         if result.stale:
             self.console.print(f"note: {len(result.stale)} stored run(s) are no longer in the campaign (stale: kept, not in the "
                                f"tables; --dry-run lists them)", markup=False, soft_wrap=True)
-        journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
-                      keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
-        journal.planned([run for run in self.runs if run.run_id in todo])
+        try:  # from the journal's begin line to its end line, a second stop signal ends the session cleanly
+            journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
+                          keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
+            journal.planned([run for run in self.runs if run.run_id in todo])
+            self._run_steps(todo)
+            if not result.stopped:
+                if self.preloading is not None:
+                    self.preloading.join()  # before the report forks its figure workers
+                result.problems += _build_report(self.out_dir, self.jobs)
+            for problem in result.problems:
+                self.console.print(problem, markup=False, soft_wrap=True)
+            journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
+                        **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)})
+        except StoppedAtOnce:
+            raise
+        except KeyboardInterrupt:
+            self._stop_at_once()
+        return result
+
+    def _run_steps(self, todo: set[str]) -> None:
+        """Every step's runs that are to do, each step's tables after it; sets ``result.stopped``."""
+        result = self.result
         try:
             with self.bar or nullcontext():
                 if self.bar:
@@ -419,27 +442,17 @@ class _Session:
                 left = result.count(NOT_RUN) > 0
                 result.stopped = self.stop_reason() if self.interrupt.requested or left else ""
                 result.stopped_by = self.interrupt.signal_name if self.interrupt.requested else ""
-        except KeyboardInterrupt:
+                if not result.stopped:
+                    self.interrupt.notice = REPORT_NOTICE  # a first signal from here on has no run to stop
+        except KeyboardInterrupt:  # before the finally below waits for the workers
             self._stop_at_once()
         finally:
             self._close_pool(at_once=False)
-        if self.preloading is not None:
-            self.preloading.join()  # before the report forks its figure workers
-        if not result.stopped:
-            self.interrupt.notice = REPORT_NOTICE  # a first signal from here on has no run to stop
-            try:
-                result.problems += _build_report(self.out_dir, self.jobs)
-            except KeyboardInterrupt:  # every run is stored; the report is not
-                self._stop_at_once()
-        for problem in result.problems:
-            self.console.print(problem, markup=False, soft_wrap=True)
-        journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
-                    **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)})
-        return result
 
     def _stop_at_once(self) -> NoReturn:
         """A second stop signal: the journal's pending lines, then the runs in flight marked
-        interrupted and the session's end; workers killed; ``KeyboardInterrupt(reason)``."""
+        interrupted and the session's end; workers killed; ``StoppedAtOnce(reason)``."""
+        self.interrupt.ignore_further()  # a third press must not cut this short
         reason = stopped_at_once(self.interrupt.signal_name)
         self.journal.write(self.unwritten + [run_line(run, INTERRUPTED, reason) for run in self.in_flight.values()])
         self.unwritten = []
@@ -447,7 +460,7 @@ class _Session:
             self.result.statuses[run.run_id] = INTERRUPTED
         self._close_pool(at_once=True)
         self.journal.end(outcome=reason, exit_code=EXIT_INTERRUPTED)
-        raise KeyboardInterrupt(reason) from None
+        raise StoppedAtOnce(reason) from None
 
     # -- running --------------------------------------------------------------------------------
 

@@ -120,10 +120,10 @@ def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
     try:
         with plots.drawn_by(executor) as queue:
             yield queue
+        executor.shutdown(wait=True)  # figures of a step that failed may still be drawing
     except BaseException:  # a bug, or a second Ctrl-C: drop the drawings, do not wait for them
         kill_pool(executor)
         raise
-    executor.shutdown(wait=True)
 
 
 def build_report(results_dir: Path, jobs: int = 1) -> Path:
@@ -166,13 +166,14 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
             except Exception as exc:  # one procedure's bug must not cost the other steps their report
                 sections.append((name, *_failed_step(name, exc), []))
         for name, step_md, step_body, figures in sections:
+            # a figure drawn in a worker that failed counts as if the step's figures had raised here
+            error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
             try:
-                error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
-                if error is not None:  # a figure drawn in a worker failed: as if the step's figures had raised here
-                    raise error
-                parts = [_figure_parts(figure) for figure in figures]
-            except Exception as exc:  # one step's figures must not cost the other steps their report
-                step_md, step_body, parts = *_failed_step(name, exc), []
+                parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
+            except Exception as exc:  # e.g. a PNG that never reached the disk
+                error = exc
+            if error is not None:  # one step's figures must not cost the other steps their report
+                step_md, step_body, parts = *_failed_step(name, error), []
             md += step_md + [figure_md for figure_md, _ in parts]
             body += step_body + [figure_html for _, figure_html in parts]
 

@@ -300,16 +300,26 @@ def test_workers_die_with_a_parent_killed_alone(lab):
     """The OOM killer takes the parent only: its workers, which ignore SIGINT and SIGTERM, must not
     stay behind blocked on their queue."""
     out = lab / "out" / "many"
-    process = start(lab, "campaigns/many.yaml", "--out", "out", "--jobs", "2")
-    wait_for(out / "journal.jsonl", "finished", 2, process)
-    workers = _children(process.pid)
-    assert len(workers) >= 2, workers
-    process.kill()
-    process.communicate(timeout=30)
-    deadline = time.perf_counter() + 10
-    while any(_alive(pid) for pid in workers) and time.perf_counter() < deadline:
-        time.sleep(0.05)
-    assert not any(_alive(pid) for pid in workers)
+    with open(lab / "output.txt", "w") as output:  # not pipes: orphans would hold them open
+        process = subprocess.Popen([sys.executable, "-m", "rtahs.cli", "campaign", "campaigns/many.yaml", "--out", "out", "--jobs", "2"],
+                                   cwd=lab, stdout=output, stderr=output)
+    workers: list[int] = []
+    try:
+        wait_for(out / "journal.jsonl", "finished", 2, process)
+        workers = _children(process.pid)
+        assert len(workers) >= 2, workers
+        process.kill()
+        process.wait(timeout=30)
+        deadline = time.perf_counter() + 10
+        while any(_alive(pid) for pid in workers) and time.perf_counter() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(pid) for pid in workers)
+    finally:
+        for pid in [process.pid, *workers]:
+            try:
+                os.kill(pid, signal.SIGKILL)  # whatever the outcome, leave nothing behind
+            except ProcessLookupError:
+                pass
 
 
 def test_operator_stop_is_the_safety_ramp_with_its_own_rule():

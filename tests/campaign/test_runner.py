@@ -1,5 +1,6 @@
 import os
 import signal
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -136,6 +137,27 @@ def test_a_second_ctrl_c_stops_at_once(project, planned, monkeypatch):
     monkeypatch.setattr(runner, "execute_run", real)
     again = run_campaign(campaign, runs, out, progress=False)
     assert again.exit_code == 0 and again.skipped == 1
+
+
+def test_a_second_ctrl_c_between_the_runs_and_the_report_still_ends_the_journal(project, planned, monkeypatch):
+    """The gap a review found: the plotting library's import, waited for before the report."""
+    campaign, runs = planned
+    out = project / "results" / "basic"
+
+    def preload():  # in the runner's thread: once every run has finished, press Ctrl-C twice
+        while sum(e.get("state") == "finished" for e in read_journal(out / "journal.jsonl")) < len(runs):
+            time.sleep(0.01)
+        time.sleep(0.2)  # the runs are over: the main thread waits for this thread
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(runner, "preload_report", preload)
+    with pytest.raises(KeyboardInterrupt, match="^stopped at once by a second Ctrl-C$"):
+        run_campaign(campaign, runs, out, progress=False, jobs=2)
+    entries = read_journal(out / "journal.jsonl")
+    assert entries[-1]["event"] == "end" and entries[-1]["outcome"] == "stopped at once by a second Ctrl-C"
+    assert not (out / "lock").exists()
 
 
 def test_a_first_ctrl_c_in_the_report_lets_it_finish_and_says_so(project, planned, monkeypatch, capfd):
