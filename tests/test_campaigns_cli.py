@@ -183,6 +183,27 @@ def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp
     assert set(multiprocessing.active_children()) <= before  # killed and reaped
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_figure_that_fails_unreturned_still_fails_its_step(free_dir, tmp_path, monkeypatch, jobs):
+    """As drawn in this process (the exception leaves figures()), so drawn in a worker."""
+    from rtahs.procedures.free_vibration import FreeVibration
+    from rtahs.report import plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no ink")
+
+    def figures(self, step, out):
+        plots.line_panels(out / "unreturned.png", [("y", {"a": ([0, 1], [0, 1])})], "x", "t")
+        return []
+
+    monkeypatch.setitem(plots._DRAWERS, "line_panels", broken)
+    monkeypatch.setattr(FreeVibration, "figures", figures)
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    invoke("report", copy, "--jobs", jobs)
+    assert "failed: RuntimeError: no ink" in (copy / "report" / "index.html").read_text(encoding="utf-8")
+
+
 def test_a_figure_that_never_reached_the_disk_fails_its_step_only(free_dir, tmp_path, monkeypatch):
     from rtahs.procedures.base import Figure
     from rtahs.procedures.free_vibration import FreeVibration

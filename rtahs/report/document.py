@@ -153,7 +153,7 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
         md += ["## Runs that did not finish\n", _markdown_table(table)]
         body += ["<h2>Runs that did not finish</h2>", _html_table(table)]
 
-    sections: list[tuple[str, list[str], list[str], list[Figure]]] = []
+    sections: list[tuple[str, list[str], list[str], list[Figure], list[Path]]] = []
     with _figure_workers(jobs) as queue:
         for step in campaign["steps"]:
             name = step["name"]
@@ -161,13 +161,16 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
             if step_runs.empty:
                 continue
             procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
+            queued = len(queue.futures) if queue else 0
             try:
-                sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, out)))
+                section = _step_section(results_dir, name, step_runs, runs, reference, procedure, out)
+                drawn = list(queue.futures)[queued:] if queue else []  # every figure the step queued
             except Exception as exc:  # one procedure's bug must not cost the other steps their report
-                sections.append((name, *_failed_step(name, exc), []))
-        for name, step_md, step_body, figures in sections:
-            # a figure drawn in a worker that failed counts as if the step's figures had raised here
-            error = next((e for e in (queue.error(f.path) for f in figures) if e is not None), None) if queue else None
+                section, drawn = (*_failed_step(name, exc), []), []
+            sections.append((name, *section, drawn))
+        for name, step_md, step_body, figures, drawn in sections:
+            # a figure the step had drawn in a worker that failed (returned or not) counts as if the step's figures had raised here
+            error = next((e for e in (queue.error(path) for path in drawn) if e is not None), None) if queue else None
             try:
                 parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
             except Exception as exc:  # e.g. a PNG that never reached the disk

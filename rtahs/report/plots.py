@@ -90,14 +90,14 @@ def _figure(draw: Callable[..., Path]) -> Callable[..., Path]:
     @functools.wraps(draw)
     def figure(path: Path, *args, **kwargs) -> Path:
         if _queue is None:
-            return draw(path, *args, **kwargs)
+            return _draw(draw.__name__, path, args, kwargs)
         return _queue.submit(draw.__name__, path, args, kwargs)
 
     return figure
 
 
 def _draw(kind: str, path: Path, args: tuple, kwargs: dict) -> Path:
-    """A queued figure, in a worker."""
+    """Draw a figure of ``kind`` (here, or queued in a worker): always through the registry."""
     return _DRAWERS[kind](path, *args, **kwargs)
 
 
