@@ -11,7 +11,8 @@ from __future__ import annotations
 import base64
 import html
 from collections.abc import Iterator
-from contextlib import contextmanager
+from concurrent.futures import Executor
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import pandas as pd
@@ -106,8 +107,8 @@ def _failed_step(name: str, exc: BaseException) -> tuple[list[str], list[str]]:
 
 
 @contextmanager
-def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
-    """``jobs`` forked processes drawing the figures (None: drawn in this process, one after another).
+def _figure_workers(jobs: int) -> Iterator[Executor | None]:
+    """``jobs`` forked processes to draw the figures (None: drawn in this process, one after another).
 
     Forked after pyplot is imported here, so that no worker imports it again; like the campaign's
     workers they leave Ctrl-C and SIGTERM to this process.
@@ -118,8 +119,7 @@ def _figure_workers(jobs: int) -> Iterator[plots.FigureQueue | None]:
     plots.preload()
     executor = worker_pool(min(jobs, MAX_FIGURE_WORKERS))
     try:
-        with plots.drawn_by(executor) as queue:
-            yield queue
+        yield executor
         executor.shutdown(wait=True)  # figures of a step that failed may still be drawing
     except BaseException:  # a bug, or a second Ctrl-C: drop the drawings, do not wait for them
         kill_pool(executor)
@@ -153,24 +153,22 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
         md += ["## Runs that did not finish\n", _markdown_table(table)]
         body += ["<h2>Runs that did not finish</h2>", _html_table(table)]
 
-    sections: list[tuple[str, list[str], list[str], list[Figure], list[Path]]] = []
-    with _figure_workers(jobs) as queue:
+    sections: list[tuple[str, list[str], list[str], list[Figure], plots.FigureQueue | None]] = []
+    with _figure_workers(jobs) as executor:
         for step in campaign["steps"]:
             name = step["name"]
             step_runs = runs[runs["step"] == name]
             if step_runs.empty:
                 continue
             procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
-            queued = len(queue.futures) if queue else 0
-            try:
-                section = _step_section(results_dir, name, step_runs, runs, reference, procedure, out)
-                drawn = list(queue.futures)[queued:] if queue else []  # every figure the step queued
-            except Exception as exc:  # one procedure's bug must not cost the other steps their report
-                section, drawn = (*_failed_step(name, exc), []), []
-            sections.append((name, *section, drawn))
-        for name, step_md, step_body, figures, drawn in sections:
+            with plots.drawn_by(executor) if executor else nullcontext() as drawing:  # every figure the step queues
+                try:
+                    sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, out), drawing))
+                except Exception as exc:  # one procedure's bug must not cost the other steps their report
+                    sections.append((name, *_failed_step(name, exc), [], None))
+        for name, step_md, step_body, figures, drawing in sections:
             # a figure the step had drawn in a worker that failed (returned or not) counts as if the step's figures had raised here
-            error = next((e for e in (queue.error(path) for path in drawn) if e is not None), None) if queue else None
+            error = drawing.first_error() if drawing else None
             try:
                 parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
             except Exception as exc:  # e.g. a PNG that never reached the disk

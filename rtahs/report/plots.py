@@ -4,7 +4,7 @@ Headless (Agg), deterministic (no timestamps in the PNG metadata), one function 
 figure; the procedures decide what to plot. Each figure function takes the PNG's path first and
 returns it. Called plainly it draws at once; inside ``drawn_by(executor)`` it queues the drawing
 on the executor's workers and returns the path at once, so that a report's figures are drawn in
-parallel while its tables are built (the caller asks ``FigureQueue.error`` before it uses a PNG).
+parallel while its tables are built (the caller asks ``FigureQueue.first_error`` before it uses a PNG).
 """
 
 from __future__ import annotations
@@ -53,20 +53,19 @@ _DRAWERS: dict[str, Callable[..., Path]] = {}  # figure kind -> its drawing func
 
 
 class FigureQueue:
-    """Figures being drawn by an executor's workers, by PNG path."""
+    """The figures queued on an executor's workers inside one ``drawn_by`` block."""
 
     def __init__(self, executor: Executor) -> None:
         self.executor = executor
-        self.futures: dict[Path, Future] = {}
+        self.futures: list[Future] = []
 
     def submit(self, kind: str, path: Path, args: tuple, kwargs: dict) -> Path:
-        self.futures[Path(path)] = self.executor.submit(_draw, kind, path, args, kwargs)
+        self.futures.append(self.executor.submit(_draw, kind, path, args, kwargs))
         return path
 
-    def error(self, path: Path) -> BaseException | None:
-        """Wait for the figure at ``path`` (if it was queued here); the exception its drawing raised, or None."""
-        future = self.futures.get(Path(path))
-        return None if future is None else future.exception()
+    def first_error(self) -> BaseException | None:
+        """Wait for every figure queued here; the first exception a drawing raised, or None."""
+        return next((error for error in (future.exception() for future in self.futures) if error is not None), None)
 
 
 _queue: FigureQueue | None = None
