@@ -18,7 +18,6 @@ procedures file in the test's project), paced at the wall clock (``--realtime``,
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -33,6 +32,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import last_states, read_journal
 from rtahs.campaign.store import read_json, read_timeseries
 from rtahs.cli import app
@@ -98,22 +98,10 @@ def wait_for(journal: Path, state: str, count: int, process: subprocess.Popen, t
     raise AssertionError(f"no {count} x {state} in {journal} after {timeout_s} s")
 
 
-def stored(out: Path) -> dict[str, bytes]:
-    """Every result file but the wall clock's (journal, lock, a paced run's tick timing and the report
-    that shows it); run.json without its wall-clock fields."""
-    files = {}
-    for path in sorted(out.rglob("*")):
-        name = str(path.relative_to(out))
-        if not path.is_file() or name in ("journal.jsonl", "lock") or path.name == "tick_timing.parquet" or name.startswith("report/"):
-            continue  # the report of a campaign with a paced run also shows that run's tick timing
-        if path.name == "run.json":
-            record = json.loads(path.read_text())
-            for key in ("timing", "started_at", "finished_at"):
-                record.pop(key)
-            files[name] = json.dumps(record, sort_keys=True).encode()
-        else:
-            files[name] = path.read_bytes()
-    return files
+def differing(out: Path, reference: Path) -> list[str]:
+    """``compare.differences`` (the wall clock's files and fields aside) without the report: the report of a
+    campaign with a paced run also shows that run's tick timing."""
+    return [name for name in differences(out, reference) if not name.startswith("report/")]
 
 
 def test_first_ctrl_c_ramps_the_stepped_run_to_rest_and_keeps_what_finished(lab):
@@ -165,7 +153,7 @@ def test_first_ctrl_c_ramps_the_stepped_run_to_rest_and_keeps_what_finished(lab)
     # ... with the results of a campaign nobody interrupted
     reference = cli.invoke(app, ["campaign", "campaigns/tiny.yaml", "--out", "reference"])
     assert reference.exit_code == 0, reference.output
-    assert stored(out) == stored(lab / "reference" / "tiny")
+    assert differing(out, lab / "reference" / "tiny") == []
 
 
 def test_second_ctrl_c_stops_at_once(lab):
@@ -248,14 +236,14 @@ def test_a_stop_signal_with_two_jobs_lets_the_runs_in_flight_finish(lab, stop):
     assert f"12 finished ({len(started)} kept from before)" in resumed.stdout
     reference = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "reference", "--jobs", "1"])
     assert reference.exit_code == 0, reference.output
-    assert stored(out) == stored(lab / "reference" / "many")
+    assert differing(out, lab / "reference" / "many") == []
 
 
 @pytest.mark.parametrize("finished", [2, 7])
 def test_sigkill_of_parent_and_workers_leaves_no_half_written_file_and_resumes_to_the_same_bytes(lab, finished):
     """What ``make crash-test`` does ten times on the 108-case campaign, once here on a small one:
     SIGKILL to the process group (a power cut) once ``finished`` runs have finished."""
-    from rtahs.campaign.compare import differences, unreadable
+    from rtahs.campaign.compare import unreadable
 
     out = lab / "out" / "many"
     process = start(lab, "campaigns/many.yaml", "--out", "out", "--jobs", "2", new_session=True)
