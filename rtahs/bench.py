@@ -22,7 +22,6 @@ Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machin
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import subprocess
@@ -37,6 +36,7 @@ import numpy as np
 from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
 from rtahs.campaign.store import write_json
+from rtahs.campaign.tables import RUNS_TABLE, stored_records
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped
 from rtahs.procedures.registry import get_procedure
@@ -94,19 +94,21 @@ def _disk_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def _simulated_s(results: Path) -> float:
+def _run_records(results: Path) -> list[dict]:
+    """Every run's run.json record, in runs.parquet's order."""
     import pandas as pd
 
-    runs = pd.read_parquet(results / "runs.parquet")
-    return sum(float(json.loads((results / "runs" / run_id / "run.json").read_text()).get("simulated_s", 0.0))
-               for run_id in runs["run_id"])
+    return stored_records(results, list(pd.read_parquet(results / RUNS_TABLE, columns=["run_id"])["run_id"]))
 
 
-def _first_run_extra_s(results: Path) -> float:
+def _simulated_s(records: list[dict]) -> float:
+    return sum(float(record.get("simulated_s", 0.0)) for record in records)
+
+
+def _first_run_extra_s(records: list[dict]) -> float:
     """How much longer the first run of a process took than the median run [s]: loading the compiled
     code and the libraries' first use, paid once per process (each worker's, with --jobs)."""
-    walls = {int(meta["index"]): float(meta["timing"]["run_wall_s"])
-             for meta in (json.loads(p.read_text()) for p in (results / "runs").glob("*/run.json"))}
+    walls = {int(record["index"]): float(record["timing"]["run_wall_s"]) for record in records}
     return walls[min(walls)] - float(np.median(list(walls.values())))
 
 
@@ -141,13 +143,14 @@ def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
             log.seek(0)
             raise RuntimeError(f"campaign with --jobs {jobs} exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
     results = out / "free_vibration"
-    simulated = _simulated_s(results)
+    records = _run_records(results)
+    simulated, disk_bytes = _simulated_s(records), _disk_bytes(results)
     return {
         "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
-        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(results),
+        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(records),
         "peak_memory_mb_largest_process": usage.ru_maxrss / 1024,  # parent or one worker (wait4: the maximum, not the sum)
-        "disk_mb": _disk_bytes(results) / 1e6,
-        "disk_bytes_per_simulated_s": _disk_bytes(results) / simulated,
+        "disk_mb": disk_bytes / 1e6,
+        "disk_bytes_per_simulated_s": disk_bytes / simulated,
     }
 
 
@@ -165,7 +168,7 @@ def campaign_in_process(jobs: int, workdir: Path) -> dict[str, float]:
     wall = time.perf_counter() - started
     if not outcome.complete:
         raise RuntimeError(f"in-process campaign with jobs={jobs} did not complete: {outcome.statuses}")
-    simulated = _simulated_s(results)
+    simulated = _simulated_s(_run_records(results))
     return {"jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall}
 
 
