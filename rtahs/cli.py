@@ -40,6 +40,7 @@ from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPP
                                    stale_runs, status_tables)
 from rtahs.campaign.tables import RUNS_TABLE, rebuild_from_store
 from rtahs.replay import replay_command
+from rtahs.report import build_report
 
 EXIT_INVALID = 2
 
@@ -202,11 +203,6 @@ def report(
     problems = rebuild_from_store(directory)
     for problem in problems:
         typer.echo(problem, err=True)
-    try:
-        from rtahs.report import build_report
-    except ImportError:
-        typer.echo("rtahs.report.build_report is not available: tables rebuilt, no report", err=True)
-        raise typer.Exit(EXIT_FAILED) from None
     console.print(str(build_report(directory, jobs)))
     if problems:
         raise typer.Exit(EXIT_FAILED)

@@ -71,6 +71,7 @@ from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.execution import build_rig, execute
+from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
 from rtahs.procedures import registry
 from rtahs.recording import Recording
@@ -569,11 +570,7 @@ class _Session:
 
 
 def _build_report(out_dir: Path, jobs: int) -> list[str]:
-    """Build the report (figures drawn in ``jobs`` processes) if ``rtahs.report.build_report`` exists; its failure as one line."""
-    try:
-        from rtahs.report import build_report
-    except ImportError:
-        return []
+    """Build the report (figures drawn in ``jobs`` processes); its failure as one line."""
     try:
         build_report(out_dir, jobs)
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
