@@ -37,6 +37,7 @@ from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
 from rtahs.campaign.store import write_json
 from rtahs.campaign.tables import RUNS_TABLE, stored_records
+from rtahs.cli import campaign_argv
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped
 from rtahs.procedures.registry import get_procedure
@@ -130,7 +131,7 @@ def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
     into an empty results folder (the previous trial's is deleted first, outside the timing)."""
     out = workdir / f"jobs{jobs}"
     shutil.rmtree(out, ignore_errors=True)
-    command = [sys.executable, "-m", "rtahs.cli", "campaign", str(CAMPAIGN), "--out", str(out), "--jobs", str(jobs)]
+    command = campaign_argv(CAMPAIGN, out, jobs)
     launched_at = time.time()
     started = time.perf_counter()
     with tempfile.TemporaryFile() as log:

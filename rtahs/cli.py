@@ -229,6 +229,12 @@ def procedures_command(
 app.command("replay")(replay_command)
 
 
+def campaign_argv(campaign: Path, out: Path, jobs: int, *extra: str) -> list[str]:
+    """The command line of ``rtahs campaign`` in a new process of this interpreter (for the tools
+    that time it or kill it: ``rtahs.bench``, ``rtahs.crashtest``)."""
+    return [sys.executable, "-m", "rtahs.cli", "campaign", str(campaign), "--out", str(out), "--jobs", str(jobs), *extra]
+
+
 def main() -> NoReturn:
     """The ``rtahs`` console script: run ``app``, then leave without the interpreter's teardown.
 

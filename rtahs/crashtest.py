@@ -42,6 +42,7 @@ import numpy as np
 from rtahs.campaign.compare import differences, unreadable
 from rtahs.campaign.journal import FINISHED, JOURNAL, last_states, read_journal
 from rtahs.campaign.store import write_json
+from rtahs.cli import campaign_argv
 
 PROJECT = Path(__file__).resolve().parent.parent
 
@@ -63,10 +64,6 @@ class Trial:
     def passed(self) -> bool:
         """Killed inside the campaign, nothing half-written, resumed to the reference's bytes."""
         return not self.exited_before_kill and not self.unreadable and self.resume_exit == 0 and not self.differences
-
-
-def campaign_command(campaign: Path, out: Path, jobs: int, extra: list[str]) -> list[str]:
-    return [sys.executable, "-m", "rtahs.cli", "campaign", str(campaign), "--out", str(out), "--jobs", str(jobs), *extra]
 
 
 def run_to_end(command: list[str], cwd: Path) -> tuple[int, float]:
@@ -129,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     name = args.campaign.stem
     try:
         shutil.rmtree(work / "reference", ignore_errors=True)
-        code, reference_s = run_to_end(campaign_command(args.campaign, work / "reference", args.jobs, extra), PROJECT)
+        code, reference_s = run_to_end(campaign_argv(args.campaign, work / "reference", args.jobs, *extra), PROJECT)
         if code != 0:
             print(f"the uninterrupted reference campaign exited {code}", file=sys.stderr)
             return 1
@@ -140,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.trials):
             out = work / f"trial{k}"
             shutil.rmtree(out, ignore_errors=True)
-            trial = kill_trial(campaign_command(args.campaign, out, args.jobs, extra), PROJECT, out / name, work / "reference" / name,
+            trial = kill_trial(campaign_argv(args.campaign, out, args.jobs, *extra), PROJECT, out / name, work / "reference" / name,
                                int(rng.integers(0, n_runs + 1)), float(rng.uniform(0.0, 0.1)))
             trials.append(trial)
             print(f"trial {k}: killed {1e3 * trial.kill_delay_s:.0f} ms after {trial.kill_at_finished} finished runs, with "
