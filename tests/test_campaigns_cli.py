@@ -162,6 +162,31 @@ def test_with_two_jobs_the_figures_are_drawn_in_other_processes(free_dir, tmp_pa
     assert pids and os.getpid() not in pids
 
 
+def test_figures_a_dead_worker_left_are_drawn_here_the_same_bytes(free_dir, tmp_path, monkeypatch):
+    import signal
+
+    from rtahs.report import plots
+
+    parent = os.getpid()
+    original = plots._DRAWERS["line_panels"]
+
+    def dies_in_a_worker(path, *args, **kwargs):
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)  # as the OOM killer would: the pool breaks
+        return original(path, *args, **kwargs)
+
+    one, two = tmp_path / "one", tmp_path / "two"
+    for copy in (one, two):
+        shutil.copytree(free_dir, copy)
+        shutil.rmtree(copy / "report")
+    invoke("report", one)
+    monkeypatch.setitem(plots._DRAWERS, "line_panels", dies_in_a_worker)  # the forked workers inherit it
+    invoke("report", two, "--jobs", "2")
+    drawn = {name: data for name, data in files(two).items() if name.startswith("report/")}
+    assert "failed" not in drawn["report/report.md"].decode()
+    assert drawn == {name: data for name, data in files(one).items() if name.startswith("report/")}
+
+
 def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp_path, monkeypatch):
     import signal
     import threading

@@ -13,6 +13,7 @@ import functools
 import io
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, Future
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -53,19 +54,40 @@ _DRAWERS: dict[str, Callable[..., Path]] = {}  # figure kind -> its drawing func
 
 
 class FigureQueue:
-    """The figures queued on an executor's workers inside one ``drawn_by`` block."""
+    """The figures queued on an executor's workers inside one ``drawn_by`` block.
+
+    A figure whose worker died (the pool broke: the OOM killer, a crash in a library) is drawn
+    again in this process when ``first_error`` asks for it, as are the figures queued after the
+    pool broke: the same bytes, only later.
+    """
 
     def __init__(self, executor: Executor) -> None:
         self.executor = executor
-        self.futures: list[Future] = []
+        self.queued: list[tuple[Future | None, str, Path, tuple, dict]] = []  # None: the pool was broken already
 
     def submit(self, kind: str, path: Path, args: tuple, kwargs: dict) -> Path:
-        self.futures.append(self.executor.submit(_draw, kind, path, args, kwargs))
+        try:
+            future: Future | None = self.executor.submit(_draw, kind, path, args, kwargs)
+        except BrokenProcessPool:
+            future = None
+        self.queued.append((future, kind, path, args, kwargs))
         return path
 
     def first_error(self) -> BaseException | None:
-        """Wait for every figure queued here; the first exception a drawing raised, or None."""
-        return next((error for error in (future.exception() for future in self.futures) if error is not None), None)
+        """Wait for every figure queued here (drawing here those a dead worker left); the first
+        exception a drawing raised, or None."""
+        first = None
+        for future, kind, path, args, kwargs in self.queued:
+            error = BrokenProcessPool() if future is None else future.exception()
+            if isinstance(error, BrokenProcessPool):
+                try:
+                    _draw(kind, path, args, kwargs)
+                    error = None
+                except Exception as exc:
+                    error = exc
+            if first is None:
+                first = error
+        return first
 
 
 _queue: FigureQueue | None = None
