@@ -30,7 +30,7 @@ from rtahs.campaign.errors import CampaignError
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
-from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign
+from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, grid_key, validate_campaign
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.execution import check_rig_config
 
@@ -182,6 +182,19 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec, rig: dict, contro
     layers["params"].overlay(definition.spec.params, definition.document, "params")
     for section in SECTIONS:
         layers[section].overlay(getattr(step, section), document, join(here, section))
+    for kind in ("product", "zip"):  # what the grid varies is the grid's alone (schema: set in one place)
+        for key in getattr(step.grid, kind):
+            section, path = grid_key(key)
+            _remove(layers[section].tree, path)
     grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
     return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
             "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates}
+
+
+def _remove(tree: dict[str, Any], path: tuple[str, ...]) -> None:
+    """Delete the value at ``path`` in the nested mapping ``tree``, if there is one."""
+    for part in path[:-1]:
+        tree = tree.get(part)
+        if not isinstance(tree, dict):
+            return
+    tree.pop(path[-1], None)

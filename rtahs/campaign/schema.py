@@ -137,7 +137,24 @@ def validate_campaign(document: Document) -> CampaignSpec:
             raise document.error(f"steps.{i}.name", step.name, f"duplicate step name (step {first_with[step.name]} has it)")
         first_with[step.name] = i
         _check_grid(document, f"steps.{i}.grid", step.grid)
+        _check_set_once(document, f"steps.{i}", step)
     return campaign
+
+
+def _check_set_once(document: Document, path: str, step: StepSpec) -> None:
+    """An input the step's grid varies must not also be set in the step's own block: the grid
+    would silently win (a ``--set steps.0.params.mass_kg=20`` on a mass grid changes nothing)."""
+    for kind, axes in (("product", step.grid.product), ("zip", step.grid.zip)):
+        for key in axes:
+            section, parts = grid_key(key)
+            node: Any = getattr(step, section)
+            for depth, part in enumerate(parts):
+                if not isinstance(node, dict) or part not in node:
+                    break
+                node = node[part]
+                if depth == len(parts) - 1:
+                    raise document.error(join(path, section, *parts), node,
+                                         f"is also varied by the grid ({join(path, 'grid', kind, key)}): set it in one place")
 
 
 def _check_grid(document: Document, path: str, grid: GridSpec) -> None:

@@ -82,6 +82,7 @@ def test_resolved_document_replans_to_the_same_runs(plan, write_campaign, basic)
     assert resolved["steps"][0]["rig"]["motor"]["stroke_mm"] == 35.0
     assert resolved["steps"][0]["params"]["duration_s"] == 0.4
     assert resolved["steps"][0]["grid"]["product"] == {"params.mass_kg": [10.0, 20.0], "rig.load_cell.noise_n": [0.02, 0.01]}
+    assert "mass_kg" not in resolved["steps"][0]["params"] and "noise_n" not in resolved["steps"][0]["rig"]["load_cell"]  # the grid's
     again = plan(yaml.safe_dump(resolved, sort_keys=False))
     assert [r.run_id for r in again] == [r.run_id for r in plan_runs(campaign)]
 
