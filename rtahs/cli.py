@@ -67,12 +67,17 @@ def _plan(path: str, sets: list[str] | None, procedures: Path | None) -> tuple[C
         _invalid(error)
 
 
+def _count(n: int, thing: str) -> str:
+    """``1 step``, ``2 steps``."""
+    return f"{n} {thing}" + ("" if n == 1 else "s")
+
+
 def _varied(run: Run) -> str:
     return ", ".join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
 
 
 def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
-    table = Table(title=f"{campaign.spec.name}: {len(runs)} runs in {len(campaign.spec.steps)} steps")
+    table = Table(title=f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}")
     for column in ("step", "#", "run_id", "procedure", "varied"):
         table.add_column(column, overflow="fold")
     for run in runs:
@@ -88,7 +93,7 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
     def say(text: str) -> None:
         console.print(text, markup=False, soft_wrap=True)
 
-    say(f"{campaign.spec.name}: {len(runs)} runs in {len(campaign.spec.steps)} steps -> {out_dir}")
+    say(f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')} -> {out_dir}")
     holder = read_lock(out_dir)
     if holder is not None:
         say(f"note: {out_dir} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')})")
@@ -141,7 +146,7 @@ def _summary(name: str, result: CampaignResult) -> str:
 def campaign_command(
     path: Annotated[str, typer.Argument(help="Campaign file (a bare name is also looked up in campaigns/).")],
     out: Annotated[Path, typer.Option(help="Results root: the campaign writes into <out>/<campaign name>/.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(min=1, help="Parallel runs in processes (simulated rigs; 1 in real time). Same bytes as 1.")] = 1,
+    jobs: Annotated[int, typer.Option(min=1, help="Parallel runs in processes (simulated and conventional rigs; 1 in real time). Same bytes as 1.")] = 1,
     resume: Annotated[bool, typer.Option("--resume/--fresh", help="Keep finished runs, or delete the campaign's results first.")] = True,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate and say per run what would happen (keep / run and why); run nothing.")] = False,
     sets: Sets = None,

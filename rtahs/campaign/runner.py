@@ -10,7 +10,7 @@ Each call of ``run_campaign`` is a *session*:
    or unfinished, with the journal's last state). Stored runs no longer in the campaign are
    ``stale``: listed, never deleted, left out of the tables;
 3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
-   rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
+   and conventional rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
    interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition; with
    ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
    the freed workers have their next runs);
@@ -111,7 +111,7 @@ class Action:
     def __str__(self) -> str:
         if self.kind == UNFINISHED:
             return f"run (unfinished: {self.last_state})"
-        return {KEEP: "keep", NEW: "run (new inputs)", FRESH: "run (fresh start)"}[self.kind]
+        return {KEEP: "keep (finished, same inputs)", NEW: "run (new inputs)", FRESH: "run (fresh start)"}[self.kind]
 
 
 @dataclass(frozen=True)
