@@ -35,10 +35,10 @@ from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, param
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
 from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
-from rtahs.campaign.lock import LockHeld, read_lock
+from rtahs.campaign.lock import CampaignLock, LockHeld, read_lock
 from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
                                    stale_runs, status_tables)
-from rtahs.campaign.tables import RUNS_TABLE, rebuild_from_store
+from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
 from rtahs.replay import replay_command
 from rtahs.report import build_report
 
@@ -202,13 +202,26 @@ def report(
     directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/sine_sweep.")],
     jobs: Annotated[int, typer.Option(min=1, help="Draw the figures in this many processes. Same bytes as 1.")] = 1,
 ) -> None:
-    """Rebuild the summary tables and the report of a results folder from its stored data."""
-    if not (directory / RUNS_TABLE).is_file():
-        _invalid(f"{directory}: not a campaign results folder (no {RUNS_TABLE})")
-    problems = rebuild_from_store(directory)
-    for problem in problems:
-        typer.echo(problem, err=True)
-    console.print(str(build_report(directory, jobs)))
+    """Rebuild the summary tables and the report of a results folder from its stored data.
+
+    Takes the folder's lock like a campaign: a folder a live campaign is writing is refused (exit 2).
+    """
+    for name in (RUNS_TABLE, CAMPAIGN_YAML):
+        if not (directory / name).is_file():
+            _invalid(f"{directory}: not a campaign results folder (no {name})")
+    try:
+        lock = CampaignLock(directory, shlex.join(["rtahs", "report", str(directory), "--jobs", str(jobs)])).acquire()
+    except LockHeld as error:
+        _invalid(str(error))
+    try:
+        if lock.warning:
+            typer.echo(lock.warning, err=True)
+        problems = rebuild_from_store(directory)
+        for problem in problems:
+            typer.echo(problem, err=True)
+        console.print(str(build_report(directory, jobs)))
+    finally:
+        lock.release()
     if problems:
         raise typer.Exit(EXIT_FAILED)
 

@@ -262,6 +262,31 @@ def test_report_on_a_folder_that_is_not_a_results_folder(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_report_without_campaign_yaml_is_one_line_and_exit_2(free_dir, tmp_path):
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    (copy / "campaign.yaml").unlink()
+    before = files(copy)
+    result = runner.invoke(app, ["report", str(copy)])
+    assert result.exit_code == 2 and result.stderr == f"{copy}: not a campaign results folder (no campaign.yaml)\n"
+    assert files(copy) == before
+
+
+def test_report_refuses_a_folder_a_live_campaign_holds(free_dir, tmp_path):
+    from rtahs.campaign.lock import CampaignLock
+
+    copy = tmp_path / "free_vibration"
+    shutil.copytree(free_dir, copy)
+    shutil.rmtree(copy / "report")
+    with CampaignLock(copy, "rtahs campaign free_vibration.yaml"):
+        before = files(copy)
+        result = runner.invoke(app, ["report", str(copy)])
+        assert result.exit_code == 2 and "in use by another campaign" in result.stderr, result.output
+        assert result.stderr.count("\n") == 1 and files(copy) == before
+    invoke("report", copy)
+    assert (copy / "report" / "index.html").is_file() and not (copy / "lock").exists()
+
+
 @pytest.mark.parametrize("path", sorted(CAMPAIGNS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_validate_every_campaign_writes_nothing(path, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
