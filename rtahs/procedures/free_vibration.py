@@ -192,9 +192,11 @@ class FreeVibration(Procedure):
         t = recording.time_s - recording.metadata["release_time_s"]
         path = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t,
                                            {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3},
-                                           [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, zeta_t = {pick['damping_target_pct']:g} %, "
-                                           f"f_t = {pick['frequency_target_hz']:g} Hz (cf. thesis Fig 4.2)", "heave (mm)")
-        figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2)"))
+                                           [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, ζ_t = {pick['damping_target_pct']:g} %, "
+                                           f"f_t = {pick['frequency_target_hz']:g} Hz, replicate {int(pick['replicate'])} (cf. thesis Fig 4.2)",
+                                           "heave (mm)")
+        figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2); time from the release: before it the model is ramped "
+                                    "to the initial displacement and held"))
         means = self.summarize(step)["table_4_1"]
         lowest = means[means["frequency_target_hz"] == means["frequency_target_hz"].min()]
         if not lowest.empty:

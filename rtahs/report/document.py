@@ -51,11 +51,16 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
     return pd.DataFrame(rows), Figure(path, "Distribution of each tick's compute time and lateness; a tick whose lateness plus compute time exceeds dt missed its deadline")
 
 
+def _cell(text: str) -> str:
+    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def _markdown_table(df: pd.DataFrame) -> str:
     if df.empty:
         return "_(no rows)_\n"
-    cells = [[FLOAT_FORMAT(v) if isinstance(v, float) else str(v) for v in row] for row in df.itertuples(index=False)]
-    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    cells = [[_cell(FLOAT_FORMAT(v) if isinstance(v, float) else str(v)) for v in row] for row in df.itertuples(index=False)]
+    lines = ["| " + " | ".join(_cell(str(c)) for c in df.columns) + " |", "|" + "---|" * len(df.columns)]
     lines += ["| " + " | ".join(row) + " |" for row in cells]
     return "\n".join(lines) + "\n"
 

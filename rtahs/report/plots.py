@@ -127,6 +127,12 @@ def preload() -> None:
     _pyplot()
 
 
+def _panel_letter(ax, k: int, n_panels: int) -> None:
+    """(a), (b), ... on the panels of a figure that has more than one."""
+    if n_panels > 1:
+        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+
+
 def save(fig, path: Path) -> Path:
     """Render to memory, then write atomically: a report folder never holds half a PNG."""
     buffer = io.BytesIO()
@@ -150,7 +156,7 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
             ax.plot(*_envelope(time_s[sel], np.asarray(values)[sel]), label=label, **style)
         ax.set_xlim(t0, t1)
         ax.set_ylabel(ylabel)
-        ax.set_title(f"({chr(97 + k)}) {t0:g}-{t1:g} s", fontsize=9, loc="left")
+        ax.set_title(f"({chr(97 + k)}) {t0:.4g} s to {t1:.4g} s", fontsize=9, loc="left")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
@@ -170,7 +176,7 @@ def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.nd
         for (label, (x, y)), style in zip(lines.items(), styles):
             ax.plot(x, y, label=label, marker="o" if markers else None, ms=4, **style)
         ax.set_ylabel(ylabel)
-        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+        _panel_letter(ax, k, len(panels))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel(xlabel)
@@ -213,7 +219,7 @@ def histograms(path: Path, panels: Sequence[tuple[str, Mapping[str, np.ndarray]]
             ax.axvline(marker, color="gray", ls="--", lw=1, label=f"{marker:g}")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("ticks")
-        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+        _panel_letter(ax, k, len(panels))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
