@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import multiprocessing
 import os
+import re
 import shutil
 import time
 from pathlib import Path
@@ -291,7 +292,7 @@ def test_report_refuses_a_folder_a_live_campaign_holds(free_dir, tmp_path):
 def test_validate_every_campaign_writes_nothing(path, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = invoke("validate", path)
-    assert " runs in " in result.stdout
+    assert re.search(r": \d+ runs? in \d+ steps?", result.stdout)
     assert list(tmp_path.iterdir()) == []
 
 
