@@ -29,13 +29,13 @@ from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
 from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import Rig
-from rtahs.rig.conventional import ConventionalRig
+from rtahs.rig.conventional import ConventionalRig, check_conventional
 from rtahs.rig.simulated import SimulatedRig, check_rig, send_and_advance, sense
 from rtahs.runplan import RunPlan
 
 
 RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
-RIG_CHECKS: dict[str, Callable[[RigConfig, float], None]] = {"simulated": check_rig}
+RIG_CHECKS: dict[str, Callable[[RigConfig, float, RunPlan], None]] = {"simulated": check_rig, "conventional": check_conventional}
 
 
 def build_rig(config: RigConfig, dt_s: float) -> Rig:
@@ -43,11 +43,12 @@ def build_rig(config: RigConfig, dt_s: float) -> Rig:
     return RIGS[config.kind](config, dt_s)
 
 
-def check_rig_config(config: RigConfig, dt_s: float) -> None:
-    """``ConfigError`` for a rig configuration its backend cannot run (validation time, no rig built)."""
+def check_rig_config(config: RigConfig, dt_s: float, plan: RunPlan) -> None:
+    """``ConfigError`` for a rig configuration its backend cannot run, or a run plan it cannot
+    carry out (validation time, no rig built)."""
     check = RIG_CHECKS.get(config.kind)
     if check is not None:
-        check(config, dt_s)
+        check(config, dt_s, plan)
 
 
 def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Controller:

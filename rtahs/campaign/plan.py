@@ -135,8 +135,7 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     try:
         rig = layers["rig"].validate(RigConfig, procedure.rig_for_run(params, rig).model_dump())
         controller = layers["controller"].validate(ControllerConfig, procedure.controller_for_run(params, controller).model_dump())
-        procedure.prepare(params, rig, controller)
-        check_rig_config(rig, controller.dt_s)
+        check_rig_config(rig, controller.dt_s, procedure.prepare(params, rig, controller))
     except ConfigError as exc:
         raise _located(exc, layers) from None
     params_json = params.model_dump(mode="json")

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from rtahs import channels as ch
-from rtahs.config import RigConfig
+from rtahs.config import ConfigError, RigConfig
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import RigLimits
 from rtahs.rig.tunnel import Tunnel, viv_lift
@@ -83,6 +83,14 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             if not integrate_dof[d]:
                 state[d] = prescribed[i + 1, d]
                 state[n + d] = 0.0
+
+
+def check_conventional(config: RigConfig, dt_s: float, plan: RunPlan) -> None:
+    """``ConfigError`` for a plan the conventional rig cannot build: one without a structure
+    (a motion the motors prescribe, as delay identification and the force balance need)."""
+    if not plan.segments:
+        raise ConfigError("rig.kind", config.kind, "cannot run this procedure: the conventional rig has no motors and needs a target "
+                                                    "structure (springs) to build; allowed here: simulated")
 
 
 class ConventionalRig:

@@ -31,6 +31,7 @@ from rtahs.config import MAX_FAULTS, ConfigError, RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, viv_lift
+from rtahs.runplan import RunPlan
 
 FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
 DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
@@ -260,8 +261,9 @@ def send_and_advance(rig_state, command) -> None:
     rig.tick = i + 1
 
 
-def check_rig(config: RigConfig, dt_s: float) -> None:
-    """``ConfigError`` for a rig this simulator cannot run at ``dt_s`` (its fixed buffers, its filters)."""
+def check_rig(config: RigConfig, dt_s: float, plan: RunPlan | None = None) -> None:
+    """``ConfigError`` for a rig this simulator cannot run at ``dt_s`` (its fixed buffers, its
+    filters); it runs any plan."""
     spikes = max((f.magnitude for f in config.faults if f.kind == "delay_spike"), default=0.0)
     longest_ms = 1e3 * (COMMAND_RING - 3) * dt_s
     if config.motor.transport_delay_ms + spikes > longest_ms:
