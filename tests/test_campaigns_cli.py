@@ -86,6 +86,9 @@ def test_a_slower_motor_raises_the_identified_delay(delay_dir, tmp_path):
     before = pd.read_csv(delay_dir / "summary" / "identification.csv")["delay_ms"].iloc[0]
     after = pd.read_csv(slower / "summary" / "identification.csv")["delay_ms"].iloc[0]
     assert after - before == pytest.approx(6.0, abs=0.5), (before, after)
+    assert "Rig and controller: the defaults" in (delay_dir / "report" / "report.md").read_text(encoding="utf-8")
+    report = (slower / "report" / "report.md").read_text(encoding="utf-8")
+    assert "| identification | rig.motor.transport_delay_ms | 20.0 | 14.0 |" in report  # the report says its rig is not the thesis's
 
 
 def test_sine_sweep_with_and_without_improved_aic(tmp_path):
@@ -194,14 +197,23 @@ def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp
 
     from rtahs.report import build_report, plots
 
+    drawing = tmp_path / "drawing"
+
     def slow(*args, **kwargs):
+        drawing.touch()
         time.sleep(60)
+
+    def interrupt_once_drawing() -> None:  # not by the clock: a signal inside the pool's start-up tests something else
+        deadline = time.monotonic() + 60
+        while not drawing.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
 
     monkeypatch.setitem(plots._DRAWERS, "line_panels", slow)  # the forked workers inherit it
     copy = tmp_path / "free_vibration"
     shutil.copytree(free_dir, copy)
     before = set(multiprocessing.active_children())
-    threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+    threading.Thread(target=interrupt_once_drawing, daemon=True).start()
     started = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         build_report(copy, jobs=2)

@@ -22,6 +22,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from types import FrameType
 from typing import Any, Self
@@ -94,11 +95,18 @@ def worker_pool(jobs: int) -> ProcessPoolExecutor:
 
 
 def kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM) and reaped."""
+    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM) and reaped.
+
+    The pool's own thread reaps the killed workers too, and of two threads waiting for a process
+    one may see it gone before the other has recorded its exit: wait for the exit code itself.
+    """
     processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.kill()
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + 5.0
     for process in processes:
-        process.join(timeout=5)  # reaped: no zombie outlives the pool
+        process.join(timeout=max(0.0, deadline - time.monotonic()))
+        while process.exitcode is None and time.monotonic() < deadline:  # reaped: no zombie outlives the pool
+            time.sleep(0.01)

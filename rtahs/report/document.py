@@ -21,6 +21,7 @@ import yaml
 from rtahs.campaign.interrupt import kill_pool, worker_pool
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
+from rtahs.config import ControllerConfig, RigConfig
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
 from rtahs.report import plots
@@ -54,6 +55,28 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
 def _cell(text: str) -> str:
     """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell."""
     return text.replace("|", "\\|")
+
+
+def _leaves(tree: dict, prefix: str) -> dict[str, object]:
+    """A nested mapping as ``{"rig.motor.stroke_mm": 40.0, ...}``."""
+    leaves: dict[str, object] = {}
+    for key, value in tree.items():
+        path = f"{prefix}.{key}"
+        leaves.update(_leaves(value, path) if isinstance(value, dict) else {path: value})
+    return leaves
+
+
+def _departures(campaign: dict) -> pd.DataFrame:
+    """Each step's rig and controller settings that differ from the defaults, the thesis's rig
+    (DESIGN.md section 5): step, setting, value, default. Grid-varied settings are the grid's."""
+    defaults = _leaves(RigConfig().model_dump(mode="json"), "rig") | _leaves(ControllerConfig().model_dump(mode="json"), "controller")
+    rows = []
+    for step in campaign["steps"]:
+        settings = _leaves(step.get("rig") or {}, "rig") | _leaves(step.get("controller") or {}, "controller")
+        rows += [{"step": step["name"], "setting": key, "value": yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("\n..."),
+                  "default": yaml.safe_dump(defaults.get(key), default_flow_style=True).strip().removesuffix("\n...")}
+                 for key, value in settings.items() if defaults.get(key, value) != value or key not in defaults]
+    return pd.DataFrame(rows, columns=["step", "setting", "value", "default"])
 
 
 def _markdown_table(df: pd.DataFrame) -> str:
@@ -151,6 +174,15 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
     md = [f"# {title}\n", f"{campaign.get('description', '')}\n", f"Runs: {len(runs)} ({status_line}).\n"]
     body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(campaign.get('description', ''))}</p>",
             f"<p>Runs: {len(runs)} ({html.escape(status_line)}).</p>"]
+
+    departures = _departures(campaign)
+    if departures.empty:
+        md.append("Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5).\n")
+        body.append("<p>Rig and controller: the defaults (the thesis&#x27;s rig, DESIGN.md section 5).</p>")
+    else:
+        note = "The thesis's values beside ours were measured on the thesis's rig; these settings differ from it:"
+        md += ["## Settings that differ from the default rig and controller\n", f"{note}\n", _markdown_table(departures)]
+        body += ["<h2>Settings that differ from the default rig and controller</h2>", f"<p>{html.escape(note)}</p>", _html_table(departures)]
 
     failed = runs[runs["status"] != "finished"]
     if not failed.empty:
