@@ -166,6 +166,9 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
                 raise document.error(where, NO_VALUE, "a grid key is a dotted path like params.mass_kg or rig.tunnel.wind_speed_ms")
             canonical = canonical_key(key)
             if canonical in seen:
+                first = join(path, seen[canonical])
+                if document.locate(first).entry and not document.locate(where).entry:  # the --set made the clash: say so
+                    raise document.error(first, NO_VALUE, f"varies {canonical} again (already varied by {join(kind, key)})")
                 raise document.error(where, NO_VALUE, f"varies {canonical} again (already varied by {seen[canonical]})")
             seen[canonical] = join(kind, key)
     lengths = {key: len(values) for key, values in grid.zip.items()}

@@ -111,6 +111,21 @@ def test_campaign_runs_and_resumes(project, write_campaign, basic):
     assert failed.exit_code == 1 and "1 failed" in failed.stdout
 
 
+def test_a_grid_key_a_set_makes_twice_is_blamed_on_the_set(project, write_campaign):
+    path = write_campaign("""\
+        name: z
+        steps:
+          - name: s
+            procedure: fake
+            grid:
+              zip: {mass_kg: [10, 20]}
+    """)
+    entry = "steps.0.grid.product.mass_kg=[30]"  # iterated before the file's zip, which would otherwise take the blame
+    result = runner.invoke(app, ["validate", str(path), "--set", entry])
+    assert result.exit_code == 2
+    assert result.stderr == f"--set {entry}: steps.0.grid.product.mass_kg: varies params.mass_kg again (already varied by zip.mass_kg)\n"
+
+
 def test_report_needs_a_results_folder(project):
     result = runner.invoke(app, ["report", "results/nothing"])
     assert result.exit_code == 2 and "not a campaign results folder" in result.stderr
