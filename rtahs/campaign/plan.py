@@ -30,12 +30,11 @@ from rtahs.campaign.errors import CampaignError
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
-from rtahs.campaign.schema import SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, grid_key, validate_campaign
+from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, varied
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.execution import check_rig_config
 
 RUN_ID_HEX = 16
-REPLICATE = "replicate"
 
 
 @dataclass(frozen=True)
@@ -181,10 +180,8 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec, rig: dict, contro
     layers["params"].overlay(definition.spec.params, definition.document, "params")
     for section in SECTIONS:
         layers[section].overlay(getattr(step, section), document, join(here, section))
-    for kind in ("product", "zip"):  # what the grid varies is the grid's alone (schema: set in one place)
-        for key in getattr(step.grid, kind):
-            section, path = grid_key(key)
-            _remove(layers[section].tree, path)
+    for section, path, _ in varied(step):  # what the grid and replicates vary is theirs alone (schema: set in one place)
+        _remove(layers[section].tree, path)
     grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
     return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
             "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates}

@@ -40,6 +40,7 @@ from rtahs.config import Model
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
 IDENTIFIER = r"^[a-z0-9_]+$"
 SECTIONS = ("params", "rig", "controller")
+REPLICATE = "replicate"  # the parameter a step's replicates set
 
 NonEmptyList = Annotated[list[Any], Field(min_length=1)]
 
@@ -138,23 +139,58 @@ def validate_campaign(document: Document) -> CampaignSpec:
         first_with[step.name] = i
         _check_grid(document, f"steps.{i}.grid", step.grid)
         _check_set_once(document, f"steps.{i}", step)
+    _check_sets_reach_runs(document, campaign)
     return campaign
 
 
+def varied(step: StepSpec) -> list[tuple[str, tuple[str, ...], str]]:
+    """What a step's runs get from its grid and replicates, not from its blocks: (section, path in
+    the section, the varying entry's path relative to the step), e.g. ``("params", ("mass_kg",),
+    "grid.product.mass_kg")``; ``replicates`` > 1 varies ``params.replicate``."""
+    entries = [(*grid_key(key), join("grid", kind, key)) for kind, axes in (("product", step.grid.product), ("zip", step.grid.zip))
+               for key in axes]
+    return entries + ([("params", (REPLICATE,), "replicates")] if step.replicates > 1 else [])
+
+
+def _value_at(tree: Any, parts: tuple[str, ...]) -> tuple[bool, Any]:
+    """(found, value) of the nested mapping ``tree`` at ``parts``."""
+    for part in parts:
+        if not isinstance(tree, dict) or part not in tree:
+            return False, None
+        tree = tree[part]
+    return True, tree
+
+
 def _check_set_once(document: Document, path: str, step: StepSpec) -> None:
-    """An input the step's grid varies must not also be set in the step's own block: the grid
-    would silently win (a ``--set steps.0.params.mass_kg=20`` on a mass grid changes nothing)."""
-    for kind, axes in (("product", step.grid.product), ("zip", step.grid.zip)):
-        for key in axes:
-            section, parts = grid_key(key)
-            node: Any = getattr(step, section)
-            for depth, part in enumerate(parts):
-                if not isinstance(node, dict) or part not in node:
-                    break
-                node = node[part]
-                if depth == len(parts) - 1:
-                    raise document.error(join(path, section, *parts), node,
-                                         f"is also varied by the grid ({join(path, 'grid', kind, key)}): set it in one place")
+    """An input the step's grid (or replicates) varies must not also be set in the step's own
+    block: the grid would silently win (``--set steps.0.params.mass_kg=20`` on a mass grid would
+    change nothing). The error is at whichever of the two a ``--set`` made, else at the block."""
+    for section, parts, source in varied(step):
+        found, value = _value_at(getattr(step, section), parts)
+        if not found:
+            continue
+        block, grid = join(path, section, *parts), join(path, source)
+        if document.locate(grid).entry and not document.locate(block).entry:
+            raise document.error(grid, NO_VALUE, f"varies {join(section, *parts)}, which {block} sets too: set it in one place "
+                                                 f"(remove it from {block} in the file)")
+        raise document.error(block, value, f"is also varied by {grid}: set it in one place")
+
+
+def _check_sets_reach_runs(document: Document, campaign: CampaignSpec) -> None:
+    """A ``--set`` of a campaign-level rig or controller field that a step varies, or sets in its
+    own block, would not reach that step's runs: refused, naming the step (a silent no-op is
+    worse than an error)."""
+    fields = [field for field in document.overrides if field.partition(".")[0] in ("rig", "controller")]
+    for field in fields:
+        section, _, rest = field.partition(".")
+        for i, step in enumerate(campaign.steps):
+            shadows = [("varies", join(kind, *parts), f"steps.{i}.{source}") for kind, parts, source in varied(step) if kind == section]
+            if rest and _value_at(getattr(step, section), tuple(rest.split(".")))[0]:
+                shadows.append(("sets", field, f"steps.{i}.{field}"))
+            for verb, key, where in shadows:
+                if field == key or field.startswith(key + "."):  # the whole --set is what the step varies or sets
+                    raise document.error(field, NO_VALUE, f"would not reach the runs of step {step.name!r}, which {verb} {key} "
+                                                          f"itself ({where}): change that instead")
 
 
 def _check_grid(document: Document, path: str, grid: GridSpec) -> None:

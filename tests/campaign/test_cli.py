@@ -66,7 +66,12 @@ def test_bad_campaigns_cover_every_error_class():
     (["--set", "steps.0.grid.product.mass_kg=[]"], "--set steps.0.grid.product.mass_kg=[]: steps.0.grid.product.mass_kg = []: must not be empty"),
     (["--set", "steps.free.params.frequency_hz=0"], "--set steps.free.params.frequency_hz=0: steps.0.params.frequency_hz = 0: must be > 0"),
     (["--set", "seed=abc"], "--set seed=abc: seed = 'abc': expected an integer, got a string"),
-    (["--set", "steps.free.params.mass_kg=30"], "--set steps.free.params.mass_kg=30: steps.0.params.mass_kg = 30: is also varied by the grid"),
+    (["--set", "steps.free.params.mass_kg=30"], "--set steps.free.params.mass_kg=30: steps.0.params.mass_kg = 30: is also varied by steps.0.grid.product.mass_kg"),
+    (["--set", "rig.load_cell.noise_n=0.5"],
+     "--set rig.load_cell.noise_n=0.5: rig.load_cell.noise_n: would not reach the runs of step 'free', which varies rig.load_cell.noise_n itself"),
+    (["--set", "steps.free.grid.product.frequency_hz=[1, 3]"],
+     "--set steps.free.grid.product.frequency_hz=[1, 3]: steps.0.grid.product.frequency_hz: varies params.frequency_hz, which "
+     "steps.0.params.frequency_hz sets too"),
     (["--set", "steps.1.procedure=nope"], "--set steps.1.procedure=nope: steps.1.procedure = 'nope': no procedures/nope.yaml; allowed: fake, plain"),
 ])
 def test_bad_set_exits_2(project, write_campaign, basic, args, expected):

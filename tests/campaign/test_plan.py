@@ -76,6 +76,18 @@ def test_replicates_differ_in_seed_and_id(plan):
     assert all(0 <= r.seed < 2**32 for r in runs)
 
 
+def test_resolved_document_of_replicates_replans_to_the_same_runs(plan, write_campaign):
+    campaign = load_campaign(write_campaign("""\
+        name: r
+        steps:
+          - {name: s, procedure: fake, replicates: 3}
+    """))
+    resolved = resolved_document(campaign)
+    assert "replicate" not in resolved["steps"][0]["params"]  # the replicates' (schema: set in one place)
+    again = plan(yaml.safe_dump(resolved, sort_keys=False))
+    assert [r.run_id for r in again] == [r.run_id for r in plan_runs(campaign)]
+
+
 def test_resolved_document_replans_to_the_same_runs(plan, write_campaign, basic):
     campaign = load_campaign(write_campaign(basic))
     resolved = resolved_document(campaign)

@@ -1,4 +1,4 @@
-# expect: steps.0.params.mass_kg = 20: is also varied by the grid (steps.0.grid.product.mass_kg): set it in one place
+# expect: steps.0.params.mass_kg = 20: is also varied by steps.0.grid.product.mass_kg: set it in one place
 # line: 8
 name: bad
 steps:
