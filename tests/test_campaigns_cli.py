@@ -294,7 +294,7 @@ def test_report_refuses_a_folder_a_live_campaign_holds(free_dir, tmp_path):
     with CampaignLock(copy, "rtahs campaign free_vibration.yaml"):
         before = files(copy)
         result = runner.invoke(app, ["report", str(copy)])
-        assert result.exit_code == 2 and "in use by another campaign" in result.stderr, result.output
+        assert result.exit_code == 2 and "in use by another rtahs process (rtahs campaign free_vibration.yaml: pid" in result.stderr, result.output
         assert result.stderr.count("\n") == 1 and files(copy) == before
     invoke("report", copy)
     assert (copy / "report" / "index.html").is_file() and not (copy / "lock").exists()

@@ -1,4 +1,4 @@
-"""One campaign process per results folder: the folder's ``lock`` file.
+"""One rtahs process per results folder (a campaign, or ``rtahs report``): the folder's ``lock`` file.
 
 The lock is created with ``O_CREAT | O_EXCL`` (of two processes exactly one succeeds) and holds
 one JSON line: pid, host, start time and the command. A second process finds it and stops with
@@ -106,14 +106,15 @@ class CampaignLock:
         holder = _parse(text)
         if holder is None:
             if age_s < UNREADABLE_STALE_S:
-                raise LockHeld(f"{self.out_dir}: in use by another campaign (its lock {self.path} is being written); "
+                raise LockHeld(f"{self.out_dir}: in use by another rtahs process (its lock {self.path} is being written); "
                                f"wait, or delete {self.path} if no campaign is running")
             why = f"unreadable lock, {age_s:.0f} s old"
         else:
             pid, host = holder.get("pid"), holder.get("host")
             held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
+            command = f"{holder['command']}: " if holder.get("command") else ""
             if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"), self.path)) or not isinstance(pid, int):
-                raise LockHeld(f"{self.out_dir}: in use by another campaign ({held}); wait for it to finish, "
+                raise LockHeld(f"{self.out_dir}: in use by another rtahs process ({command}{held}); wait for it to finish, "
                                f"or delete {self.path} if that process is gone")
             why = f"{held}, is not running"
         aside = self.path.with_name(f"{LOCK}.stale.{os.getpid()}")

@@ -1,7 +1,8 @@
 """The campaign report, rebuilt from a results folder alone: report.md and a self-contained index.html.
 
 Reads only what the runner stored (DESIGN.md section 4): ``campaign.yaml`` (resolved),
-``runs.parquet``, ``summary/*.csv``, ``runs/<run_id>/*.csv`` and the Parquet time series. For each
+``runs.parquet``, ``summary/*.csv``, ``runs/<run_id>/*.csv`` and the Parquet time series (and
+compares the stored rig and controller with this code's defaults: ``_departures``). For each
 step it shows the thesis's values beside ours (``Procedure.compare``), the step's tables and the
 procedure's figures. Deterministic: same folder, same bytes.
 """
@@ -27,6 +28,10 @@ from rtahs.procedures.registry import get_procedure
 from rtahs.report import plots
 
 FLOAT_FORMAT = "{:.4g}".format
+NO_DEFAULT = "—"
+DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5)."
+DEPARTURES_TITLE = "Settings that differ from the default rig and controller"
+DEPARTURES_NOTE = "The thesis's values beside ours were measured on the thesis's rig; these settings differ from it or vary:"
 MAX_FIGURE_WORKERS = 8  # a report has a handful of figures per step: more processes only cost forks
 
 
@@ -53,8 +58,8 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
 
 
 def _cell(text: str) -> str:
-    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell."""
-    return text.replace("|", "\\|")
+    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell, a newline the row."""
+    return " ".join(text.split("\n")).replace("|", "\\|")
 
 
 def _leaves(tree: dict, prefix: str) -> dict[str, object]:
@@ -66,16 +71,36 @@ def _leaves(tree: dict, prefix: str) -> dict[str, object]:
     return leaves
 
 
+class _InlineDumper(yaml.SafeDumper):
+    """Flow YAML that writes a repeated object out again instead of as an alias (``*id001``)."""
+
+    def ignore_aliases(self, data: object) -> bool:
+        return True
+
+
+def _inline(value: object) -> str:
+    """A setting's value on one line, as flow YAML (``14.0``, ``[conventional, simulated]``)."""
+    return yaml.dump(value, Dumper=_InlineDumper, default_flow_style=True, width=float("inf")).strip().removesuffix("\n...")
+
+
 def _departures(campaign: dict) -> pd.DataFrame:
     """Each step's rig and controller settings that differ from the defaults, the thesis's rig
-    (DESIGN.md section 5): step, setting, value, default. Grid-varied settings are the grid's."""
+    (DESIGN.md section 5), and the ones its grid varies: step, setting, value, default.
+
+    The defaults are this code's (``RigConfig()``, ``ControllerConfig()``): a folder rebuilt after
+    a default changed is compared with the new one, as its tables are with the new analysis.
+    """
     defaults = _leaves(RigConfig().model_dump(mode="json"), "rig") | _leaves(ControllerConfig().model_dump(mode="json"), "controller")
+
+    def row(step: dict, key: str, value: str) -> dict[str, str]:
+        return {"step": step["name"], "setting": key, "value": value, "default": _inline(defaults[key]) if key in defaults else NO_DEFAULT}
+
     rows = []
     for step in campaign["steps"]:
         settings = _leaves(step.get("rig") or {}, "rig") | _leaves(step.get("controller") or {}, "controller")
-        rows += [{"step": step["name"], "setting": key, "value": yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("\n..."),
-                  "default": yaml.safe_dump(defaults.get(key), default_flow_style=True).strip().removesuffix("\n...")}
-                 for key, value in settings.items() if defaults.get(key, value) != value or key not in defaults]
+        rows += [row(step, key, _inline(value)) for key, value in settings.items() if key not in defaults or defaults[key] != value]
+        rows += [row(step, key, f"varied by the grid: {_inline(values)}") for axes in (step.get("grid") or {}).values()
+                 for key, values in axes.items() if key.partition(".")[0] in ("rig", "controller")]
     return pd.DataFrame(rows, columns=["step", "setting", "value", "default"])
 
 
@@ -177,12 +202,11 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
 
     departures = _departures(campaign)
     if departures.empty:
-        md.append("Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5).\n")
-        body.append("<p>Rig and controller: the defaults (the thesis&#x27;s rig, DESIGN.md section 5).</p>")
+        md.append(f"{DEFAULT_RIG}\n")
+        body.append(f"<p>{html.escape(DEFAULT_RIG)}</p>")
     else:
-        note = "The thesis's values beside ours were measured on the thesis's rig; these settings differ from it:"
-        md += ["## Settings that differ from the default rig and controller\n", f"{note}\n", _markdown_table(departures)]
-        body += ["<h2>Settings that differ from the default rig and controller</h2>", f"<p>{html.escape(note)}</p>", _html_table(departures)]
+        md += [f"## {DEPARTURES_TITLE}\n", f"{DEPARTURES_NOTE}\n", _markdown_table(departures)]
+        body += [f"<h2>{html.escape(DEPARTURES_TITLE)}</h2>", f"<p>{html.escape(DEPARTURES_NOTE)}</p>", _html_table(departures)]
 
     failed = runs[runs["status"] != "finished"]
     if not failed.empty:

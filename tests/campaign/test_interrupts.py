@@ -113,7 +113,7 @@ def test_first_ctrl_c_ramps_the_stepped_run_to_rest_and_keeps_what_finished(lab)
                             capture_output=True, text=True, check=False)
     assert second.returncode == 2, second
     assert second.stdout == "" and second.stderr.count("\n") == 1
-    assert second.stderr.startswith(f"out/tiny: in use by another campaign (pid {process.pid} on host ")
+    assert second.stderr.startswith(f"out/tiny: in use by another rtahs process (rtahs campaign campaigns/tiny.yaml --out out --realtime: pid {process.pid} on host ")
     assert "delete out/tiny/lock if that process is gone" in second.stderr
     wait_for(out / "journal.jsonl", "started", 2, process)
     time.sleep(0.5)

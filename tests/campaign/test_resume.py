@@ -229,7 +229,7 @@ def test_a_live_lock_stops_a_second_process_with_one_line(project, write_campaig
     write_lock(out)
     result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out"])
     assert result.exit_code == 2 and result.stdout == ""
-    assert result.stderr == (f"out/basic: in use by another campaign (pid {os.getppid()} on host {socket.gethostname()}, started "
+    assert result.stderr == (f"out/basic: in use by another rtahs process (x: pid {os.getppid()} on host {socket.gethostname()}, started "
                              "2025-01-01T00:00:00.000Z); wait for it to finish, or delete out/basic/lock if that process is gone\n")
     assert sorted(p.name for p in out.iterdir()) == ["lock"]  # nothing written
 
@@ -245,7 +245,7 @@ def test_stale_locks_are_taken_over_with_a_warning(project, fields, stale):
     write_lock(out, **({"pid": dead_pid()} if fields.get("pid") == "dead" else fields))
     lock = CampaignLock(out, "me")
     if not stale:
-        with pytest.raises(LockHeld, match="in use by another campaign"):
+        with pytest.raises(LockHeld, match="in use by another rtahs process"):
             lock.acquire()
         return
     with lock:

@@ -26,3 +26,20 @@ def test_departures_list_each_steps_settings_that_differ_from_the_default_rig():
     assert departures.to_dict("records") == [{"step": "slow_motor", "setting": "rig.motor.transport_delay_ms", "value": "20.0",
                                               "default": "14.0"}]
     assert _departures({"steps": [campaign["steps"][0]]}).empty
+
+
+def test_departures_show_what_a_grid_varies_and_long_values_on_one_line():
+    from rtahs.config import RigConfig
+    from rtahs.report.document import _departures
+
+    faults = [{"kind": "sensor_spike", "at_s": 1.0, "duration_s": 0.01, "channel": "load_cell_lift", "magnitude": 50.0}] * 3
+    rig = RigConfig().model_dump(mode="json") | {"faults": faults}
+    campaign = {"steps": [{"name": "viv", "rig": rig, "controller": {},
+                           "grid": {"product": {"rig.kind": ["conventional", "simulated"], "params.mass_kg": [15.0]}}}]}
+    rows = _departures(campaign).set_index("setting")
+    assert rows.loc["rig.kind", "value"] == "varied by the grid: [conventional, simulated]"
+    assert rows.loc["rig.kind", "default"] == "simulated"
+    assert "params.mass_kg" not in rows.index  # a parameter, not the rig
+    assert "\n" not in rows.loc["rig.faults", "value"] and rows.loc["rig.faults", "value"].count("sensor_spike") == 3
+    table = _markdown_table(_departures(campaign))
+    assert len(table.strip().splitlines()) == 2 + 2  # header, rule, one row per setting
