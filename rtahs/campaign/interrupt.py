@@ -75,6 +75,7 @@ class DeferredInterrupt:
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+REAP_TIMEOUT_S, REAP_POLL_S = 5.0, 0.01  # a SIGKILLed worker is gone in milliseconds
 
 
 def _init_worker(parent_pid: int) -> None:
@@ -95,7 +96,8 @@ def worker_pool(jobs: int) -> ProcessPoolExecutor:
 
 
 def kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM) and reaped.
+    """Stop ``pool`` at once: nothing queued starts, its workers are SIGKILLed (they ignore SIGTERM) and
+    reaped (waited for up to ``REAP_TIMEOUT_S`` in all).
 
     The pool's own thread reaps the killed workers too, and of two threads waiting for a process
     one may see it gone before the other has recorded its exit: wait for the exit code itself.
@@ -105,8 +107,8 @@ def kill_pool(pool: ProcessPoolExecutor) -> None:
         if process.is_alive():
             process.kill()
     pool.shutdown(wait=False, cancel_futures=True)
-    deadline = time.monotonic() + 5.0
+    deadline = time.monotonic() + REAP_TIMEOUT_S
     for process in processes:
         process.join(timeout=max(0.0, deadline - time.monotonic()))
         while process.exitcode is None and time.monotonic() < deadline:  # reaped: no zombie outlives the pool
-            time.sleep(0.01)
+            time.sleep(REAP_POLL_S)

@@ -189,11 +189,12 @@ class FreeVibration(Procedure):
         figures = []
         pick = finished.sort_values(["mass_kg", "damping_target_pct", "frequency_target_hz", "replicate"], ascending=[False, True, True, True]).iloc[0]
         recording = step.load_recording(pick["run_id"])
+        replicate = f", replicate {int(pick['replicate']) + 1} of {finished['replicate'].nunique()}" if finished["replicate"].nunique() > 1 else ""
         t = recording.time_s - recording.metadata["release_time_s"]
         path = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t,
                                            {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3},
                                            [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, ζ_t = {pick['damping_target_pct']:g} %, "
-                                           f"f_t = {pick['frequency_target_hz']:g} Hz, replicate {int(pick['replicate'])} (cf. thesis Fig 4.2)",
+                                           f"f_t = {pick['frequency_target_hz']:g} Hz{replicate} (cf. thesis Fig 4.2)",
                                            "heave (mm)")
         figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2); time from the release: before it the model is ramped "
                                     "to the initial displacement and held"))

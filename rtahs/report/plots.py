@@ -16,10 +16,14 @@ from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rtahs.atomic import write_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 PNG_METADATA = {"Software": None}
 STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"},
@@ -58,7 +62,8 @@ class FigureQueue:
 
     A figure whose worker died (the pool broke: the OOM killer, a crash in a library) is drawn
     again in this process when ``first_error`` asks for it, as are the figures queued after the
-    pool broke: the same bytes, only later.
+    pool broke: the same bytes, only later. A crash that repeats takes this process down then,
+    as it would have drawn with ``--jobs 1``.
     """
 
     def __init__(self, executor: Executor) -> None:
@@ -127,7 +132,7 @@ def preload() -> None:
     _pyplot()
 
 
-def _panel_letter(ax, k: int, n_panels: int) -> None:
+def _panel_letter(ax: Axes, k: int, n_panels: int) -> None:
     """(a), (b), ... on the panels of a figure that has more than one."""
     if n_panels > 1:
         ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")

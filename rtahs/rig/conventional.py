@@ -107,8 +107,7 @@ class ConventionalRig:
 
     def run(self, plan: RunPlan, seed: int) -> RunOutcome:
         """The model's response to the plan: no controller, no delays."""
-        if not plan.segments:
-            raise ValueError("the conventional rig needs a structure (springs) in the plan")
+        check_conventional(self.config, self.dt_s, plan)  # validation refuses such a plan first
         wind_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
         wind_load = self.tunnel.motion_independent_load(plan.n_ticks, self.dt_s, wind_rng)
         h = self.dt_s / SUBSTEPS
