@@ -205,7 +205,8 @@ class FreeVibration(Procedure):
                      for m, g in lowest.groupby("mass_kg")}
             f_low = lowest["frequency_target_hz"].iloc[0]
             path = plots.line_panels(out_dir / f"{step.name}_additional_damping.png", [("additional damping (%)", lines)],
-                                     "target damping ratio (%)", f"Additional damping at {f_low:g} Hz (cf. thesis Fig 4.3)", markers=True)
+                                     "target damping ratio (%)", f"Additional damping at {f_low:g} Hz (cf. thesis Fig 4.3)", markers=True,
+                                     y_from_zero=True)
             figures.append(Figure(path, f"Additional damping ratio of the {f_low:g} Hz tests (cf. Fig 4.3)"))
         measured = (finished["damping_measured_pct"] - finished["damping_target_pct"]).to_numpy()
         predicted = (finished["damping_predicted_pct"] - finished["damping_target_pct"]).to_numpy()

@@ -182,7 +182,7 @@ class Viv(Procedure):
         lines, styles = {}, []
         colours = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
         for (damping, rig), group in table.groupby(["damping_target_pct", "rig"]):  # one colour a damping, a line style a rig
-            lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (zeta {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+            lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             colour = colours[sorted(table["damping_target_pct"].unique()).index(damping) % len(colours)]
             styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == "conventional" else "--"})
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",

@@ -31,7 +31,8 @@ FLOAT_FORMAT = "{:.4g}".format
 NO_DEFAULT = "—"
 DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5)."
 DEPARTURES_TITLE = "Settings that differ from the default rig and controller"
-DEPARTURES_NOTE = "The thesis's values beside ours were measured on the thesis's rig; these settings differ from it or vary:"
+DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig, DESIGN.md section 5), "
+                   "or a grid varies it: read the thesis's values beside ours with that in mind.")
 MAX_FIGURE_WORKERS = 8  # a report has a handful of figures per step: more processes only cost forks
 
 

@@ -172,18 +172,21 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
 
 @_figure
 def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
-                markers: bool = False, styles: Sequence[Mapping] = STYLES) -> Path:
+                markers: bool = False, styles: Sequence[Mapping] = STYLES, y_from_zero: bool = False) -> Path:
     """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})], drawn in
-    ``styles`` order (matplotlib keyword sets)."""
+    ``styles`` order (matplotlib keyword sets); ``y_from_zero``: every y axis starts at 0 (where
+    the ratio between lines is the point)."""
     plt = _pyplot()
-    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.8 * len(panels)), squeeze=False)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8.5, 2.8 * len(panels)), squeeze=False)  # the legend is beside the axes
     for k, (ax, (ylabel, lines)) in enumerate(zip(axes[:, 0], panels)):
         for (label, (x, y)), style in zip(lines.items(), styles):
             ax.plot(x, y, label=label, marker="o" if markers else None, ms=4, **style)
         ax.set_ylabel(ylabel)
+        if y_from_zero:
+            ax.set_ylim(bottom=0.0)
         _panel_letter(ax, k, len(panels))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the axes: never over a line
     axes[-1, 0].set_xlabel(xlabel)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
