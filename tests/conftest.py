@@ -1,8 +1,16 @@
-"""Fixtures for every test."""
+"""Fixtures and settings for every test."""
 
+import os
 import signal
 
 import pytest
+from hypothesis import settings
+
+# The property tests draw the same examples on every run (a CI failure can be reproduced, and a
+# run is never failed by luck); HYPOTHESIS_PROFILE=explore draws new ones, to look for bugs.
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 
 @pytest.fixture(autouse=True)

@@ -70,7 +70,12 @@ class CampaignError(Exception):
     def __str__(self) -> str:
         where = self.file + (f":{self.line}" if self.line is not None else "") + (f" {self.entry}" if self.entry else "")
         subject = " = ".join(part for part in (self.field, format_value(self.value) if self.value is not NO_VALUE else "") if part)
-        return ": ".join(part for part in (where, subject, self.allowed) if part)
+        return _one_line(": ".join(part for part in (where, subject, self.allowed) if part))
+
+
+def _one_line(text: str) -> str:
+    """``text`` with every unprintable character (a newline in a YAML key) written as its escape."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def format_value(value: Any) -> str:

@@ -4,7 +4,7 @@ import tempfile
 from pathlib import Path
 
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from rtahs.campaign.errors import CampaignError
@@ -49,6 +49,7 @@ def test_any_document_gives_a_campaign_or_a_campaign_error(text, entries):
 
 @FUZZ
 @given(campaigns, set_entries)
+@example({"name": "h", "steps": [{"name": "s", "procedure": "fake", "params": {"\n": None}}]}, [])  # a newline in a key
 def test_near_valid_campaigns_plan_or_fail_with_a_campaign_error(procedures_dir, campaign, entries):
     with tempfile.TemporaryDirectory() as root:
         path = Path(root) / "c.yaml"
