@@ -161,36 +161,75 @@ def _value_at(tree: Any, parts: tuple[str, ...]) -> tuple[bool, Any]:
     return True, tree
 
 
+def _where(document: Document, path: str) -> str:
+    """``file:line`` (or the ``--set`` entry) that supplied ``path``, for a message."""
+    location = document.locate(path)
+    if location.entry:
+        return f"--set {location.entry}"
+    return f"{location.file}:{location.line}" if location.line is not None else location.file
+
+
 def _check_set_once(document: Document, path: str, step: StepSpec) -> None:
     """An input the step's grid (or replicates) varies must not also be set in the step's own
-    block: the grid would silently win (``--set steps.0.params.mass_kg=20`` on a mass grid would
-    change nothing). The error is at whichever of the two a ``--set`` made, else at the block."""
-    for section, parts, source in varied(step):
+    block, nor be varied by both the grid and ``replicates``: one would silently win
+    (``--set steps.0.params.mass_kg=20`` on a mass grid would change nothing). The error is at
+    whichever of the two a ``--set`` made, else at the block (or the grid key)."""
+    entries = varied(step)
+    if step.replicates > 1 and any(source != "replicates" and (section, parts) == ("params", (REPLICATE,)) for section, parts, source in entries):
+        grid = next(join(path, source) for section, parts, source in entries if source != "replicates" and parts == (REPLICATE,))
+        raise document.error(grid, NO_VALUE, f"varies params.replicate, which {join(path, 'replicates')} = {step.replicates} "
+                                             "sets too: use one of the two")
+    for section, parts, source in entries:
         found, value = _value_at(getattr(step, section), parts)
         if not found:
             continue
         block, grid = join(path, section, *parts), join(path, source)
         if document.locate(grid).entry and not document.locate(block).entry:
-            raise document.error(grid, NO_VALUE, f"varies {join(section, *parts)}, which {block} sets too: set it in one place "
-                                                 f"(remove it from {block} in the file)")
+            raise document.error(grid, NO_VALUE, f"varies {join(section, *parts)}, which {block} sets too ({_where(document, block)}): "
+                                                 "set it in one place")
         raise document.error(block, value, f"is also varied by {grid}: set it in one place")
 
 
+def _leaf_paths(value: Any, parts: tuple[str, ...]) -> list[tuple[str, ...]]:
+    """The paths of every leaf of ``value`` placed at ``parts`` (``parts`` itself unless a non-empty mapping)."""
+    if isinstance(value, dict) and value:
+        return [leaf for key, item in value.items() for leaf in _leaf_paths(item, parts + (str(key),))]
+    return [parts]
+
+
+def _shadow(step: StepSpec, section: str, leaf: tuple[str, ...]) -> tuple[str, str] | None:
+    """How ``step`` overrides the campaign-level ``section`` setting at ``leaf``: (what it does,
+    where relative to the step), or None if the campaign's value reaches its runs."""
+    for kind, parts, source in varied(step):
+        if kind == section and leaf[: len(parts)] == parts:
+            return f"varies {join(section, *parts)}", source
+    block = getattr(step, section)
+    for n in range(1, len(leaf) + 1):  # the step's block replaces the leaf, or a non-mapping above it
+        found, value = _value_at(block, leaf[:n])
+        if not found:
+            return None
+        if n == len(leaf) or not isinstance(value, dict):
+            return f"sets {join(section, *leaf[:n])}", join(section, *leaf[:n])
+    return None
+
+
 def _check_sets_reach_runs(document: Document, campaign: CampaignSpec) -> None:
-    """A ``--set`` of a campaign-level rig or controller field that a step varies, or sets in its
-    own block, would not reach that step's runs: refused, naming the step (a silent no-op is
-    worse than an error)."""
-    fields = [field for field in document.overrides if field.partition(".")[0] in ("rig", "controller")]
-    for field in fields:
+    """A ``--set`` of a campaign-level rig or controller setting that a step varies, or sets in
+    its own block, would not reach that step's runs (in part, for a mapping): refused, naming the
+    step (a silent no-op is worse than an error)."""
+    for field in document.overrides:
         section, _, rest = field.partition(".")
-        for i, step in enumerate(campaign.steps):
-            shadows = [("varies", join(kind, *parts), f"steps.{i}.{source}") for kind, parts, source in varied(step) if kind == section]
-            if rest and _value_at(getattr(step, section), tuple(rest.split(".")))[0]:
-                shadows.append(("sets", field, f"steps.{i}.{field}"))
-            for verb, key, where in shadows:
-                if field == key or field.startswith(key + "."):  # the whole --set is what the step varies or sets
-                    raise document.error(field, NO_VALUE, f"would not reach the runs of step {step.name!r}, which {verb} {key} "
-                                                          f"itself ({where}): change that instead")
+        if section not in ("rig", "controller"):
+            continue
+        _, value = _value_at(document.data, tuple(field.split(".")))
+        for leaf in _leaf_paths(value, tuple(rest.split(".")) if rest else ()):
+            for i, step in enumerate(campaign.steps):
+                shadow = _shadow(step, section, leaf)
+                if shadow is not None:
+                    what, where = shadow
+                    part = "" if join(section, *leaf) == field else f"its {join(section, *leaf)} "  # a mapping's leaf
+                    raise document.error(field, NO_VALUE, f"{part}would not reach the runs of step {step.name!r}, "
+                                                          f"which {what} itself (steps.{i}.{where}): change that instead")
 
 
 def _check_grid(document: Document, path: str, grid: GridSpec) -> None:

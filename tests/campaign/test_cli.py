@@ -69,6 +69,10 @@ def test_bad_campaigns_cover_every_error_class():
     (["--set", "steps.free.params.mass_kg=30"], "--set steps.free.params.mass_kg=30: steps.0.params.mass_kg = 30: is also varied by steps.0.grid.product.mass_kg"),
     (["--set", "rig.load_cell.noise_n=0.5"],
      "--set rig.load_cell.noise_n=0.5: rig.load_cell.noise_n: would not reach the runs of step 'free', which varies rig.load_cell.noise_n itself"),
+    (["--set", "rig.load_cell={delay_ms: 3.0, noise_n: 0.5}"],
+     "--set rig.load_cell={delay_ms: 3.0, noise_n: 0.5}: rig.load_cell: its rig.load_cell.noise_n would not reach the runs of step 'free'"),
+    (["--set", "steps.free.grid.product.replicate=[1, 2]", "--set", "steps.free.replicates=2"],
+     "--set steps.free.grid.product.replicate=[1, 2]: steps.0.grid.product.replicate: varies params.replicate, which steps.0.replicates = 2"),
     (["--set", "steps.free.grid.product.frequency_hz=[1, 3]"],
      "--set steps.free.grid.product.frequency_hz=[1, 3]: steps.0.grid.product.frequency_hz: varies params.frequency_hz, which "
      "steps.0.params.frequency_hz sets too"),
@@ -129,6 +133,21 @@ def test_a_grid_key_a_set_makes_twice_is_blamed_on_the_set(project, write_campai
     result = runner.invoke(app, ["validate", str(path), "--set", entry])
     assert result.exit_code == 2
     assert result.stderr == f"--set {entry}: steps.0.grid.product.mass_kg: varies params.mass_kg again (already varied by zip.mass_kg)\n"
+
+
+def test_a_mapping_set_reaches_the_runs_a_step_block_merges_it_with(project, write_campaign):
+    path = write_campaign("""\
+        name: m
+        steps:
+          - name: s
+            procedure: fake
+            rig: {motor: {stroke_mm: 60.0}}
+    """)
+    result = runner.invoke(app, ["validate", str(path), "--set", "rig.motor={transport_delay_ms: 12.0}"])
+    assert result.exit_code == 0, result.stderr  # merged key by key: the step keeps its stroke, the delay reaches it
+    refused = runner.invoke(app, ["validate", str(path), "--set", "rig.motor={stroke_mm: 50.0}"])
+    assert refused.exit_code == 2
+    assert "its rig.motor.stroke_mm would not reach the runs of step 's', which sets rig.motor.stroke_mm itself" in refused.stderr
 
 
 def test_report_needs_a_results_folder(project):
