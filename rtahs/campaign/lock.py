@@ -107,12 +107,12 @@ class CampaignLock:
         if holder is None:
             if age_s < UNREADABLE_STALE_S:
                 raise LockHeld(f"{self.out_dir}: in use by another rtahs process (its lock {self.path} is being written); "
-                               f"wait, or delete {self.path} if no campaign is running")
+                               f"wait, or delete {self.path} if no rtahs process is running")
             why = f"unreadable lock, {age_s:.0f} s old"
         else:
             pid, host = holder.get("pid"), holder.get("host")
             held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
-            command = f"{holder['command']}: " if holder.get("command") else ""
+            command = " ".join(str(holder["command"]).split()) + ": " if holder.get("command") else ""  # one line
             if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"), self.path)) or not isinstance(pid, int):
                 raise LockHeld(f"{self.out_dir}: in use by another rtahs process ({command}{held}); wait for it to finish, "
                                f"or delete {self.path} if that process is gone")

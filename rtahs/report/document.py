@@ -29,8 +29,9 @@ from rtahs.report import plots
 
 FLOAT_FORMAT = "{:.4g}".format
 NO_DEFAULT = "—"
+SETTING_SECTIONS = ("rig", "controller")  # the campaign sections _departures compares with the defaults
 DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5)."
-DEPARTURES_TITLE = "Settings that differ from the default rig and controller"
+DEPARTURES_TITLE = "Rig and controller settings that differ from the defaults or that a grid varies"
 DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig, DESIGN.md section 5), "
                    "or a grid varies it: read the thesis's values beside ours with that in mind.")
 MAX_FIGURE_WORKERS = 8  # a report has a handful of figures per step: more processes only cost forks
@@ -59,8 +60,8 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
 
 
 def _cell(text: str) -> str:
-    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell, a newline the row."""
-    return " ".join(text.split("\n")).replace("|", "\\|")
+    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell, a line break the row."""
+    return " ".join(text.splitlines()).replace("|", "\\|")
 
 
 def _leaves(tree: dict, prefix: str) -> dict[str, object]:
@@ -81,7 +82,8 @@ class _InlineDumper(yaml.SafeDumper):
 
 def _inline(value: object) -> str:
     """A setting's value on one line, as flow YAML (``14.0``, ``[conventional, simulated]``)."""
-    return yaml.dump(value, Dumper=_InlineDumper, default_flow_style=True, width=float("inf")).strip().removesuffix("\n...")
+    text = yaml.dump(value, Dumper=_InlineDumper, default_flow_style=True, width=float("inf"), allow_unicode=True)
+    return " ".join(line.strip() for line in text.removesuffix("...\n").splitlines() if line.strip())
 
 
 def _departures(campaign: dict) -> pd.DataFrame:
@@ -101,7 +103,7 @@ def _departures(campaign: dict) -> pd.DataFrame:
         settings = _leaves(step.get("rig") or {}, "rig") | _leaves(step.get("controller") or {}, "controller")
         rows += [row(step, key, _inline(value)) for key, value in settings.items() if key not in defaults or defaults[key] != value]
         rows += [row(step, key, f"varied by the grid: {_inline(values)}") for axes in (step.get("grid") or {}).values()
-                 for key, values in axes.items() if key.partition(".")[0] in ("rig", "controller")]
+                 for key, values in axes.items() if key.partition(".")[0] in SETTING_SECTIONS]
     return pd.DataFrame(rows, columns=["step", "setting", "value", "default"])
 
 
