@@ -62,8 +62,16 @@ class ProcedureParams(Model):
     replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
 
 
-def with_compensation(controller: ControllerConfig, method: str) -> ControllerConfig:
-    """``controller`` with its delay-compensation method replaced."""
+def with_compensation(controller: ControllerConfig, method: str, why: str) -> ControllerConfig:
+    """``controller`` with its delay-compensation method replaced by ``method``; ``why`` says who
+    decides it, for the error below (``"free_vibration sets it from params.compensation ..."``).
+
+    A campaign that also sets ``controller.compensation.method`` (to anything but its default)
+    gets a PlanError pointing at that setting, not a value silently replaced (as ``in_the_wind``).
+    """
+    configured = controller.compensation.method
+    if configured != ControllerConfig().compensation.method and configured != method:
+        raise PlanError("controller.compensation.method", configured, f"is ignored: {why}")
     return controller.model_copy(update={"compensation": controller.compensation.model_copy(update={"method": method})})
 
 
@@ -125,7 +133,8 @@ class Procedure(ABC):
         """The controller configuration this run needs: by default the ``compensation`` method the
         procedure's parameters name (the protocols say which compensation they run with)."""
         method = getattr(params, "compensation", None)
-        return controller if method is None else with_compensation(controller, method)
+        return controller if method is None else with_compensation(
+            controller, method, f"{self.name} sets it from params.compensation (here {method}); set that instead")
 
     @abstractmethod
     def prepare(self, params: Model, rig: RigConfig, controller: ControllerConfig) -> RunPlan:

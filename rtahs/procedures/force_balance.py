@@ -53,7 +53,7 @@ class ForceBalance(Procedure):
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms, attack_angle_deg=params.attack_angle_deg)
 
     def controller_for_run(self, params: ForceBalanceParams, controller: ControllerConfig) -> ControllerConfig:
-        return with_compensation(controller, "none")  # the model is held still: nothing to compensate
+        return with_compensation(controller, "none", f"{self.name} holds the model still and runs without compensation")
 
     def prepare(self, params: ForceBalanceParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
