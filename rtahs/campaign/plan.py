@@ -157,7 +157,10 @@ def resolved_document(campaign: Campaign) -> dict[str, Any]:
     """The campaign with every default and override applied: what ``campaign.yaml`` stores.
 
     It is itself a valid campaign: planned again (with the same procedure definitions) it gives
-    the same runs.
+    the same runs. The campaign-level ``rig`` and ``controller`` hold every default; a step's
+    hold what the step itself changes (so that a ``--set rig.…`` on the stored campaign reaches
+    every step that does not); a step's ``params`` hold every parameter but those its grid and
+    replicates vary.
     """
     spec, document = campaign.spec, campaign.document
     rig = Layered((document, "rig"), RigConfig().model_dump(mode="json"))
@@ -167,16 +170,16 @@ def resolved_document(campaign: Campaign) -> dict[str, Any]:
     return {
         "name": spec.name, "description": spec.description, "seed": spec.seed,
         "rig": rig.tree, "controller": controller.tree, "reference": spec.reference,
-        "steps": [_resolved_step(campaign, i, step, rig.tree, controller.tree) for i, step in enumerate(spec.steps)],
+        "steps": [_resolved_step(campaign, i, step) for i, step in enumerate(spec.steps)],
     }
 
 
-def _resolved_step(campaign: Campaign, i: int, step: StepSpec, rig: dict, controller: dict) -> dict[str, Any]:
+def _resolved_step(campaign: Campaign, i: int, step: StepSpec) -> dict[str, Any]:
     document, definition = campaign.document, campaign.definitions[step.procedure]
     here = f"steps.{i}"
     fields = definition.procedure.Params.model_fields
     defaults = {name: to_jsonable_python(f.get_default(call_default_factory=True)) for name, f in fields.items() if not f.is_required()}
-    layers = {"params": Layered((document, ""), defaults), "rig": Layered((document, ""), rig), "controller": Layered((document, ""), controller)}
+    layers = {"params": Layered((document, ""), defaults), "rig": Layered((document, "")), "controller": Layered((document, ""))}
     layers["params"].overlay(definition.spec.params, definition.document, "params")
     for section in SECTIONS:
         layers[section].overlay(getattr(step, section), document, join(here, section))

@@ -100,7 +100,8 @@ def _departures(campaign: dict) -> pd.DataFrame:
 
     rows = []
     for step in campaign["steps"]:
-        settings = _leaves(step.get("rig") or {}, "rig") | _leaves(step.get("controller") or {}, "controller")
+        settings = {key: value for section in SETTING_SECTIONS  # the campaign's, then what the step changes
+                    for key, value in (_leaves(campaign.get(section) or {}, section) | _leaves(step.get(section) or {}, section)).items()}
         rows += [row(step, key, _inline(value)) for key, value in settings.items() if key not in defaults or defaults[key] != value]
         rows += [row(step, key, f"varied by the grid: {_inline(values)}") for axes in (step.get("grid") or {}).values()
                  for key, values in axes.items() if key.partition(".")[0] in SETTING_SECTIONS]

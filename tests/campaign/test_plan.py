@@ -91,12 +91,15 @@ def test_resolved_document_of_replicates_replans_to_the_same_runs(plan, write_ca
 def test_resolved_document_replans_to_the_same_runs(plan, write_campaign, basic):
     campaign = load_campaign(write_campaign(basic))
     resolved = resolved_document(campaign)
-    assert resolved["steps"][0]["rig"]["motor"]["stroke_mm"] == 35.0
+    assert resolved["rig"]["motor"]["stroke_mm"] == 35.0 and resolved["rig"]["load_cell"]["noise_n"] == 0.02  # every default
+    assert resolved["steps"][0]["rig"] == {} and resolved["steps"][0]["controller"] == {}  # the step changes nothing itself
     assert resolved["steps"][0]["params"]["duration_s"] == 0.4
     assert resolved["steps"][0]["grid"]["product"] == {"params.mass_kg": [10.0, 20.0], "rig.load_cell.noise_n": [0.02, 0.01]}
-    assert "mass_kg" not in resolved["steps"][0]["params"] and "noise_n" not in resolved["steps"][0]["rig"]["load_cell"]  # the grid's
-    again = plan(yaml.safe_dump(resolved, sort_keys=False))
-    assert [r.run_id for r in again] == [r.run_id for r in plan_runs(campaign)]
+    assert "mass_kg" not in resolved["steps"][0]["params"]  # the grid's
+    text = yaml.safe_dump(resolved, sort_keys=False)
+    assert [r.run_id for r in plan(text)] == [r.run_id for r in plan_runs(campaign)]
+    slower = plan(text, sets=["rig.motor.transport_delay_ms=20"])  # a --set on the stored campaign reaches every step
+    assert {r.rig.motor.transport_delay_ms for r in slower} == {20.0}
 
 
 @pytest.mark.parametrize("replace, expected", [
