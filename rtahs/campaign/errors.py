@@ -45,6 +45,10 @@ class Location:
     field: str
     entry: str = ""
 
+    def __str__(self) -> str:
+        """Where, as an error line starts: ``file:line``, ``--set KEY=VALUE`` or the file alone."""
+        return self.file + (f":{self.line}" if self.line is not None else "") + (f" {self.entry}" if self.entry else "")
+
 
 class CampaignError(Exception):
     """Invalid campaign input. ``str()`` is one line: ``file:line: field = value: allowed``.
@@ -68,7 +72,7 @@ class CampaignError(Exception):
         return cls(location.file, location.line, location.field, value, allowed, entry=location.entry)
 
     def __str__(self) -> str:
-        where = self.file + (f":{self.line}" if self.line is not None else "") + (f" {self.entry}" if self.entry else "")
+        where = str(Location(self.file, self.line, self.field, self.entry))
         subject = " = ".join(part for part in (self.field, format_value(self.value) if self.value is not NO_VALUE else "") if part)
         return _one_line(": ".join(part for part in (where, subject, self.allowed) if part))
 

@@ -30,7 +30,7 @@ from rtahs.campaign.errors import CampaignError
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
-from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, varied
+from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.execution import check_rig_config
 
@@ -192,8 +192,6 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec) -> dict[str, Any]
 
 def _remove(tree: dict[str, Any], path: tuple[str, ...]) -> None:
     """Delete the value at ``path`` in the nested mapping ``tree``, if there is one."""
-    for part in path[:-1]:
-        tree = tree.get(part)
-        if not isinstance(tree, dict):
-            return
-    tree.pop(path[-1], None)
+    found, parent = value_at(tree, path[:-1])
+    if found and isinstance(parent, dict):
+        parent.pop(path[-1], None)

@@ -40,6 +40,7 @@ from rtahs.config import Model
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
 IDENTIFIER = r"^[a-z0-9_]+$"
 SECTIONS = ("params", "rig", "controller")
+SETTINGS = ("rig", "controller")  # the sections a campaign sets for all its steps, and a step for itself
 REPLICATE = "replicate"  # the parameter a step's replicates set
 
 NonEmptyList = Annotated[list[Any], Field(min_length=1)]
@@ -152,7 +153,7 @@ def varied(step: StepSpec) -> list[tuple[str, tuple[str, ...], str]]:
     return entries + ([("params", (REPLICATE,), "replicates")] if step.replicates > 1 else [])
 
 
-def _value_at(tree: Any, parts: tuple[str, ...]) -> tuple[bool, Any]:
+def value_at(tree: Any, parts: tuple[str, ...]) -> tuple[bool, Any]:
     """(found, value) of the nested mapping ``tree`` at ``parts``."""
     for part in parts:
         if not isinstance(tree, dict) or part not in tree:
@@ -161,12 +162,9 @@ def _value_at(tree: Any, parts: tuple[str, ...]) -> tuple[bool, Any]:
     return True, tree
 
 
-def _where(document: Document, path: str) -> str:
-    """``file:line`` (or the ``--set`` entry) that supplied ``path``, for a message."""
-    location = document.locate(path)
-    if location.entry:
-        return f"--set {location.entry}"
-    return f"{location.file}:{location.line}" if location.line is not None else location.file
+def _made_by_set(document: Document, path: str, other: str) -> bool:
+    """Whether a ``--set`` supplied ``path`` and not ``other``: a clash between the two is the ``--set``'s."""
+    return bool(document.locate(path).entry) and not document.locate(other).entry
 
 
 def _check_set_once(document: Document, path: str, step: StepSpec) -> None:
@@ -175,17 +173,18 @@ def _check_set_once(document: Document, path: str, step: StepSpec) -> None:
     (``--set steps.0.params.mass_kg=20`` on a mass grid would change nothing). The error is at
     whichever of the two a ``--set`` made, else at the block (or the grid key)."""
     entries = varied(step)
-    if step.replicates > 1 and any(source != "replicates" and (section, parts) == ("params", (REPLICATE,)) for section, parts, source in entries):
-        grid = next(join(path, source) for section, parts, source in entries if source != "replicates" and parts == (REPLICATE,))
-        raise document.error(grid, NO_VALUE, f"varies params.replicate, which {join(path, 'replicates')} = {step.replicates} "
-                                             "sets too: use one of the two")
+    replicate_grid = next((source for section, parts, source in entries if (section, parts) == ("params", (REPLICATE,)) and source != "replicates"),
+                          None)
+    if step.replicates > 1 and replicate_grid is not None:
+        raise document.error(join(path, replicate_grid), NO_VALUE, f"varies params.replicate, which {join(path, 'replicates')} = "
+                                                                   f"{step.replicates} sets too: use one of the two")
     for section, parts, source in entries:
-        found, value = _value_at(getattr(step, section), parts)
+        found, value = value_at(getattr(step, section), parts)
         if not found:
             continue
         block, grid = join(path, section, *parts), join(path, source)
-        if document.locate(grid).entry and not document.locate(block).entry:
-            raise document.error(grid, NO_VALUE, f"varies {join(section, *parts)}, which {block} sets too ({_where(document, block)}): "
+        if _made_by_set(document, grid, block):
+            raise document.error(grid, NO_VALUE, f"varies {join(section, *parts)}, which {block} sets too ({document.locate(block)}): "
                                                  "set it in one place")
         raise document.error(block, value, f"is also varied by {grid}: set it in one place")
 
@@ -205,7 +204,7 @@ def _shadow(step: StepSpec, section: str, leaf: tuple[str, ...]) -> tuple[str, s
             return f"varies {join(section, *parts)}", source
     block = getattr(step, section)
     for n in range(1, len(leaf) + 1):  # the step's block replaces the leaf, or a non-mapping above it
-        found, value = _value_at(block, leaf[:n])
+        found, value = value_at(block, leaf[:n])
         if not found:
             return None
         if n == len(leaf) or not isinstance(value, dict):
@@ -219,9 +218,9 @@ def _check_sets_reach_runs(document: Document, campaign: CampaignSpec) -> None:
     step (a silent no-op is worse than an error)."""
     for field in document.overrides:
         section, _, rest = field.partition(".")
-        if section not in ("rig", "controller"):
+        if section not in SETTINGS:
             continue
-        _, value = _value_at(document.data, tuple(field.split(".")))
+        _, value = value_at(document.data, tuple(field.split(".")))
         for leaf in _leaf_paths(value, tuple(rest.split(".")) if rest else ()):
             for i, step in enumerate(campaign.steps):
                 shadow = _shadow(step, section, leaf)
@@ -242,7 +241,7 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
             canonical = canonical_key(key)
             if canonical in seen:
                 first = join(path, seen[canonical])
-                if document.locate(first).entry and not document.locate(where).entry:  # the --set made the clash: say so
+                if _made_by_set(document, first, where):
                     raise document.error(first, NO_VALUE, f"varies {canonical} again (already varied by {join(kind, key)})")
                 raise document.error(where, NO_VALUE, f"varies {canonical} again (already varied by {seen[canonical]})")
             seen[canonical] = join(kind, key)

@@ -20,6 +20,7 @@ import pandas as pd
 import yaml
 
 from rtahs.campaign.interrupt import kill_pool, worker_pool
+from rtahs.campaign.schema import SETTINGS
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
 from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.config import ControllerConfig, RigConfig
@@ -29,7 +30,6 @@ from rtahs.report import plots
 
 FLOAT_FORMAT = "{:.4g}".format
 NO_DEFAULT = "—"
-SETTING_SECTIONS = ("rig", "controller")  # the campaign sections _departures compares with the defaults
 DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5)."
 DEPARTURES_TITLE = "Rig and controller settings that differ from the defaults or that a grid varies"
 DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig, DESIGN.md section 5), "
@@ -100,11 +100,11 @@ def _departures(campaign: dict) -> pd.DataFrame:
 
     rows = []
     for step in campaign["steps"]:
-        settings = {key: value for section in SETTING_SECTIONS  # the campaign's, then what the step changes
+        settings = {key: value for section in SETTINGS  # the campaign's, then what the step changes
                     for key, value in (_leaves(campaign.get(section) or {}, section) | _leaves(step.get(section) or {}, section)).items()}
         rows += [row(step, key, _inline(value)) for key, value in settings.items() if key not in defaults or defaults[key] != value]
         rows += [row(step, key, f"varied by the grid: {_inline(values)}") for axes in (step.get("grid") or {}).values()
-                 for key, values in axes.items() if key.partition(".")[0] in SETTING_SECTIONS]
+                 for key, values in axes.items() if key.partition(".")[0] in SETTINGS]
     return pd.DataFrame(rows, columns=["step", "setting", "value", "default"])
 
 
