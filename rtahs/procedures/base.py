@@ -42,11 +42,16 @@ def in_the_wind(procedure: str, rig: RigConfig, **settings: float) -> RigConfig:
     """
     defaults = TunnelConfig()
     for name, value in settings.items():
-        configured = getattr(rig.tunnel, name)
-        if configured != getattr(defaults, name) and configured != value:
-            raise PlanError(f"rig.tunnel.{name}", configured, f"is ignored: {procedure} sets the tunnel from params.{name} "
-                                                              f"(here {value:g}); set that instead")
+        _refuse_replaced(f"rig.tunnel.{name}", getattr(rig.tunnel, name), getattr(defaults, name), value,
+                         f"{procedure} sets the tunnel from params.{name} (here {value:g}); set that instead")
     return rig.model_copy(update={"tunnel": rig.tunnel.model_copy(update=settings)})
+
+
+def _refuse_replaced(field: str, configured: Any, default: Any, value: Any, why: str) -> None:
+    """PlanError if the campaign set ``field`` to ``configured`` (not its default), which the
+    procedure replaces with ``value``: a setting silently replaced is refused, ``why`` says by whom."""
+    if configured != default and configured != value:
+        raise PlanError(field, configured, f"is ignored: {why}")
 
 
 def check_below(params: Model, name: str, limit_name: str) -> None:
@@ -69,9 +74,7 @@ def with_compensation(controller: ControllerConfig, method: str, why: str) -> Co
     A campaign that also sets ``controller.compensation.method`` (to anything but its default)
     gets a PlanError pointing at that setting, not a value silently replaced (as ``in_the_wind``).
     """
-    configured = controller.compensation.method
-    if configured != ControllerConfig().compensation.method and configured != method:
-        raise PlanError("controller.compensation.method", configured, f"is ignored: {why}")
+    _refuse_replaced("controller.compensation.method", controller.compensation.method, ControllerConfig().compensation.method, method, why)
     return controller.model_copy(update={"compensation": controller.compensation.model_copy(update={"method": method})})
 
 

@@ -189,7 +189,8 @@ class FreeVibration(Procedure):
         figures = []
         pick = finished.sort_values(["mass_kg", "damping_target_pct", "frequency_target_hz", "replicate"], ascending=[False, True, True, True]).iloc[0]
         recording = step.load_recording(pick["run_id"])
-        replicate = f", replicate {int(pick['replicate']) + 1} of {finished['replicate'].nunique()}" if finished["replicate"].nunique() > 1 else ""
+        replicates = finished["replicate"].nunique()
+        replicate = f", replicate {int(pick['replicate']) + 1} of {replicates}" if replicates > 1 else ""
         t = recording.time_s - recording.metadata["release_time_s"]
         path = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t,
                                            {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3},
