@@ -507,8 +507,7 @@ class _Session:
             run = queue.popleft()
             futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
                                              provenance=self.provenance)] = run
-            self.in_flight[run.run_id] = run
-            self.unwritten.append(run_line(run, STARTED))
+            self.unwritten.append(self._start(run))
 
     def _write_unwritten(self) -> None:
         lines, self.unwritten = self.unwritten, []
@@ -537,8 +536,12 @@ class _Session:
         return record
 
     def _started(self, run: Run) -> None:
-        self.journal.transition(run, STARTED)
+        self.journal.write([self._start(run)])
+
+    def _start(self, run: Run) -> dict[str, Any]:
+        """Count ``run`` in flight; returns its ``started`` journal line, for the caller to write."""
         self.in_flight[run.run_id] = run
+        return run_line(run, STARTED)
 
     def _ended(self, run: Run, record: dict[str, Any]) -> None:
         self.journal.write([self._settle(run, record)])
