@@ -10,11 +10,12 @@ JOBS    ?= $(shell nproc 2>/dev/null || echo 1)
 CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
 
-.PHONY: help install test bench crash-test recordings clean $(CAMPAIGNS) $(REPORTS)
+.PHONY: help install test test-cpus bench crash-test recordings clean $(CAMPAIGNS) $(REPORTS)
 
 help:
 	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
-	@echo "make test             set up .venv and run the tests"
+	@echo "make test             set up .venv and run the tests (TESTS=path to run some)"
+	@echo "make test-cpus        the tests once per OpenBLAS kernel (Haswell, Sandybridge, Prescott)"
 	@echo "make bench            speed benchmark -> results/bench/bench.json"
 	@echo "make crash-test       the 108-case campaign SIGKILLed 10 times and resumed -> results/crash_test/"
 	@echo "make recordings       regenerate the golden recordings in tests/data/recordings"
@@ -33,10 +34,19 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 # pytest exits 5 when it collects no test: that is a failure here, never a silent pass.
-test: $(STAMP)
-	@$(BIN)/python -m pytest -q; rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+PYTEST = $(BIN)/python -m pytest -q $(TESTS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
+# the OpenBLAS kernels this CPU can run that change float64 results in their last bits
+BLAS_KERNELS := Haswell Sandybridge Prescott
+
+test: $(STAMP)
+	@$(PYTEST)
+
+# the suite (or TESTS="tests/replay ...") once per OpenBLAS kernel: results that hold on any CPU
+test-cpus: $(STAMP)
+	@for kernel in $(BLAS_KERNELS); do echo "OPENBLAS_CORETYPE=$$kernel"; \
+	OPENBLAS_CORETYPE=$$kernel $(MAKE) --no-print-directory test || exit 1; done
 
 bench: $(STAMP)
 	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench

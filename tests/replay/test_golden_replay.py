@@ -1,10 +1,13 @@
-"""Every golden recording replays through the controller bit for bit (tests/data/recordings).
+"""Every golden recording replays through the controller (tests/data/recordings).
 
 The simulated rig rounds every reading to float32 and the recording stores float32, so the replay
-rig feeds the controller exactly what it saw; the same controller must then send exactly the same
-commands. A failure here means the controller's behaviour (or the plan a procedure prepares)
-changed: the message names the channel, the tick and both values. If the change is intended,
-regenerate the recordings (``make recordings``).
+rig feeds the controller exactly what it saw; the same controller must then send the same
+commands: exactly, for a run recorded on this machine (the promise of ``rtahs replay --check``),
+and within ``SERIES_FLOAT32_ULPS`` float32 spacings of each channel's peak for the checked-in
+recordings, which another CPU made (``tolerance.py``; measured: exactly equal on two CPUs). A
+failure here means the controller's behaviour (or the plan a procedure prepares) changed: the
+message names the channel, the tick and both values. If the change is intended, regenerate the
+recordings (``make recordings``).
 """
 
 from __future__ import annotations
@@ -19,6 +22,14 @@ from rtahs.recordings import EXPECTED_STATUS, MAX_TOTAL_BYTES, total_bytes
 from rtahs.replay import replay_run
 
 from .golden import ABORTED, CONVENTIONAL, GOLDEN, HYBRID, RECORDS, RUNS, name
+from .tolerance import series_change
+
+
+def changes_beyond_tolerance(result) -> list[str]:
+    """Each controller channel of a replay that is not within tolerance of the recording."""
+    recording = result.run.recording
+    changes = [series_change(name, recording[name], replayed) for name, replayed in result.replayed.items()]
+    return [change for change in changes if change] + list(result.problems)
 
 
 def test_the_golden_recordings_cover_every_procedure_within_the_size_budget():
@@ -31,12 +42,18 @@ def test_the_golden_recordings_cover_every_procedure_within_the_size_budget():
         assert RECORDS[run_dir.name]["status"] == EXPECTED_STATUS.get(run_dir.name, "finished"), run_dir.name
 
 
-@pytest.mark.parametrize("run_dir", HYBRID, ids=name)
-def test_replayed_controller_channels_equal_the_recorded_ones_exactly(run_dir):
-    result = replay_run(run_dir)
+def test_a_run_recorded_on_this_machine_replays_exactly(fresh_sweep):
+    result = replay_run(fresh_sweep)
     result.check()  # raises with what changed: channel, tick, recorded and replayed values
     assert result.largest_difference == 0.0
     assert all(d.largest == 0.0 and d.first_tick is None for d in result.differences.values())
+    assert result.n_replayed == result.n_recorded
+
+
+@pytest.mark.parametrize("run_dir", HYBRID, ids=name)
+def test_replayed_controller_channels_match_the_recorded_ones(run_dir):
+    result = replay_run(run_dir)
+    assert not changes_beyond_tolerance(result), f"{run_dir.name}: " + "; ".join(changes_beyond_tolerance(result))
     assert result.n_replayed == result.n_recorded
     # the replay rig fed the controller the recorded measurement vector, bit for bit
     recording = read_timeseries(run_dir / "timeseries.parquet")
@@ -53,7 +70,7 @@ def test_an_aborted_run_replays_to_the_same_trip_and_the_same_length(run_dir):
     assert result.outcome.status == "aborted"
     assert result.outcome.reason == record["reason"]
     assert result.outcome.trip_rule == record["trip_rule"]
-    assert result.identical, result.describe()
+    assert not changes_beyond_tolerance(result), result.describe()
 
 
 def test_an_interrupted_run_replays_with_the_operator_stop_at_the_same_tick(tmp_path):

@@ -11,6 +11,7 @@ from rtahs.campaign.store import read_timeseries
 from rtahs.replay import ReplayError, ReplayMismatch, parse_sets, replay_run
 
 from .golden import CONVENTIONAL, GOLDEN, RECORDS
+from .tolerance import series_change
 
 SWEEP = GOLDEN / "sine_sweep"  # Improved AIC: every compensator gain is in play
 
@@ -46,6 +47,8 @@ def test_a_one_percent_change_of_a_compensator_gain_fails_naming_the_channel_tic
     assert set(firsts) <= {"command_heave_m", "alpha_heave"}  # the gain acts on the heave compensator only
     assert result.first_difference.channel == channel
     assert result.largest_difference > 0.0
+    beyond = {name for name in firsts if series_change(name, recording[name], result.replayed[name])}
+    assert "command_heave_m" in beyond  # beyond the golden tests' cross-machine tolerance too
 
 
 def test_the_same_gain_change_does_not_affect_a_run_without_adaptive_compensation():

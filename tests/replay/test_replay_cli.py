@@ -32,14 +32,14 @@ def sweep_copy(tmp_path):
     return shutil.copytree(GOLDEN / "sine_sweep", tmp_path / "sine_sweep")
 
 
-def test_check_on_a_golden_run_exits_0_and_prints_a_largest_difference_of_0():
-    result = runner.invoke(app, ["replay", str(GOLDEN / "sine_sweep"), "--check"])
+def test_check_on_a_run_recorded_here_exits_0_and_prints_a_largest_difference_of_0(fresh_sweep):
+    result = runner.invoke(app, ["replay", str(fresh_sweep), "--check"])
     assert result.exit_code == 0, result.output
     assert "largest difference: 0\n" in result.stdout
     assert "replay identical to the recording" in result.stdout
     for channel in ("target_heave_m", "command_heave_m", "alpha_heave", "gain_heave", "status"):
         assert channel in result.stdout
-    assert not (GOLDEN / "sine_sweep" / "replay").exists()  # a plain check writes nothing
+    assert not (fresh_sweep / "replay").exists()  # a plain check writes nothing
 
 
 def test_check_with_a_changed_gain_exits_1_naming_the_first_differing_channel(sweep_copy):
