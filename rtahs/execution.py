@@ -109,7 +109,8 @@ def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: floa
              compute_us: np.ndarray | None = None, late_us: np.ndarray | None = None) -> RunOutcome:
     reason, rule = controller.trip_reason(), controller.trip_rule()
     status = "interrupted" if rule == OPERATOR_STOP else "aborted" if reason else "finished"
-    return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing, pacing, controller.trip_values(), compute_us, late_us)
+    return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing, pacing, controller.trip_values(), compute_us, late_us,
+                      controller.safety_events(), controller.safety_events_dropped)
 
 
 def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int) -> RunOutcome:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +24,9 @@ class RunOutcome:
     trip: dict[str, float] = field(default_factory=dict)  # time_s, value, limit of the trip (if any)
     tick_compute_us: np.ndarray | None = None  # per tick, when stepped from Python
     tick_late_us: np.ndarray | None = None  # per tick, when paced at the wall clock
+    # every safety event in order (the first is the trip): rule, time_s, value, limit, description
+    safety_events: list[dict[str, Any]] = field(default_factory=list)
+    safety_events_dropped: int = 0  # events beyond the controller's log capacity (counted, not kept)
 
     def channel(self, name: str) -> np.ndarray:
         return self.record[:, ch.RECORD_INDEX[name]]

@@ -254,6 +254,7 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
         recording = as_stored(Recording.from_outcome(outcome, plan.metadata))
         write_timeseries(directory / TIMESERIES, recording)
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
+                      safety_events=outcome.safety_events, safety_events_dropped=outcome.safety_events_dropped,
                       simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
             write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)

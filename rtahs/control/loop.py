@@ -2,7 +2,8 @@
 
 Each 2 ms tick (thesis Fig 2.5):
 
-1. safety checks the measurement (NaN, stroke, load-cell and accelerometer ranges);
+1. safety checks the measurement (NaN, stroke, load-cell and accelerometer ranges, a frozen
+   encoder against the command and the accelerometer, tracking), also while ramping to rest;
 2. inertial-force removal F_W = F_M + M_E a_M (Eq. 2.2), lift with M_E, moment with I_E;
 3. the numerical substructure advances one central-difference step (Eq. 2.5) to the target
    x_t^{i+1}; before the plan's release tick, and for DOFs the structure does not integrate, the
@@ -93,10 +94,14 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
     ctrl = controller_state[0]
     guard = guard_state[0]
     i = ctrl.tick
-    if ctrl.status == STATUS_RUNNING and (safety.check_measurement(guard, measurement, i)
-                                          or safety.check_tracking(guard, ctrl.x_current, measurement[: ch.N_DOF], i)):
-        ctrl.status = STATUS_RAMPING
-        safety.start_ramp(guard, ctrl.command)
+    if ctrl.status != STATUS_STOPPED:  # every rule is checked (and its events logged) until the run is at rest
+        broken = safety.check_measurement(guard, measurement, i)
+        broken |= safety.check_encoders(guard, measurement, ctrl.command, i)
+        if ctrl.status == STATUS_RUNNING:
+            broken |= safety.check_tracking(guard, ctrl.x_current, measurement[: ch.N_DOF], i)
+            if broken:
+                ctrl.status = STATUS_RAMPING
+                safety.start_ramp(guard, ctrl.command)
 
     ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
     ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
@@ -201,6 +206,9 @@ class Controller:
         g["command_jump_m"] = config.safety.command_jump_mm * 1e-3
         g["tracking_error_m"] = config.safety.tracking_error_mm * 1e-3
         g["frozen_ticks"] = config.safety.frozen_ticks
+        g["dt_s"] = config.dt_s
+        g["frozen_encoder_m"] = safety.FROZEN_ENCODER_M
+        g["encoder_window_ticks"] = max(1, int(round(safety.ENCODER_WINDOW_S / config.dt_s)))
         for k in noisy_channels:
             g["noisy"][k] = 1
         g["support_arm_m"] = support_arm_m
@@ -235,17 +243,25 @@ class Controller:
     def status(self) -> int:
         return int(self.state[0]["status"])
 
+    def safety_events(self) -> list[dict[str, object]]:
+        """Every safety event so far, in order (the first is the trip): rule, time_s, value, limit, description."""
+        return safety.safety_events(self.guard, self.config.dt_s)
+
+    @property
+    def safety_events_dropped(self) -> int:
+        """Events beyond the log's capacity (counted, not kept)."""
+        return max(0, int(self.guard[0]["n_events"]) - safety.EVENT_CAPACITY)
+
     def trip_reason(self) -> str:
-        g = self.guard[0]
-        return safety.describe_trip(int(g["rule"]), int(g["trip_tick"]), float(g["trip_value"]), float(g["trip_limit"]), self.config.dt_s)
+        """The trip (the first event) in one sentence; empty if nothing tripped."""
+        events = self.safety_events()
+        return events[0]["description"] if events else ""
 
     def trip_rule(self) -> str:
-        rule = int(self.guard[0]["rule"])
-        return safety.RULES[rule][0] if rule else ""
+        events = self.safety_events()
+        return events[0]["rule"] if events else ""
 
     def trip_values(self) -> dict[str, float]:
         """When the trip happened and the value that tripped it against its limit (empty if none)."""
-        g = self.guard[0]
-        if not int(g["rule"]):
-            return {}
-        return {"time_s": int(g["trip_tick"]) * self.config.dt_s, "value": float(g["trip_value"]), "limit": float(g["trip_limit"])}
+        events = self.safety_events()
+        return {key: events[0][key] for key in ("time_s", "value", "limit")} if events else {}

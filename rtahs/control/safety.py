@@ -3,8 +3,29 @@
 Every rule is checked every tick, on the measurement before it is used and on the command before
 it is sent. The first rule that trips freezes the numerical substructure and starts a smooth
 (half-cosine) ramp of the command from its last safe value to rest over ``ramp_to_rest_s``; the run
-ends when the ramp is done. The rule, the tick and the offending value with its limit are kept in
-the controller state and reported by ``describe_trip``.
+ends when the ramp is done.
+
+**Events.** Every rule that *starts* being broken is an event: the rule, the tick, the offending
+value and its limit (and the channel, where one is named), logged in order in a fixed-capacity log
+in the safety state (``EVENT_CAPACITY``; later events are counted, not kept). A rule that stays
+broken tick after tick is one event; once it holds again, a new break is a new event. The first
+event is the trip: it decides the run's status, its reason (``describe_event``) and the ramp. The
+measurement rules and the encoder rule go on being checked while the command ramps to rest (so
+what happened after the trip is on record too); the tracking rule (the target is frozen then)
+and the command rules (no new command is made) only while the loop runs. Events of the same tick
+are logged in the order the rules are checked: NaN, frozen noisy channel, stroke, load cell,
+accelerometer, frozen encoder, tracking, then the command's stroke and jump.
+
+**Frozen encoder.** An encoder that stops counting reads a perfectly still motor. Its DOF's
+reading is watched from the last tick it changed (the anchor): the accelerometer is integrated
+twice from the encoder's velocity at the anchor, and the command sent to the motors is compared
+with the command at the anchor. When both the accelerometer's motion and the command's travel
+exceed ``FROZEN_ENCODER_M`` (1 mm at the motors: pitch times e) while the reading has not changed, the
+encoder disagrees with both witnesses and the rule trips (value: the accelerometer's motion). A
+motor that is truly stuck has a quiet accelerometer (the tracking rule catches it); a still
+command means the motor should be still. The window restarts after ``ENCODER_WINDOW_S`` without
+a change (from rest: no trip in a whole window means the motor was still), which keeps the double
+integral's noise drift far below the threshold (~0.03 mm over 0.5 s with the default noise).
 
 An operator stop (the first Ctrl-C of a stepped run, ``operator_stop``) is not a limit but takes
 the same path: it is recorded as rule ``operator_stop`` at the tick it takes effect and starts the
@@ -29,6 +50,11 @@ RULE_COMMAND_STROKE = 5
 RULE_COMMAND_JUMP = 6
 RULE_TRACKING = 7
 RULE_SENSOR_FROZEN = 8
+RULE_ENCODER_FROZEN = 9
+N_RULES = 10  # rule numbers 1 .. N_RULES - 1 (the operator stop apart)
+EVENT_CAPACITY = 64  # events kept per run; later ones are counted
+ENCODER_WINDOW_S = 0.5  # longest stretch the frozen-encoder rule watches an unchanged reading
+FROZEN_ENCODER_M = 1e-3  # how far both witnesses must move (at the motors) while the reading stands still
 
 RULES = {
     RULE_SENSOR_NAN: ("sensor_nan", "a sensor channel read NaN or infinity", ""),
@@ -39,6 +65,7 @@ RULES = {
     RULE_COMMAND_JUMP: ("command_jump", "a command jumped more than allowed in one tick", "m"),
     RULE_TRACKING: ("tracking_error", "the motors fell behind their target by more than allowed", "m"),
     RULE_SENSOR_FROZEN: ("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
+    RULE_ENCODER_FROZEN: ("encoder_frozen", "a displacement encoder stood still while the command and the accelerometer moved", "m"),
 }
 
 # Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
@@ -58,12 +85,23 @@ SAFETY_DTYPE = np.dtype(
         ("repeats", np.int64, (ch.N_MEAS,)),
         ("support_arm_m", np.float64),
         ("ramp_ticks", np.int64),
-        ("rule", np.int64),
-        ("trip_tick", np.int64),
-        ("trip_value", np.float64),
-        ("trip_limit", np.float64),
         ("ramp_tick", np.int64),
         ("ramp_from", np.float64, (ch.N_DOF,)),
+        ("dt_s", np.float64),
+        ("frozen_encoder_m", np.float64),
+        ("encoder_window_ticks", np.int64),
+        ("encoder_reading", np.float64, (ch.N_DOF,)),  # the reading at the anchor (the last change)
+        ("encoder_still_ticks", np.int64, (ch.N_DOF,)),
+        ("encoder_velocity", np.float64, (ch.N_DOF,)),  # the accelerometer's velocity since the anchor
+        ("encoder_motion", np.float64, (ch.N_DOF,)),  # and its displacement
+        ("encoder_command", np.float64, (ch.N_DOF,)),  # the command at the anchor
+        ("broken", np.uint8, (N_RULES,)),  # each rule's state at its last check: an event is an edge
+        ("n_events", np.int64),  # every event, also those beyond the log's capacity
+        ("event_rule", np.int64, (EVENT_CAPACITY,)),
+        ("event_tick", np.int64, (EVENT_CAPACITY,)),
+        ("event_value", np.float64, (EVENT_CAPACITY,)),
+        ("event_limit", np.float64, (EVENT_CAPACITY,)),
+        ("event_channel", np.int64, (EVENT_CAPACITY,)),  # measurement channel, -1 if none
     ]
 )
 
@@ -75,66 +113,116 @@ def motor_displacement_max(heave: float, pitch: float, support_arm_m: float) -> 
 
 
 @nb.njit(cache=True)
-def _trip(s, rule: int, tick: int, value: float, limit: float) -> None:
-    s.rule = rule
-    s.trip_tick = tick
-    s.trip_value = value
-    s.trip_limit = limit
+def _log(s, rule: int, tick: int, value: float, limit: float, channel: int) -> None:
+    """Append an event to the log (counted only, once it is full)."""
+    k = s.n_events
+    if k < EVENT_CAPACITY:
+        s.event_rule[k] = rule
+        s.event_tick[k] = tick
+        s.event_value[k] = value
+        s.event_limit[k] = limit
+        s.event_channel[k] = channel
+    s.n_events = k + 1
 
 
 @nb.njit(cache=True)
-def check_measurement(s, measurement: np.ndarray, tick: int) -> bool:
-    """True, and the trip recorded, when the measurement breaks a rule."""
+def _observe(s, rule: int, broken: bool, tick: int, value: float, limit: float, channel: int = -1) -> bool:
+    """Note whether ``rule`` is broken at ``tick``; log an event when it starts being broken. Returns ``broken``."""
+    if broken and not s.broken[rule]:
+        _log(s, rule, tick, value, limit, channel)
+    s.broken[rule] = broken
+    return broken
+
+
+@nb.njit(cache=True)
+def _first_non_finite(measurement: np.ndarray) -> int:
     for k in range(measurement.shape[0]):
         if not math.isfinite(measurement[k]):
-            _trip(s, RULE_SENSOR_NAN, tick, float(k), 0.0)
-            return True
+            return k
+    return -1
+
+
+@nb.njit(cache=True)
+def _first_frozen(s, measurement: np.ndarray) -> int:
+    """Count each noisy channel's exact repeats; the first that repeated ``frozen_ticks`` times (or -1)."""
+    frozen = -1
     if s.frozen_ticks > 0:
         for k in range(measurement.shape[0]):
             if s.noisy[k]:
                 s.repeats[k] = s.repeats[k] + 1 if measurement[k] == s.last_reading[k] else 0
                 s.last_reading[k] = measurement[k]
-                if s.repeats[k] >= s.frozen_ticks:
-                    _trip(s, RULE_SENSOR_FROZEN, tick, float(k), float(s.frozen_ticks))
-                    return True
+                if s.repeats[k] >= s.frozen_ticks and frozen < 0:
+                    frozen = k
+    return frozen
+
+
+@nb.njit(cache=True)
+def check_measurement(s, measurement: np.ndarray, tick: int) -> bool:
+    """True when the measurement breaks a rule; each rule that starts being broken is logged."""
+    bad = _first_non_finite(measurement)
+    broken = _observe(s, RULE_SENSOR_NAN, bad >= 0, tick, float(bad), 0.0, bad)
+    frozen = _first_frozen(s, measurement)
+    broken |= _observe(s, RULE_SENSOR_FROZEN, frozen >= 0, tick, float(frozen), float(s.frozen_ticks), frozen)
     stroke = measurement[ch.MEAS_MOTOR_ABS_MAX_M]
-    if stroke > s.stroke_m:
-        _trip(s, RULE_STROKE, tick, stroke, s.stroke_m)
-        return True
+    broken |= _observe(s, RULE_STROKE, stroke > s.stroke_m, tick, stroke, s.stroke_m)
     load = measurement[ch.MEAS_LOAD_CELL_ABS_MAX_N]
-    if load > s.load_cell_range_n:
-        _trip(s, RULE_LOAD_CELL, tick, load, s.load_cell_range_n)
-        return True
+    broken |= _observe(s, RULE_LOAD_CELL, load > s.load_cell_range_n, tick, load, s.load_cell_range_n)
     # the two accelerometers at +-e read a_h -+ e theta'': the larger one is checked
     accel = abs(measurement[ch.MEAS_ACCEL_HEAVE_MS2]) + s.support_arm_m * abs(measurement[ch.MEAS_ACCEL_PITCH_RADS2])
-    if accel > s.accelerometer_range_ms2:
-        _trip(s, RULE_ACCELEROMETER, tick, accel, s.accelerometer_range_ms2)
-        return True
-    return False
+    broken |= _observe(s, RULE_ACCELEROMETER, accel > s.accelerometer_range_ms2, tick, accel, s.accelerometer_range_ms2)
+    return broken
+
+
+@nb.njit(cache=True)
+def _encoder_motion(s, d: int, reading: float, acceleration: float, command: float, tick: int) -> float:
+    """The accelerometer's motion of DOF d (at the motors, m) while its encoder reading stands
+    still and the command has travelled as far; 0 while either witness is short of the threshold
+    or the reading moves (the module docstring)."""
+    scale = 1.0 if d == 0 else s.support_arm_m
+    last = s.encoder_reading[d]
+    if tick == 0 or reading != last or s.encoder_still_ticks[d] >= s.encoder_window_ticks:
+        moved = tick > 0 and reading != last and math.isfinite(reading - last)
+        s.encoder_velocity[d] = (reading - last) / s.dt_s if moved else 0.0
+        s.encoder_motion[d] = 0.0
+        s.encoder_still_ticks[d] = 0
+        s.encoder_command[d] = command
+        s.encoder_reading[d] = reading
+        return 0.0
+    s.encoder_still_ticks[d] += 1
+    s.encoder_velocity[d] += acceleration * s.dt_s
+    s.encoder_motion[d] += s.encoder_velocity[d] * s.dt_s
+    motion = scale * abs(s.encoder_motion[d])
+    travel = scale * abs(command - s.encoder_command[d])
+    return motion if motion > s.frozen_encoder_m and travel > s.frozen_encoder_m else 0.0
+
+
+@nb.njit(cache=True)
+def check_encoders(s, measurement: np.ndarray, command: np.ndarray, tick: int) -> bool:
+    """True when a displacement encoder stands still while ``command`` (the set point the motors
+    follow) and the accelerometer move (the module docstring); logged as one event per break."""
+    worst, channel = 0.0, -1
+    for d in range(ch.N_DOF):
+        motion = _encoder_motion(s, d, measurement[d], measurement[ch.MEAS_ACCEL_HEAVE_MS2 + d], command[d], tick)
+        if motion > worst:
+            worst, channel = motion, d
+    return _observe(s, RULE_ENCODER_FROZEN, channel >= 0, tick, worst, s.frozen_encoder_m, channel)
 
 
 @nb.njit(cache=True)
 def check_command(s, command: np.ndarray, previous: np.ndarray, tick: int) -> bool:
-    """True, and the trip recorded, when sending ``command`` after ``previous`` breaks a rule."""
+    """True when sending ``command`` after ``previous`` breaks a rule (logged when it starts)."""
     reach = motor_displacement_max(command[0], command[1], s.support_arm_m)
-    if not math.isfinite(reach) or reach > s.stroke_m:
-        _trip(s, RULE_COMMAND_STROKE, tick, reach, s.stroke_m)
-        return True
+    broken = _observe(s, RULE_COMMAND_STROKE, not math.isfinite(reach) or reach > s.stroke_m, tick, reach, s.stroke_m)
     jump = motor_displacement_max(command[0] - previous[0], command[1] - previous[1], s.support_arm_m)
-    if jump > s.command_jump_m:
-        _trip(s, RULE_COMMAND_JUMP, tick, jump, s.command_jump_m)
-        return True
-    return False
+    broken |= _observe(s, RULE_COMMAND_JUMP, jump > s.command_jump_m, tick, jump, s.command_jump_m)
+    return broken
 
 
 @nb.njit(cache=True)
 def check_tracking(s, target: np.ndarray, measured: np.ndarray, tick: int) -> bool:
-    """True, and the trip recorded, when the motors are further from the target than allowed."""
+    """True when the motors are further from the target than allowed (logged when it starts)."""
     error = motor_displacement_max(target[0] - measured[0], target[1] - measured[1], s.support_arm_m)
-    if error > s.tracking_error_m:
-        _trip(s, RULE_TRACKING, tick, error, s.tracking_error_m)
-        return True
-    return False
+    return _observe(s, RULE_TRACKING, error > s.tracking_error_m, tick, error, s.tracking_error_m)
 
 
 @nb.njit(cache=True)
@@ -146,8 +234,8 @@ def start_ramp(s, last_safe_command: np.ndarray) -> None:
 
 @nb.njit(cache=True)
 def operator_stop(s, tick: int, last_safe_command: np.ndarray) -> None:
-    """Record an operator stop taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
-    _trip(s, RULE_OPERATOR_STOP, tick, 0.0, 0.0)
+    """Log an operator stop taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
+    _log(s, RULE_OPERATOR_STOP, tick, 0.0, 0.0, -1)
     start_ramp(s, last_safe_command)
 
 
@@ -162,18 +250,27 @@ def ramp_command(s, command: np.ndarray) -> bool:
     return fraction >= 1.0
 
 
-def describe_trip(rule: int, tick: int, value: float, limit: float, dt_s: float) -> str:
-    """One sentence naming the rule, when it tripped and the values that tripped it."""
-    if rule == RULE_NONE:
-        return ""
+def describe_event(rule: int, tick: int, value: float, limit: float, channel: int, dt_s: float) -> str:
+    """One sentence naming the rule, when it was broken, the values that broke it and the channel."""
     name, text, unit = RULES[rule]
     when = f"at t = {tick * dt_s:.3f} s (tick {tick})"
     if rule == RULE_OPERATOR_STOP:
         return f"{name}: {text} {when}"
     if rule == RULE_SENSOR_NAN:
-        channel = ch.MEASUREMENT_CHANNELS[int(value)].name
-        return f"{name}: {text} ({channel}) {when}"
+        return f"{name}: {text} ({ch.MEASUREMENT_CHANNELS[channel].name}) {when}"
     if rule == RULE_SENSOR_FROZEN:
-        channel = ch.MEASUREMENT_CHANNELS[int(value)].name
-        return f"{name}: {text} ({channel}) for {limit:.0f} ticks {when}"
-    return f"{name}: {text}: {value:.6g} {unit} > limit {limit:.6g} {unit} {when}"
+        return f"{name}: {text} ({ch.MEASUREMENT_CHANNELS[channel].name}) for {limit:.0f} ticks {when}"
+    named = f" ({ch.MEASUREMENT_CHANNELS[channel].name})" if channel >= 0 else ""
+    return f"{name}: {text}{named}: {value:.6g} {unit} > limit {limit:.6g} {unit} {when}"
+
+
+def safety_events(state: np.ndarray, dt_s: float) -> list[dict[str, object]]:
+    """The logged events of a safety state, in order: rule, time_s, value, limit, description."""
+    s = state[0]
+    events = []
+    for k in range(min(int(s["n_events"]), EVENT_CAPACITY)):
+        rule, tick = int(s["event_rule"][k]), int(s["event_tick"][k])
+        value, limit, channel = float(s["event_value"][k]), float(s["event_limit"][k]), int(s["event_channel"][k])
+        events.append({"rule": RULES[rule][0], "time_s": tick * dt_s, "value": value, "limit": limit,
+                       "description": describe_event(rule, tick, value, limit, channel, dt_s)})
+    return events

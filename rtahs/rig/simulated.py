@@ -13,7 +13,11 @@ Physics per tick (all of it compiled, state in one record array):
   acceleration ripples at the tick rate; a point sample would alias that ripple into a ~10 %
   error. The average is centred half a tick back, so a sensor's ``delay_ms`` (its total delay)
   is at least half a tick;
-* every reading is rounded to float32, as a 32-bit acquisition delivers it.
+* every reading is rounded to float32, as a 32-bit acquisition delivers it;
+* end stops at +-stroke (``EndStops``): each motor meets a stiff, damped bumper 1 mm before a
+  rigid frame that stands just inside the stroke. A tick with a motor near its bumper (or a motor
+  force limit in force) is integrated in sub-steps with the contact force; every other tick
+  exactly, as without stops. The encoders' scale ends at the frame.
 
 Noise comes from a numpy ``Generator`` seeded per run, drawn before the run: same seed, same
 bytes, whether the run is stepped from Python or inside the compiled loop.
@@ -22,6 +26,7 @@ bytes, whether the run is stepped from Python or inside the compiled loop.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -35,7 +40,11 @@ from rtahs.runplan import RunPlan
 
 FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
 DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
-SATURATED_SUBSTEPS = 20
+END_STOP_FREQUENCY_HZ = 250.0  # the stiffest contact mode of the moving mass against its bumpers
+END_STOP_DAMPING_RATIO = 0.5
+END_STOP_BUMPER_M = 1e-3  # how far a bumper compresses before the frame behind it stops the carriage
+FRAME_INSET_M = 1e-6  # the frame stands at least this far (and one encoder count) inside the stroke
+SUBSTEPS_PER_PERIOD = 40  # a sub-stepped tick: sub-steps per period of the fastest mode (contact or servo)
 COMMAND_RING = 128
 SENSOR_RING = 64
 N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
@@ -74,6 +83,13 @@ RIG_DTYPE = np.dtype(
         ("fault_freeze", np.uint8, (MAX_FAULTS,)),
         ("fault_magnitude", np.float64, (MAX_FAULTS,)),
         ("fault_held", np.float64, (MAX_FAULTS,)),
+        ("servo_start", np.float64, (ch.N_DOF, 3)),  # the servos at the start of the tick
+        ("substeps", np.int64, (2,)),  # sub-steps of the two parts of a sub-stepped tick
+        ("stop_face_m", np.float64),
+        ("stop_frame_m", np.float64),
+        ("encoder_end_m", np.float64),
+        ("stop_stiffness_n_per_m", np.float64),
+        ("stop_damping_ns_per_m", np.float64),
         ("work", np.float64, (8,)),  # scratch: no allocation per tick
     ]
 )
@@ -160,9 +176,21 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     if q > 0.0:
         z_front = q * round(z_front / q)
         z_back = q * round(z_back / q)
+    for f in range(rig.n_faults):  # a spike of an encoder channel: a glitch of the two encoders' readings
+        if rig.fault_kind[f] == SPIKE and rig.fault_start[f] <= rig.tick < rig.fault_end[f]:
+            if rig.fault_channel[f] == ch.MEAS_HEAVE_M:
+                z_front += rig.fault_magnitude[f]
+                z_back += rig.fault_magnitude[f]
+            elif rig.fault_channel[f] == ch.MEAS_PITCH_RAD:
+                z_front -= e * rig.fault_magnitude[f]
+                z_back += e * rig.fault_magnitude[f]
+    end = rig.encoder_end_m  # an encoder reads a position on its scale, which ends at the frame
+    z_front = min(max(z_front, -end), end)
+    z_back = min(max(z_back, -end), end)
     measurement[ch.MEAS_HEAVE_M] = np.float32(0.5 * (z_front + z_back))
     measurement[ch.MEAS_PITCH_RAD] = np.float32((z_back - z_front) / (2.0 * e))
-    measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(abs(z_front), abs(z_back)))
+    reach = abs(measurement[ch.MEAS_HEAVE_M]) + e * abs(measurement[ch.MEAS_PITCH_RAD])
+    measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(np.float32(max(abs(z_front), abs(z_back))), reach))
 
     values = rig.work[ch.N_DOF : ch.N_DOF + N_TRUE]
     for c in range(N_TRUE):
@@ -173,7 +201,7 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     measurement[ch.MEAS_MOMENT_NM] = values[TRUE_MOMENT]
     measurement[ch.MEAS_ACCEL_HEAVE_MS2] = values[TRUE_ACCEL_HEAVE]
     measurement[ch.MEAS_ACCEL_PITCH_RADS2] = values[TRUE_ACCEL_PITCH]
-    for f in range(rig.n_faults):  # faulty sensors: dropouts and spikes of one channel
+    for f in range(rig.n_faults):  # faulty sensors: dropouts of one channel, spikes of the other sensors
         active = rig.fault_start[f] <= rig.tick < rig.fault_end[f]
         c = rig.fault_channel[f]
         if active and rig.fault_kind[f] == DROPOUT:
@@ -183,10 +211,8 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
                 measurement[c] = rig.fault_held[f]
             else:
                 measurement[c] = np.nan
-        elif active and rig.fault_kind[f] == SPIKE:
+        elif active and rig.fault_kind[f] == SPIKE and c > ch.MEAS_PITCH_RAD:
             measurement[c] = np.float32(measurement[c] + rig.fault_magnitude[f])
-    reach = abs(measurement[ch.MEAS_HEAVE_M]) + e * abs(measurement[ch.MEAS_PITCH_RAD])
-    measurement[ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(max(measurement[ch.MEAS_MOTOR_ABS_MAX_M], reach))
     cell_vertical = 0.25 * abs(measurement[ch.MEAS_LIFT_N]) + abs(measurement[ch.MEAS_MOMENT_NM]) / (4.0 * e)
     measurement[ch.MEAS_LOAD_CELL_ABS_MAX_N] = np.float32(max(cell_vertical, 0.25 * abs(measurement[ch.MEAS_DRAG_N])))
 
@@ -211,59 +237,222 @@ def _motor_force(rig, d: int, u: float, x) -> float:
 
 
 @nb.njit(cache=True)
-def _integrate_saturated(rig, d: int, duration: float, u_start: float, slope: float, force: float) -> None:
-    """The same servo with each motor's force clipped to ``force_limit_n`` (explicit sub-steps)."""
-    if duration <= 0.0:
-        return
-    h = duration / SATURATED_SUBSTEPS
-    share = 4.0 if d == 0 else 4.0 * rig.support_arm_m
-    x = rig.servo[d].copy()
-    for k in range(SATURATED_SUBSTEPS):
-        u = u_start + slope * k * h
-        demand = _motor_force(rig, d, u, x)
-        motor = min(max(demand, -rig.force_limit_n), rig.force_limit_n)
-        velocity_error = rig.gains[0] * (u - x[0]) - x[1]
-        x[1] += (share * motor + force) * rig.inverse_mass[d] * h
-        x[0] += x[1] * h
-        if motor == demand or demand * velocity_error < 0:  # anti-windup: no integration into the limit
-            x[2] += velocity_error * h
-    rig.servo[d, 0] = x[0]
-    rig.servo[d, 1] = x[1]
-    rig.servo[d, 2] = x[2]
+def _near_stop(rig, servo) -> bool:
+    """True when a motor is within one tick's travel at its present speed of its bumper (or in it)."""
+    e = rig.support_arm_m
+    for side in (-1.0, 1.0):  # front z = h - e theta, back z = h + e theta
+        z = servo[0, 0] + side * e * servo[1, 0]
+        v = servo[0, 1] + side * e * servo[1, 1]
+        if abs(z) + abs(v) * rig.dt_s >= rig.stop_face_m:
+            return True
+    return False
 
 
 @nb.njit(cache=True)
-def _advance_part(rig, part, d: int, duration: float, u_start: float, slope: float, force: float) -> None:
-    if rig.force_limit_n < np.inf:  # a force limit in force: the nonlinear servo, stepped
-        _integrate_saturated(rig, d, duration, u_start, slope, force)
-    else:
-        _integrate(rig, part, d, u_start, slope, force)
+def _stop_forces(rig, out) -> None:
+    """Heave force and pitch moment of the bumpers on the moving mass (``out``); none while clear.
+
+    Each side's bumper pushes back k depth + c depth' (never pulls) once its motor passes the face.
+    """
+    e = rig.support_arm_m
+    out[0] = 0.0
+    out[1] = 0.0
+    for side in (-1.0, 1.0):
+        z = rig.servo[0, 0] + side * e * rig.servo[1, 0]
+        depth = abs(z) - rig.stop_face_m
+        if depth > 0.0:
+            outward = math.copysign(1.0, z)
+            rate = outward * (rig.servo[0, 1] + side * e * rig.servo[1, 1])
+            push = max(0.0, rig.stop_stiffness_n_per_m * depth + rig.stop_damping_ns_per_m * rate)
+            out[0] -= outward * push
+            out[1] -= outward * push * side * e
+
+
+@nb.njit(cache=True)
+def _project_box(y0: float, y1: float, lo0: float, hi0: float, lo1: float, hi1: float, a: float, b: float):
+    """The point of the box [lo0, hi0] x [lo1, hi1] nearest to (y0, y1) in the metric [[a, -b], [-b, a]].
+
+    A constraint impulse at one motor moves the other by b/a as much ([[a, b], [b, a]]: the
+    mobility of the motor coordinates, a = 1/M + e^2/I, b = 1/M - e^2/I), so this is the smallest
+    change of kinetic energy that satisfies the bounds. The projection is unique; it lies inside,
+    on one edge (the other coordinate follows by b/a) or at a corner: the cheapest feasible one of
+    those candidates is it. Infinite bounds are never active.
+    """
+    best, out0, out1 = np.inf, y0, y1
+    for m0 in range(3):
+        bound0 = lo0 if m0 == 1 else hi0
+        if m0 > 0 and not math.isfinite(bound0):
+            continue
+        for m1 in range(3):
+            bound1 = lo1 if m1 == 1 else hi1
+            if m1 > 0 and not math.isfinite(bound1):
+                continue
+            d0 = bound0 - y0 if m0 > 0 else 0.0
+            d1 = bound1 - y1 if m1 > 0 else 0.0
+            if m0 > 0 and m1 == 0:
+                d1 = b / a * d0
+            elif m1 > 0 and m0 == 0:
+                d0 = b / a * d1
+            if (m0 == 0 and not lo0 <= y0 + d0 <= hi0) or (m1 == 0 and not lo1 <= y1 + d1 <= hi1):
+                continue
+            cost = a * (d0 * d0 + d1 * d1) - 2.0 * b * d0 * d1
+            if cost < best:
+                best = cost
+                out0 = bound0 if m0 > 0 else y0 + d0
+                out1 = bound1 if m1 > 0 else y1 + d1
+    return out0, out1
+
+
+@nb.njit(cache=True)
+def _hold_at_frame(rig) -> None:
+    """The rigid frame behind a fully compressed bumper: a motor that reached it stays on it.
+
+    Perfectly inelastic contact: the positions are projected onto |z| <= frame and the motors'
+    velocities into the frame are removed, both by the smallest change of kinetic energy
+    (``_project_box``), as an impulse of the frame would do.
+    """
+    e, frame = rig.support_arm_m, rig.stop_frame_m
+    h, theta = rig.servo[0, 0], rig.servo[1, 0]
+    z_front, z_back = h - e * theta, h + e * theta
+    if abs(z_front) <= frame and abs(z_back) <= frame:
+        return
+    a = rig.inverse_mass[0] + e * e * rig.inverse_mass[1]
+    b = rig.inverse_mass[0] - e * e * rig.inverse_mass[1]
+    z_front, z_back = _project_box(z_front, z_back, -frame, frame, -frame, frame, a, b)
+    rig.servo[0, 0] = 0.5 * (z_front + z_back)
+    rig.servo[1, 0] = (z_back - z_front) / (2.0 * e)
+    v_front = rig.servo[0, 1] - e * rig.servo[1, 1]
+    v_back = rig.servo[0, 1] + e * rig.servo[1, 1]
+    lo0 = 0.0 if z_front <= -frame else -np.inf  # at the frame: no velocity into it
+    hi0 = 0.0 if z_front >= frame else np.inf
+    lo1 = 0.0 if z_back <= -frame else -np.inf
+    hi1 = 0.0 if z_back >= frame else np.inf
+    v_front, v_back = _project_box(v_front, v_back, lo0, hi0, lo1, hi1, a, b)
+    rig.servo[0, 1] = 0.5 * (v_front + v_back)
+    rig.servo[1, 1] = (v_back - v_front) / (2.0 * e)
+
+
+@nb.njit(cache=True)
+def _advance_substepped(rig, j: int, offset_s: float, duration_s: float, n_substeps: int) -> None:
+    """Both servos over ``duration_s`` in ``n_substeps`` explicit (symplectic Euler) sub-steps,
+    with each motor's force clipped to ``force_limit_n`` (anti-windup integrator), the bumpers'
+    forces and the frame. The reference is the set-point segment j - 1 -> j, ``offset_s`` into it.
+    """
+    if duration_s <= 0.0:
+        return
+    h = duration_s / n_substeps
+    stops = rig.work[:ch.N_DOF]
+    for k in range(n_substeps):
+        _stop_forces(rig, stops)
+        for d in range(ch.N_DOF):
+            x = rig.servo[d]
+            before = _command(rig, j - 1, d)
+            u = before + (_command(rig, j, d) - before) / rig.dt_s * (offset_s + k * h)
+            share = 4.0 if d == 0 else 4.0 * rig.support_arm_m
+            demand = _motor_force(rig, d, u, x)
+            motor = min(max(demand, -rig.force_limit_n), rig.force_limit_n)
+            velocity_error = rig.gains[0] * (u - x[0]) - x[1]
+            x[1] += (share * motor + rig.external_now[1 + d] + stops[d]) * rig.inverse_mass[d] * h
+            x[0] += x[1] * h
+            if motor == demand or demand * velocity_error < 0:  # anti-windup: no integration into the limit
+                x[2] += velocity_error * h
+        _hold_at_frame(rig)
+
+
+@nb.njit(cache=True)
+def _advance_exact(rig, i: int, n: int) -> None:
+    """Both servos exactly (matrix exponentials) over the tick, in two parts for a fractional delay."""
+    for d in range(ch.N_DOF):
+        force = rig.external_now[1 + d]
+        if rig.delay_fraction_s > 0.0:
+            j = i - n - 1
+            slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
+            _integrate(rig, rig.first_part, d, _reference_now(rig, d), slope, force)
+        j = i - n
+        slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
+        _integrate(rig, rig.second_part, d, _command(rig, j - 1, d), slope, force)
 
 
 @nb.njit(cache=True)
 def send_and_advance(rig_state, command) -> None:
-    """Store this tick's set point, then integrate the servos exactly to the next tick."""
+    """Store this tick's set point, then integrate the servos to the next tick.
+
+    Exactly, unless a motor force limit is in force or a motor is near its bumper at either end of
+    the exact step: then the tick is done again from its start in sub-steps with the end stops.
+    """
     rig = rig_state[0]
-    external_force = rig.external_now
     i = rig.tick
     for d in range(ch.N_DOF):
         rig.commands[i % COMMAND_RING, d] = command[d]
     n = rig.delay_ticks + rig.extra_delay_ticks
-    for d in range(ch.N_DOF):
-        force = external_force[1 + d]
-        if rig.delay_fraction_s > 0.0:
-            j = i - n - 1
-            slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
-            _advance_part(rig, rig.first_part, d, rig.delay_fraction_s, _reference_now(rig, d), slope, force)
-        j = i - n
-        slope = (_command(rig, j, d) - _command(rig, j - 1, d)) / rig.dt_s
-        _advance_part(rig, rig.second_part, d, rig.dt_s - rig.delay_fraction_s, _command(rig, j - 1, d), slope, force)
+    if rig.force_limit_n == np.inf:
+        rig.servo_start[:, :] = rig.servo
+        _advance_exact(rig, i, n)
+        if not (_near_stop(rig, rig.servo_start) or _near_stop(rig, rig.servo)):
+            rig.tick = i + 1
+            return
+        rig.servo[:, :] = rig.servo_start
+    _advance_substepped(rig, i - n - 1, rig.dt_s - rig.delay_fraction_s, rig.delay_fraction_s, rig.substeps[0])
+    _advance_substepped(rig, i - n, 0.0, rig.dt_s - rig.delay_fraction_s, rig.substeps[1])
     rig.tick = i + 1
+
+
+@dataclass(frozen=True)
+class EndStops:
+    """The end stops of the motors: a bumper in front of a rigid frame at each end of the stroke.
+
+    Each side (the two motors at -e, the two at +e) meets a bumper at ``face_m``: a spring-damper
+    that pushes back ``stiffness_n_per_m`` x depth + ``damping_ns_per_m`` x depth' and never pulls.
+    Its stiffness puts the stiffest contact mode at ``END_STOP_FREQUENCY_HZ`` with
+    ``END_STOP_DAMPING_RATIO``, whatever the masses (the sub-steps resolve it). A steady force F
+    on one side presses its bumper in by F / k; past ``END_STOP_BUMPER_M`` the bumper is solid and
+    the frame at ``frame_m`` stops the carriage (perfectly inelastic). The frame stands one encoder
+    count (at least ``FRAME_INSET_M``) inside the stroke, so the encoder's reading of it, rounded
+    to its count and to float32, stays below the stroke: ``encoder_end_m`` is that reading, the
+    end of the encoder's scale.
+    """
+
+    face_m: float
+    frame_m: float
+    encoder_end_m: float
+    stiffness_n_per_m: float
+    damping_ns_per_m: float
+
+    @classmethod
+    def from_config(cls, config: RigConfig) -> "EndStops":
+        stroke_m, q = config.motor.stroke_mm * 1e-3, config.motor.encoder_resolution_um * 1e-6
+        frame_m = stroke_m - max(q, FRAME_INSET_M)
+        mass, inertia = moving_inertia(config)
+        e = config.specimen.support_arm_m
+        # contact modes (both sides pressed): heave k 2/M, pitch k 2 e^2/I; one side alone lies between
+        modal_mass = min(mass / 2.0, inertia / (2.0 * e**2))
+        omega = 2.0 * math.pi * END_STOP_FREQUENCY_HZ
+        return cls(face_m=frame_m - END_STOP_BUMPER_M, frame_m=frame_m, encoder_end_m=q * round(frame_m / q) if q > 0 else frame_m,
+                   stiffness_n_per_m=modal_mass * omega**2, damping_ns_per_m=2.0 * END_STOP_DAMPING_RATIO * omega * modal_mass)
+
+
+def moving_inertia(config: RigConfig) -> tuple[float, float]:
+    """Mass of the heave servo (four carriages + specimen, kg) and inertia of the pitch servo (kg m^2)."""
+    carriage, spec, e = config.motor.carriage_mass_kg, config.specimen, config.specimen.support_arm_m
+    return 4 * carriage + spec.mass_kg, 4 * carriage * e**2 + spec.inertia_kgm2
+
+
+def substep_limit_s(config: RigConfig) -> float:
+    """Longest sub-step of a sub-stepped tick: ``SUBSTEPS_PER_PERIOD`` per period of the fastest
+    mode, the end stops' or the servo's (position gain, velocity gain, velocity bandwidth)."""
+    gains = ServoGains.from_config(config.motor)
+    fastest = max(2 * math.pi * END_STOP_FREQUENCY_HZ, gains.position_gain_per_s, gains.velocity_gain_per_s,
+                  math.sqrt(gains.velocity_integral_gain_per_s2))
+    return 2 * math.pi / (SUBSTEPS_PER_PERIOD * fastest)
 
 
 def check_rig(config: RigConfig, dt_s: float, plan: RunPlan | None = None) -> None:
     """``ConfigError`` for a rig this simulator cannot run at ``dt_s`` (its fixed buffers, its
     filters); it runs any plan."""
+    stops = EndStops.from_config(config)
+    if stops.face_m <= 0.0:
+        inside_mm = config.motor.stroke_mm - 1e3 * stops.face_m
+        raise ConfigError("rig.motor.stroke_mm", config.motor.stroke_mm, f"must be more than {inside_mm:g} mm: the end stops' bumpers sit inside the stroke")
     spikes = max((f.magnitude for f in config.faults if f.kind == "delay_spike"), default=0.0)
     longest_ms = 1e3 * (COMMAND_RING - 3) * dt_s
     if config.motor.transport_delay_ms + spikes > longest_ms:
@@ -311,10 +500,16 @@ class SimulatedRig:
         s["delay_fraction_s"] = fraction
         s["first_part"] = transition(gains, fraction)
         s["second_part"] = transition(gains, dt - fraction)
-        s["inverse_mass"] = (
-            1.0 / (4 * cfg.motor.carriage_mass_kg + spec.mass_kg),
-            1.0 / (4 * cfg.motor.carriage_mass_kg * e**2 + spec.inertia_kgm2),
-        )
+        mass, inertia = moving_inertia(cfg)
+        s["inverse_mass"] = (1.0 / mass, 1.0 / inertia)
+        stops = EndStops.from_config(cfg)
+        s["stop_face_m"] = stops.face_m
+        s["stop_frame_m"] = stops.frame_m
+        s["encoder_end_m"] = stops.encoder_end_m
+        s["stop_stiffness_n_per_m"] = stops.stiffness_n_per_m
+        s["stop_damping_ns_per_m"] = stops.damping_ns_per_m
+        longest = substep_limit_s(cfg)
+        s["substeps"] = [max(1, math.ceil(part / longest - 1e-9)) for part in (fraction, dt - fraction)]
         # the tick average is centred half a tick back: the rest of a sensor's delay is interpolated
         lc_delay, acc_delay = cfg.load_cell.delay_ms * 1e-3 / dt - 0.5, cfg.accelerometer.delay_ms * 1e-3 / dt - 0.5
         lc_delay, acc_delay = max(lc_delay, 0.0), max(acc_delay, 0.0)
