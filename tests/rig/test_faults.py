@@ -28,6 +28,7 @@ FREE = {"mass_kg": 15.0, "frequency_hz": 3.0, "damping_pct": 0.4, "duration_s": 
 CASES = {
     "dropout_nan": ("free_vibration", FREE, {"kind": "sensor_dropout", "channel": "force_lift_n"}, "sensor_nan"),
     "dropout_freeze": ("free_vibration", FREE, {"kind": "sensor_dropout", "channel": "accel_heave_ms2", "mode": "freeze"}, "sensor_frozen"),
+    "encoder_freeze": ("free_vibration", FREE, {"kind": "sensor_dropout", "channel": "measured_heave_m", "mode": "freeze"}, "encoder_frozen"),
     "spike_accelerometer": ("free_vibration", FREE, {"kind": "sensor_spike", "channel": "accel_heave_ms2", "magnitude": 30.0, "duration_s": 0.002},
                             "accelerometer_range"),
     "spike_load_cell": ("force_balance", {"duration_s": 6.0}, {"kind": "sensor_spike", "channel": "force_lift_n", "magnitude": 4000.0, "duration_s": 0.002},
@@ -50,6 +51,11 @@ def test_fault_trips_the_right_rule_and_rests_inside_the_stroke(case: str) -> No
         assert trip_s <= FAULT_AT_S + 0.002 * 26  # within a tick of the bad reading (a freeze needs frozen_ticks)
     motors = outcome.channel("motor_abs_max_m")
     assert np.nanmax(motors) <= STROKE_M
+    first = outcome.safety_events[0]  # the trip is the first event; the others follow in time order
+    assert (first["rule"], first["description"]) == (outcome.trip_rule, outcome.reason)
+    assert {key: first[key] for key in ("time_s", "value", "limit")} == outcome.trip
+    times = [event["time_s"] for event in outcome.safety_events]
+    assert times == sorted(times) and outcome.safety_events_dropped == 0
     command = outcome.channel("command_heave_m")
     assert abs(command[-1]) < 1e-9  # ramped to rest
     assert np.max(np.abs(np.diff(command[-500:]))) < 1e-4  # smoothly: no step on the way down
@@ -65,4 +71,4 @@ def test_an_unstable_compensator_is_stopped() -> None:
 
 def test_a_healthy_run_does_not_trip() -> None:
     outcome = _run("free_vibration", FREE, {})
-    assert outcome.status == "finished" and outcome.reason == ""
+    assert outcome.status == "finished" and outcome.reason == "" and outcome.safety_events == []
