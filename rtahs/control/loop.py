@@ -3,7 +3,8 @@
 Each 2 ms tick (thesis Fig 2.5):
 
 1. safety checks the measurement (NaN, stroke, load-cell and accelerometer ranges, a frozen
-   encoder against the command and the accelerometer, tracking), also while ramping to rest;
+   encoder against the command and the accelerometer; tracking while the target is followed),
+   and goes on logging the events of the measurement rules while ramping to rest;
 2. inertial-force removal F_W = F_M + M_E a_M (Eq. 2.2), lift with M_E, moment with I_E;
 3. the numerical substructure advances one central-difference step (Eq. 2.5) to the target
    x_t^{i+1}; before the plan's release tick, and for DOFs the structure does not integrate, the

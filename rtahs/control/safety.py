@@ -20,16 +20,17 @@ accelerometer, frozen encoder, tracking, then the command's stroke and jump.
 reading is watched from the last tick it changed (the anchor): the accelerometer is integrated
 twice from the encoder's velocity at the anchor, and the command sent to the motors is compared
 with the command at the anchor. When both the accelerometer's motion and the command's travel
-exceed ``FROZEN_ENCODER_M`` (1 mm at the motors: pitch times e) while the reading has not changed, the
-encoder disagrees with both witnesses and the rule trips (value: the accelerometer's motion). A
-motor that is truly stuck has a quiet accelerometer (the tracking rule catches it); a still
-command means the motor should be still. The window restarts after ``ENCODER_WINDOW_S`` without
-a change (from rest: no trip in a whole window means the motor was still), which keeps the double
-integral's noise drift far below the threshold (~0.03 mm over 0.5 s with the default noise).
+exceed ``FROZEN_ENCODER_M`` (1 mm at the motors: pitch times e) while the reading has not
+changed, the encoder disagrees with both witnesses and the rule trips (value: the
+accelerometer's motion). A motor that really stopped decelerated, which its accelerometer saw,
+and is quiet since (the tracking rule catches it); a still command means the motor should be
+still. The watch restarts after ``ENCODER_WINDOW_S`` without a change (from rest: no trip in a
+whole window means the motor was still), which keeps the double integral's noise drift far
+below the threshold (~0.03 mm over 0.5 s with the default noise).
 
 An operator stop (the first Ctrl-C of a stepped run, ``operator_stop``) is not a limit but takes
-the same path: it is recorded as rule ``operator_stop`` at the tick it takes effect and starts the
-same ramp to rest from the last command sent.
+the same path: it is logged as an event of rule ``operator_stop`` at the tick it takes effect and
+starts the same ramp to rest from the last command sent.
 """
 
 from __future__ import annotations
@@ -41,7 +42,6 @@ import numpy as np
 
 from rtahs import channels as ch
 
-RULE_NONE = 0
 RULE_SENSOR_NAN = 1
 RULE_STROKE = 2
 RULE_LOAD_CELL = 3

@@ -163,7 +163,7 @@ def test_a_still_command_is_not_a_frozen_encoder():
 
 def test_a_long_rest_in_accelerometer_noise_does_not_trip_a_motion_that_follows():
     """60 s at rest (the encoder still, the accelerometer noisy: twice integrated over 60 s its noise
-    would drift ~50 mm), then a fast 5 mm move that the encoder follows 18 ms late. The window that
+    would drift ~40 mm), then a fast 5 mm move that the encoder follows 18 ms late. The window that
     restarts every ``ENCODER_WINDOW_S`` keeps the drift at ~0.03 mm: no trip."""
     rest, move = 30_000, 400
     n = rest + move
