@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rtahs.config import ControllerConfig, RigConfig
-from rtahs.execution import execute
+from rtahs.execution import execute, run_stepped
 from rtahs.procedures.registry import get_procedure
 from rtahs.rig.simulated import SimulatedRig
 
@@ -72,3 +72,20 @@ def test_an_unstable_compensator_is_stopped() -> None:
 def test_a_healthy_run_does_not_trip() -> None:
     outcome = _run("free_vibration", FREE, {})
     assert outcome.status == "finished" and outcome.reason == "" and outcome.safety_events == []
+
+
+def test_the_stepped_loop_logs_the_same_events_as_the_compiled_one():
+    """Saturated motors under a 100 kN overload: the accelerometer trips, then the load cells break
+    their range twice while the command ramps to rest; both loops log the same three events."""
+    faults = [{"kind": "motor_saturation", "at_s": FAULT_AT_S, "duration_s": 3.0, "magnitude": 3.0},
+              {"kind": "load_cell_overload", "at_s": FAULT_AT_S, "duration_s": 3.0, "magnitude": 1e5}]
+    procedure = get_procedure("force_balance")
+    p = procedure.Params(duration_s=6.0)
+    rig_config = procedure.rig_for_run(p, RigConfig.model_validate({"faults": faults}))
+    control = procedure.controller_for_run(p, ControllerConfig())
+    plan = procedure.prepare(p, rig_config, control)
+    compiled = execute(plan, SimulatedRig(rig_config, control.dt_s), control, seed=7)
+    stepped = run_stepped(plan, SimulatedRig(rig_config, control.dt_s), control, seed=7)
+    assert [e["rule"] for e in compiled.safety_events] == ["accelerometer_range", "load_cell_range", "load_cell_range"]
+    assert stepped.safety_events == compiled.safety_events
+    assert np.nanmax(compiled.channel("motor_abs_max_m")) <= STROKE_M
