@@ -43,6 +43,7 @@ from rtahs.replay import replay_command
 from rtahs.report import build_report
 
 EXIT_INVALID = 2
+MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Real-time aeroelastic hybrid simulation: run and report test campaigns.")
@@ -56,6 +57,13 @@ ProceduresDir = Annotated[Path | None, typer.Option("--procedures", help="Proced
 def _invalid(error: CampaignError | str) -> NoReturn:
     typer.echo(str(error), err=True)
     raise typer.Exit(EXIT_INVALID)
+
+
+def _jobs_in_range(value: int) -> int:
+    """The ``--jobs`` value, or one line and exit 2 when it is not 1 to ``MAX_JOBS`` processes."""
+    if not 1 <= value <= MAX_JOBS:
+        _invalid(f"--jobs {value}: must be from 1 to {MAX_JOBS} processes")
+    return value
 
 
 def _plan(path: str, sets: list[str] | None, procedures: Path | None) -> tuple[Campaign, list[Run]]:
@@ -146,7 +154,8 @@ def _summary(name: str, result: CampaignResult) -> str:
 def campaign_command(
     path: Annotated[str, typer.Argument(help="Campaign file (a bare name is also looked up in campaigns/).")],
     out: Annotated[Path, typer.Option(help="Results root: the campaign writes into <out>/<campaign name>/.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(min=1, help="Parallel runs in processes (simulated and conventional rigs; 1 in real time). Same bytes as 1.")] = 1,
+    jobs: Annotated[int, typer.Option(callback=_jobs_in_range, metavar="N", help="Parallel runs in N processes, 1 to 256 (simulated and "
+                                      "conventional rigs; 1 in real time). Same bytes as 1.")] = 1,
     resume: Annotated[bool, typer.Option("--resume/--fresh", help="Keep finished runs, or delete the campaign's results first.")] = True,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate and say per run what would happen (keep / run and why); run nothing.")] = False,
     sets: Sets = None,
@@ -200,7 +209,7 @@ def validate(
 @app.command()
 def report(
     directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/sine_sweep.")],
-    jobs: Annotated[int, typer.Option(min=1, help="Draw the figures in this many processes. Same bytes as 1.")] = 1,
+    jobs: Annotated[int, typer.Option(callback=_jobs_in_range, metavar="N", help="Draw the figures in N processes, 1 to 256. Same bytes as 1.")] = 1,
 ) -> None:
     """Rebuild the summary tables and the report of a results folder from its stored data.
 

@@ -1,7 +1,9 @@
 """Typed configuration of the rig and the controller, with the thesis's rig as defaults.
 
 Every physical parameter of the simulated rig and every controller setting lives here, with its
-unit in its name and its allowed range in its type. A campaign's ``rig:`` and ``controller:``
+unit in its name and its allowed range in its type: every number is finite (``.nan`` and ``.inf``
+are refused) and inside physical bounds wide enough for any lab rig (a delay in [0, 1000] ms, a
+bandwidth in (0, 1000] Hz, masses in (0, 1000] kg, a tick in [1e-5, 0.1] s). A campaign's ``rig:`` and ``controller:``
 blocks are validated against these models (``extra="forbid"``: a misspelled field is an error),
 so a user can study a different rig without touching code.
 
@@ -14,10 +16,13 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
+DelayMs = Annotated[float, Field(ge=0, le=1000)]
+LengthM = Annotated[float, Field(gt=0, le=10)]
+MassKg = Annotated[float, Field(gt=0, le=1000)]
+DurationS = Annotated[float, Field(gt=0, le=3600)]
+Gain = Annotated[float, Field(ge=0, le=1000)]
 
 
 class ConfigError(ValueError):
@@ -34,7 +39,7 @@ class ConfigError(ValueError):
 class Model(BaseModel):
     """Base of every configuration block: unknown keys and wrong types are errors."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
 class MotorConfig(Model):
@@ -50,13 +55,13 @@ class MotorConfig(Model):
     position is ~18 ms and |H| ~ 1 over 0.1-10 Hz (Eq. 3.1).
     """
 
-    transport_delay_ms: NonNegative = 14.0
-    bandwidth_hz: Positive = 40.0
-    velocity_bandwidth_hz: Positive = 150.0
-    damping_ratio: Positive = 0.7
-    carriage_mass_kg: Positive = 1.2
-    stroke_mm: Positive = 40.0
-    encoder_resolution_um: NonNegative = 1.0
+    transport_delay_ms: DelayMs = 14.0
+    bandwidth_hz: Annotated[float, Field(gt=0, le=1000)] = 40.0
+    velocity_bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = 150.0
+    damping_ratio: Annotated[float, Field(gt=0, le=10)] = 0.7
+    carriage_mass_kg: MassKg = 1.2
+    stroke_mm: Annotated[float, Field(gt=0, le=1000)] = 40.0
+    encoder_resolution_um: Annotated[float, Field(ge=0, le=1000)] = 1.0
 
 
 class LoadCellConfig(Model):
@@ -67,9 +72,9 @@ class LoadCellConfig(Model):
     over one tick) with white noise of ``noise_n`` per axis.
     """
 
-    delay_ms: NonNegative = 2.0
-    noise_n: NonNegative = 0.02
-    range_n: Positive = 890.0
+    delay_ms: DelayMs = 2.0
+    noise_n: Annotated[float, Field(ge=0, le=1000)] = 0.02
+    range_n: Annotated[float, Field(gt=0, le=100_000)] = 890.0
 
 
 class AccelerometerConfig(Model):
@@ -82,9 +87,9 @@ class AccelerometerConfig(Model):
     is what adds damping in free vibration (Eq. 4.7); at least half a controller tick.
     """
 
-    delay_ms: NonNegative = 1.0
-    noise_ms2: NonNegative = 0.005
-    range_ms2: Positive = 19.6
+    delay_ms: DelayMs = 1.0
+    noise_ms2: Annotated[float, Field(ge=0, le=100)] = 0.005
+    range_ms2: Annotated[float, Field(gt=0, le=10_000)] = 19.6
 
 
 class SpecimenConfig(Model):
@@ -94,21 +99,24 @@ class SpecimenConfig(Model):
     m/(rho B D) ~ 906 for the 15 kg target). Supports sit at +-``support_arm_m`` chordwise.
     """
 
-    mass_kg: Positive = 2.974
-    inertia_kgm2: Positive = 0.0232
-    width_m: Positive = 0.30
-    depth_m: Positive = 0.06
-    span_m: Positive = 0.75
-    support_arm_m: Positive = 0.10
+    mass_kg: MassKg = 2.974
+    inertia_kgm2: Annotated[float, Field(gt=0, le=100)] = 0.0232
+    width_m: LengthM = 0.30
+    depth_m: LengthM = 0.06
+    span_m: LengthM = 0.75
+    support_arm_m: LengthM = 0.10
+
+
+Coefficient = Annotated[float, Field(ge=-10, le=10)]  # a force coefficient (a bluff section's are below 3)
 
 
 class CoefficientTable(Model):
     """Static force coefficients over attack angle (Eq. 3.3; thesis Table 3.3 by default)."""
 
-    attack_angle_deg: list[float] = [-6.0, -3.0, 0.0, 3.0, 6.0]
-    cd: list[float] = [0.314069, 0.256529, 0.239039, 0.259385, 0.32225]
-    cl: list[float] = [-0.44341, -0.32893, -0.00181, 0.320959, 0.432646]
-    cm: list[float] = [0.048959, 0.031576, -0.0022, -0.03668, -0.05253]
+    attack_angle_deg: list[Annotated[float, Field(ge=-90, le=90)]] = [-6.0, -3.0, 0.0, 3.0, 6.0]
+    cd: list[Coefficient] = [0.314069, 0.256529, 0.239039, 0.259385, 0.32225]
+    cl: list[Coefficient] = [-0.44341, -0.32893, -0.00181, 0.320959, 0.432646]
+    cm: list[Coefficient] = [0.048959, 0.031576, -0.0022, -0.03668, -0.05253]
 
     @model_validator(mode="after")
     def _same_length(self) -> "CoefficientTable":
@@ -129,12 +137,12 @@ class VivConfig(Model):
     """
 
     enabled: bool = True
-    y1_peak: Positive = 500.0
-    lock_in_reduced_velocity: Positive = 10.0
-    lock_in_width: Positive = 0.9
-    epsilon: Positive = 420.0
-    shedding_lift_coefficient: NonNegative = 0.02
-    frequency_averaging_s: Positive = 2.0
+    y1_peak: Annotated[float, Field(gt=0, le=1e6)] = 500.0
+    lock_in_reduced_velocity: Annotated[float, Field(gt=0, le=1000)] = 10.0
+    lock_in_width: Annotated[float, Field(gt=0, le=1000)] = 0.9
+    epsilon: Annotated[float, Field(gt=0, le=1e6)] = 420.0
+    shedding_lift_coefficient: Annotated[float, Field(ge=0, le=10)] = 0.02
+    frequency_averaging_s: DurationS = 2.0
 
 
 class TunnelConfig(Model):
@@ -143,10 +151,10 @@ class TunnelConfig(Model):
     wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 0.0
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
     turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = 0.005
-    turbulence_length_scale_m: Positive = 0.2
-    air_density: Positive = 1.225
-    strouhal: Positive = 0.11
-    shedding_coherence_s: Positive = 2.0
+    turbulence_length_scale_m: Annotated[float, Field(gt=0, le=1000)] = 0.2
+    air_density: Annotated[float, Field(gt=0, le=10)] = 1.225  # kg/m^3
+    strouhal: Annotated[float, Field(gt=0, le=1)] = 0.11
+    shedding_coherence_s: DurationS = 2.0
     coefficients: CoefficientTable = CoefficientTable()
     viv: VivConfig = VivConfig()
 
@@ -169,11 +177,31 @@ class FaultConfig(Model):
     """
 
     kind: FaultKind
-    at_s: NonNegative = 1.0
-    duration_s: Positive = 1.0
+    at_s: Annotated[float, Field(ge=0, le=86_400)] = 1.0
+    duration_s: Annotated[float, Field(gt=0, le=86_400)] = 1.0
     channel: SensorChannel = "force_lift_n"
     mode: Literal["nan", "freeze"] = "nan"
     magnitude: float = 0.0
+
+    @field_validator("magnitude")
+    @classmethod
+    def _magnitude_in_bounds(cls, magnitude: float, info: ValidationInfo) -> float:
+        """The magnitude's bounds depend on the kind (``FAULT_MAGNITUDES``)."""
+        low, high, what = FAULT_MAGNITUDES.get(info.data.get("kind"), FAULT_MAGNITUDE_DEFAULT)
+        if not low <= magnitude <= high:
+            raise ValueError(f"must be in [{low:g}, {high:g}]: {what}")
+        return magnitude
+
+
+# Allowed magnitudes per fault kind (low, high, what the magnitude is): a delay spike cannot be
+# negative, a saturated motor still has a positive force limit.
+FAULT_MAGNITUDES: dict[str, tuple[float, float, str]] = {
+    "delay_spike": (0.0, 1000.0, "a delay_spike adds this many ms to the motors' transport delay"),
+    "motor_saturation": (0.0, 100_000.0, "a motor_saturation limits each motor's force to this many N"),
+    "load_cell_overload": (-100_000.0, 100_000.0, "a load_cell_overload grows a lift to this many N"),
+    "sensor_spike": (-1e6, 1e6, "a sensor_spike adds this much to the channel (its units)"),
+}
+FAULT_MAGNITUDE_DEFAULT = (-1e6, 1e6, "a magnitude in the fault's units")
 
 
 class RigConfig(Model):
@@ -207,12 +235,12 @@ class CompensationConfig(Model):
 
     method: CompensationMethod = "improved_aic"
     alpha: Annotated[float, Field(ge=1, le=100)] = 9.0
-    k_est: Positive = 1.0
-    kp: NonNegative = 0.4
-    ki: NonNegative = 0.04
-    kp_k: NonNegative = 2.0
-    ki_k: NonNegative = 0.2
-    indicator_unit_m: Positive = 2e-3
+    k_est: Annotated[float, Field(gt=0, le=100)] = 1.0
+    kp: Gain = 0.4
+    ki: Gain = 0.04
+    kp_k: Gain = 2.0
+    ki_k: Gain = 0.2
+    indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = 2e-3
 
 
 class SafetyConfig(Model):
@@ -223,16 +251,16 @@ class SafetyConfig(Model):
     sensor channel that repeats its reading exactly this many ticks is dead (0: no check).
     """
 
-    command_jump_mm: Positive = 2.0
-    tracking_error_mm: Positive = 10.0
-    frozen_ticks: Annotated[int, Field(ge=0)] = 25
-    ramp_to_rest_s: Positive = 1.0
+    command_jump_mm: Annotated[float, Field(gt=0, le=1000)] = 2.0
+    tracking_error_mm: Annotated[float, Field(gt=0, le=1000)] = 10.0
+    frozen_ticks: Annotated[int, Field(ge=0, le=100_000)] = 25
+    ramp_to_rest_s: Annotated[float, Field(gt=0, le=60)] = 1.0
 
 
 class ControllerConfig(Model):
     """The 2 ms real-time loop: integration, feedback choice, compensation and safety."""
 
-    dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.002
+    dt_s: Annotated[float, Field(ge=1e-5, le=0.1)] = 0.002
     feedback: Literal["target", "measured"] = "target"
     compensation: CompensationConfig = CompensationConfig()
     safety: SafetyConfig = SafetyConfig()

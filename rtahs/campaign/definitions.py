@@ -11,21 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtahs.campaign.errors import CampaignError
+from rtahs.campaign.errors import CampaignError, unit_of
 from rtahs.campaign.loader import Document, load_document
 from rtahs.campaign.schema import ProcedureSpec, validate_document
 from rtahs.procedures import registry
 from rtahs.procedures.base import Procedure
 
 PROCEDURES_DIR = "procedures"
-
-# Unit of a parameter from its name's suffix (DESIGN.md section 7); longest suffixes first.
-_UNITS = (
-    ("_deg_per_hz", "deg/Hz"), ("_speed_ms", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"), ("_rads2", "rad/s^2"),
-    ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"), ("_um", "um"),
-    ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
-)
-
 
 @dataclass(frozen=True)
 class ProcedureDefinition:
@@ -74,11 +66,6 @@ def load_definition(directory: Path, name: str) -> ProcedureDefinition:
     if procedure is None:
         raise document.error("procedure", spec.procedure, f"unknown procedure kind; allowed: {', '.join(sorted(registry.PROCEDURES))}")
     return ProcedureDefinition(name, spec, document, procedure)
-
-
-def unit_of(name: str) -> str:
-    """The unit a parameter's name declares by its suffix (``amplitude_mm`` -> mm), or ''."""
-    return next((unit for suffix, unit in _UNITS if name.endswith(suffix)), "")
 
 
 def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:

@@ -104,24 +104,47 @@ _EXPECTED = {
 _BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="), "less_than": ("lt", "<"),
            "less_than_equal": ("le", "<=")}
 
+# Unit of a field from its name's suffix (DESIGN.md section 7); longest suffixes first.
+_UNITS = (
+    ("_deg_per_hz", "deg/Hz"), ("_speed_ms", "m/s"), ("lock_in_ms", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"),
+    ("_rads2", "rad/s^2"), ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"),
+    ("_um", "um"), ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
+)
 
-def describe(error: dict[str, Any], allowed_fields: list[str] | None) -> str:
-    """What a pydantic error (one item of ``ValidationError.errors()``) says is allowed."""
+
+def unit_of(name: str) -> str:
+    """The unit a field's name declares by its suffix (``amplitude_mm`` -> mm), or ''."""
+    return next((unit for suffix, unit in _UNITS if name.endswith(suffix)), "")
+
+
+def _number(bound: Any) -> str:
+    return format(bound, "g") if isinstance(bound, float) else str(bound)
+
+
+def describe(error: dict[str, Any], allowed_fields: list[str] | None, bounds: dict[str, Any] | None = None, unit: str = "") -> str:
+    """What a pydantic error (one item of ``ValidationError.errors()``) says is allowed.
+
+    ``bounds`` are the field's own (``{"gt": 0, "le": 1000}``) and ``unit`` the one its name
+    declares: a bound error then states the whole range (``must be > 0; allowed: (0, 1000] Hz``).
+    """
     kind, ctx = error["type"], error.get("ctx") or {}
     if kind == "extra_forbidden":
         return "unknown field" + (f"; allowed: {', '.join(allowed_fields)}" if allowed_fields else "")
     if kind == "missing":
         return "required field missing"
+    if kind == "finite_number":
+        return "must be a finite number (not .nan or .inf)"
     if kind in _EXPECTED:
         return f"expected {_EXPECTED[kind]}, got {type_name(error['input'])}"
     if kind in _BOUNDS:
         key, op = _BOUNDS[kind]
-        bound = ctx[key]
-        return f"must be {op} {format(bound, 'g') if isinstance(bound, float) else bound}"
+        return f"must be {op} {_number(ctx[key])}" + _range(bounds or {}, unit)
     if kind == "literal_error":
         return f"must be one of {ctx['expected']}"
     if kind == "string_pattern_mismatch":
         return f"must match {ctx['pattern']}"
+    if kind == "string_too_long":
+        return f"must be at most {ctx['max_length']} characters long"
     if kind == "too_short":
         return "must not be empty" if ctx.get("min_length") == 1 else f"needs at least {ctx['min_length']} items"
     if kind == "too_long":
@@ -129,6 +152,16 @@ def describe(error: dict[str, Any], allowed_fields: list[str] | None) -> str:
     if kind in ("value_error", "assertion_error") and "error" in ctx:
         return str(ctx["error"])
     return error["msg"][0].lower() + error["msg"][1:]
+
+
+def _range(bounds: dict[str, Any], unit: str) -> str:
+    """``; allowed: (0, 1000] Hz`` for a field bounded on both sides, else just `` Hz``."""
+    low = next(((key, bounds[key]) for key in ("gt", "ge") if key in bounds), None)
+    high = next(((key, bounds[key]) for key in ("lt", "le") if key in bounds), None)
+    unit = f" {unit}" if unit else ""
+    if low is None or high is None:
+        return unit
+    return f"; allowed: {'(' if low[0] == 'gt' else '['}{_number(low[1])}, {_number(high[1])}{')' if high[0] == 'lt' else ']'}{unit}"
 
 
 Loc = tuple[str, ...]
@@ -146,39 +179,63 @@ def from_validation(exc: ValidationError, model: type[BaseModel], locate: Callab
     if error["type"] == "extra_forbidden":
         return CampaignError.at(locate(loc), NO_VALUE, describe(error, fields_at(model, loc[:-1])))
     value = NO_VALUE if error["type"] == "missing" else error["input"]
-    return CampaignError.at(locate(loc), value, describe(error, None))
+    return CampaignError.at(locate(loc), value, describe(error, None, *bounds_at(model, loc)))
 
 
-def fields_at(model: type[BaseModel], loc: Loc) -> list[str] | None:
-    """Field names of the model found at ``loc`` inside ``model`` (None if it is not a model)."""
+def _annotation_at(model: type[BaseModel], loc: Loc) -> tuple[Any, list[Any], str] | None:
+    """(annotation, constraint metadata, name of the innermost model field on the way) of the value
+    at ``loc`` inside ``model`` (None if unknown)."""
     annotation: Any = model
+    metadata: list[Any] = []
+    name = ""
     for part in loc:
-        annotation = _unwrap(annotation)
+        annotation, _ = _unwrap(annotation)
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
             field = annotation.model_fields.get(part)
             if field is None:
                 return None
-            annotation = field.annotation
+            annotation, metadata, name = field.annotation, list(field.metadata), part
         elif typing.get_origin(annotation) in (list, dict, tuple):
-            annotation = typing.get_args(annotation)[-1] if typing.get_args(annotation) else Any
+            annotation, metadata = (typing.get_args(annotation)[-1] if typing.get_args(annotation) else Any), []
         else:
             return None
-    annotation = _unwrap(annotation)
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return list(annotation.model_fields)
+    annotation, extra = _unwrap(annotation)
+    return annotation, metadata + extra, name
+
+
+def fields_at(model: type[BaseModel], loc: Loc) -> list[str] | None:
+    """Field names of the model found at ``loc`` inside ``model`` (None if it is not a model)."""
+    found = _annotation_at(model, loc)
+    if found is not None and isinstance(found[0], type) and issubclass(found[0], BaseModel):
+        return list(found[0].model_fields)
     return None
 
 
-def _unwrap(annotation: Any) -> Any:
-    """The model inside ``Annotated[...]`` and ``X | None``, else the annotation itself."""
+def bounds_at(model: type[BaseModel], loc: Loc) -> tuple[dict[str, Any], str]:
+    """The numeric bounds (``gt``, ``ge``, ``lt``, ``le``) of the value at ``loc`` inside ``model``,
+    and the unit of the field it belongs to (``frequencies_hz.2``: Hz)."""
+    found = _annotation_at(model, loc)
+    if found is None:
+        return {}, ""
+    bounds: dict[str, Any] = {}
+    for constraint in found[1]:
+        for item in getattr(constraint, "metadata", [constraint]):  # a Field(...) in Annotated carries its own
+            bounds.update({key: getattr(item, key) for key in ("gt", "ge", "lt", "le") if getattr(item, key, None) is not None})
+    return bounds, unit_of(found[2])
+
+
+def _unwrap(annotation: Any) -> tuple[Any, list[Any]]:
+    """The type inside ``Annotated[...]`` and ``X | None``, with the ``Annotated`` metadata met on the way."""
+    metadata: list[Any] = []
     while True:
         origin = typing.get_origin(annotation)
         if origin is typing.Annotated:
-            annotation = typing.get_args(annotation)[0]
+            annotation, *extra = typing.get_args(annotation)
+            metadata += extra
         elif origin in (typing.Union, types.UnionType):
             members = [a for a in typing.get_args(annotation) if a is not type(None)]
             if len(members) != 1:
-                return annotation
+                return annotation, metadata
             annotation = members[0]
         else:
-            return annotation
+            return annotation, metadata

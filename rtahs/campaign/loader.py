@@ -1,13 +1,16 @@
 """YAML documents with the line of every value, so errors can name the line the user wrote.
 
-``load_document`` composes the file with PyYAML's ``SafeLoader`` and builds plain Python data
-(dicts, lists, scalars) together with ``Document.lines``: dotted path (``steps.0.params.mass_kg``)
--> 1-based line of the key (mapping entries) or item (list entries). Broken YAML, duplicate keys,
-non-scalar keys and unreadable files raise ``CampaignError`` with the line of the problem.
+``load_document`` composes the file with PyYAML's ``SafeLoader`` (with YAML 1.2 floats: ``1e9``
+is a number) and builds plain Python data (dicts, lists, scalars) together with
+``Document.lines``: dotted path (``steps.0.params.mass_kg``) -> 1-based line of the key (mapping
+entries) or item (list entries). Broken YAML, duplicate keys, non-scalar keys, unreadable files
+and input beyond the limits below (file size, nesting, values after alias expansion, key length)
+raise ``CampaignError`` with the line of the problem, before anything large is built.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,17 +67,65 @@ class Document:
         return CampaignError.at(self.locate(path), value, allowed)
 
 
+MAX_FILE_BYTES = 1_000_000  # a campaign file (the thesis's largest is 3 kB)
+MAX_DEPTH = 20  # nesting of mappings and lists (a campaign needs 7: steps.0.rig.tunnel.coefficients.cd.0)
+MAX_VALUES = 100_000  # values in a document once its aliases are expanded (an alias bomb stops here)
+MAX_KEY_CHARS = 128  # a mapping key (field names, grid keys, reference keys)
+
+FLOAT_TAG = "tag:yaml.org,2002:float"
+MERGE_TAG = "tag:yaml.org,2002:merge"
+# YAML 1.2 core schema floats: an exponent needs no dot (1e9, 1.0e-9); PyYAML's YAML 1.1
+# resolver reads 1e9 as a string. Underscores (1_000.5) as YAML 1.1 allows; .inf and .nan.
+FLOAT_1_2 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                          |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+                          |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                          |[-+]?\.(?:inf|Inf|INF)
+                          |\.(?:nan|NaN|NAN))$""", re.X)
+
+
+class CampaignLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 floats that stops composing below ``MAX_DEPTH`` levels
+    (PyYAML composes recursively: a deep enough document would exhaust Python's stack)."""
+
+    def __init__(self, stream: str, file: str) -> None:
+        super().__init__(stream)
+        self.file = file
+        self.depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH:
+                line = self.peek_event().start_mark.line + 1
+                raise CampaignError(self.file, line, "", NO_VALUE, f"nested more than {MAX_DEPTH} levels deep")
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+
+CampaignLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != FLOAT_TAG]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+CampaignLoader.add_implicit_resolver(FLOAT_TAG, FLOAT_1_2, list("-+0123456789."))
+
+
 def parse_document(text: str, file: str) -> Document:
-    """The document in ``text``; ``file`` names it in errors."""
+    """The document in ``text``; ``file`` names it in errors.
+
+    Refused (``CampaignError`` at the line): broken YAML, duplicate keys, non-scalar or overlong
+    keys, recursive aliases, nesting deeper than ``MAX_DEPTH`` and more than ``MAX_VALUES`` values
+    after alias expansion. Merge keys (``<<: *base``) merge as YAML says: the mapping's own keys win.
+    """
     lines: dict[str, int] = {"": 1}
     try:
-        loader = yaml.SafeLoader(text)
+        loader = CampaignLoader(text, file)
         try:
             node = loader.get_single_node()
             data = None
             if node is not None:
                 lines[""] = node.start_mark.line + 1
-                data = _build(loader, node, "", lines, file, set())
+                data = _Builder(loader, file, lines).build(node, "", frozenset(), 0)
         finally:
             loader.dispose()
     except yaml.MarkedYAMLError as exc:
@@ -86,37 +137,70 @@ def parse_document(text: str, file: str) -> Document:
     return Document(file, data, lines)
 
 
-def _build(loader: yaml.SafeLoader, node: yaml.Node, path: str, lines: dict[str, int], file: str, active: set[int]) -> Any:
-    """Plain data of ``node``, recording the line of every path below ``path``."""
-    if id(node) in active:
-        raise CampaignError(file, node.start_mark.line + 1, path, NO_VALUE, "recursive alias")
-    if isinstance(node, yaml.MappingNode):
-        active = active | {id(node)}
-        loader.flatten_mapping(node)
+class _Builder:
+    """Plain data of a composed document, recording the line of every path and counting values."""
+
+    def __init__(self, loader: CampaignLoader, file: str, lines: dict[str, int]) -> None:
+        self.loader = loader
+        self.file = file
+        self.lines = lines
+        self.values = 0
+
+    def error(self, node: yaml.Node, path: str, allowed: str) -> CampaignError:
+        return CampaignError(self.file, node.start_mark.line + 1, path, NO_VALUE, allowed)
+
+    def build(self, node: yaml.Node, path: str, active: frozenset[int], depth: int) -> Any:
+        """The data of ``node`` at ``path``; ``active`` holds the collections being built around it."""
+        self.values += 1
+        if self.values > MAX_VALUES:
+            raise self.error(node, path, f"more than {MAX_VALUES} values once aliases are expanded (an alias bomb?)")
+        if depth > MAX_DEPTH:
+            raise self.error(node, path, f"nested more than {MAX_DEPTH} levels deep once aliases are expanded")
+        if id(node) in active:
+            raise self.error(node, path, "recursive alias")
+        if isinstance(node, yaml.MappingNode):
+            return self._mapping(node, path, active | {id(node)}, depth + 1)
+        if isinstance(node, yaml.SequenceNode):
+            return self._sequence(node, path, active | {id(node)}, depth + 1)
+        return self.loader.construct_object(node, deep=True)
+
+    def _mapping(self, node: yaml.MappingNode, path: str, active: frozenset[int], depth: int) -> dict[Any, Any]:
+        own = {id(key) for key, _ in node.value if key.tag != MERGE_TAG}
+        self.loader.flatten_mapping(node)  # merged entries first, then the mapping's own: later wins, as in PyYAML
         out: dict[Any, Any] = {}
+        seen_own: set[Any] = set()
         for key_node, value_node in node.value:
             line = key_node.start_mark.line + 1
             if not isinstance(key_node, yaml.ScalarNode):
-                raise CampaignError(file, line, path, NO_VALUE, "mapping keys must be plain scalars")
-            key = loader.construct_object(key_node, deep=True)
+                raise self.error(key_node, path, "mapping keys must be plain scalars")
+            key = self.loader.construct_object(key_node, deep=True)
+            if len(str(key)) > MAX_KEY_CHARS:
+                raise self.error(key_node, path, f"a key is at most {MAX_KEY_CHARS} characters (this one has {len(str(key))})")
             child = join(path, key)
-            if key in out:
-                raise CampaignError(file, line, child, NO_VALUE, "duplicate key")
-            lines[child] = line
-            out[key] = _build(loader, value_node, child, lines, file, active)
+            if id(key_node) in own:
+                if key in seen_own:
+                    raise CampaignError(self.file, line, child, NO_VALUE, "duplicate key")
+                seen_own.add(key)
+            if key in out:  # a merged value the mapping's own (or a later merged one) replaces
+                for known in [p for p in self.lines if p == child or p.startswith(child + ".")]:
+                    del self.lines[known]
+            self.lines[child] = line
+            out[key] = self.build(value_node, child, active, depth)
         return out
-    if isinstance(node, yaml.SequenceNode):
-        active = active | {id(node)}
+
+    def _sequence(self, node: yaml.SequenceNode, path: str, active: frozenset[int], depth: int) -> list[Any]:
         items = []
         for index, item in enumerate(node.value):
             child = join(path, index)
-            lines[child] = item.start_mark.line + 1
-            items.append(_build(loader, item, child, lines, file, active))
+            self.lines[child] = item.start_mark.line + 1
+            items.append(self.build(item, child, active, depth))
         return items
-    return loader.construct_object(node, deep=True)
 
 
 INCLUDE = "include"
+REFERENCE = "reference"
+MAX_INCLUDES = 20
+CAMPAIGN_SUFFIXES = (".yaml", ".yml")
 
 
 def compose(document: Document, directory: Path) -> Document:
@@ -125,6 +209,10 @@ def compose(document: Document, directory: Path) -> Document:
     Their steps come first, in order, each carrying its campaign's ``rig:``/``controller:`` blocks
     as step-level overrides (the step's own values win); their ``reference:`` blocks are merged
     under the including one's. Errors keep the included file and line. Includes do not nest.
+
+    Only campaign files are read: a name must end in ``.yaml`` or ``.yml``, be included once, at
+    most ``MAX_INCLUDES`` of them, and the file must hold a mapping with ``name`` and a ``steps``
+    list; what a file that is not a campaign holds is never shown in an error.
     """
     data = document.data
     if not isinstance(data, dict) or INCLUDE not in data:
@@ -132,46 +220,80 @@ def compose(document: Document, directory: Path) -> Document:
     names = data[INCLUDE]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or not names:
         raise document.error(INCLUDE, names, "must be a non-empty list of campaign file names")
+    if len(names) > MAX_INCLUDES:
+        raise document.error(INCLUDE, NO_VALUE, f"names {len(names)} files; at most {MAX_INCLUDES} may be included")
     steps: list[Any] = []
     lines = {key: line for key, line in document.lines.items() if not key.startswith("steps.") and not key.startswith(INCLUDE)}
     files: dict[str, str] = {}
     reference: dict[str, Any] = {}
     for k, name in enumerate(names):
-        path = directory / name
-        if not path.is_file():
-            raise document.error(join(INCLUDE, k), name, f"no such campaign file {path}")
-        sub = load_document(path)
-        if isinstance(sub.data, dict) and INCLUDE in sub.data:
-            raise sub.error(INCLUDE, sub.data[INCLUDE], "includes do not nest")
-        if not isinstance(sub.data, dict) or not isinstance(sub.data.get("steps"), list):
-            raise sub.error("steps", sub.data.get("steps") if isinstance(sub.data, dict) else sub.data, "an included campaign must have steps")
+        sub = _included(document, directory, names, k)
         for j, step in enumerate(sub.data["steps"]):
-            index = len(steps)
             merged = dict(step) if isinstance(step, dict) else step
             if isinstance(merged, dict):
                 for section in ("rig", "controller"):
                     if isinstance(sub.data.get(section), dict):
                         merged[section] = _deep_merge(sub.data[section], merged.get(section) or {})
+            files[f"steps.{len(steps)}"] = sub.file
+            _move_lines(sub.lines, lines, f"steps.{j}", f"steps.{len(steps)}")
             steps.append(merged)
-            old, new = f"steps.{j}", f"steps.{index}"
-            for key, line in sub.lines.items():
-                if key == old or key.startswith(old + "."):
-                    lines[new + key[len(old):]] = line
-            files[new] = sub.file
-        reference.update(sub.data.get("reference") or {})
+        for step_name in _reference_of(sub):
+            files[join(REFERENCE, step_name)] = sub.file
+            _move_lines(sub.lines, lines, join(REFERENCE, step_name), join(REFERENCE, step_name))
+        reference.update(_reference_of(sub))
     own_steps = data.get("steps") or []
     for j, step in enumerate(own_steps if isinstance(own_steps, list) else []):
-        index = len(steps)
+        _move_lines(document.lines, lines, f"steps.{j}", f"steps.{len(steps)}")
         steps.append(step)
-        for key, line in document.lines.items():
-            if key == f"steps.{j}" or key.startswith(f"steps.{j}."):
-                lines[f"steps.{index}" + key[len(f"steps.{j}"):]] = line
-    reference.update(data.get("reference") or {})
+    for step_name in _reference_of(document):  # the including campaign's own reference wins
+        files.pop(join(REFERENCE, step_name), None)
+        _move_lines(document.lines, lines, join(REFERENCE, step_name), join(REFERENCE, step_name))
+    reference.update(_reference_of(document))
     composed = {key: value for key, value in data.items() if key != INCLUDE}
     composed["steps"] = steps
-    composed["reference"] = reference
+    composed[REFERENCE] = reference
     lines.setdefault("steps", document.lines.get(INCLUDE, 1))
+    lines.setdefault(REFERENCE, document.lines.get(INCLUDE, 1))
     return Document(document.file, composed, lines, document.overrides, files)
+
+
+def _included(document: Document, directory: Path, names: list[str], k: int) -> Document:
+    """The campaign ``names[k]`` names, checked to be one (without showing what else it holds)."""
+    name, where = names[k], join(INCLUDE, k)
+    if not name.endswith(CAMPAIGN_SUFFIXES):
+        raise document.error(where, name, f"must name a campaign file ({' or '.join('*' + s for s in CAMPAIGN_SUFFIXES)})")
+    if name in names[:k]:
+        raise document.error(where, name, f"is already included ({join(INCLUDE, names.index(name))})")
+    path = directory / name
+    if not path.is_file():
+        raise document.error(where, name, f"no such campaign file {path}")
+    sub = load_document(path)
+    is_mapping = isinstance(sub.data, dict) and "name" in sub.data
+    if is_mapping and INCLUDE in sub.data:
+        raise sub.error(INCLUDE, sub.data[INCLUDE], "includes do not nest")
+    if not is_mapping or not isinstance(sub.data.get("steps"), list):
+        raise document.error(where, name, "is not a campaign file (a mapping with name and a steps list)")
+    return sub
+
+
+def _reference_of(document: Document) -> dict[str, Any]:
+    """The ``reference:`` mapping of a campaign document (empty if it has none)."""
+    value = document.data.get(REFERENCE)
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise document.error(REFERENCE, value, "must be a mapping of step names to the thesis's values")
+    return value
+
+
+def _move_lines(source: Mapping[str, int], target: dict[str, int], old: str, new: str) -> None:
+    """Copy the lines of ``old`` and everything below it in ``source`` to ``new`` in ``target``
+    (replacing what ``target`` had at and below ``new``)."""
+    for key in [key for key in target if key == new or key.startswith(new + ".")]:
+        del target[key]
+    for key, line in source.items():
+        if key == old or key.startswith(old + "."):
+            target[new + key[len(old):]] = line
 
 
 def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
@@ -182,9 +304,13 @@ def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
 
 
 def load_document(path: Path) -> Document:
-    """The YAML file at ``path`` (named as given in errors)."""
+    """The YAML file at ``path`` (named as given in errors), at most ``MAX_FILE_BYTES`` long."""
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise CampaignError(str(path), None, "", NO_VALUE, f"too large: a campaign file is at most {MAX_FILE_BYTES} bytes")
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise CampaignError(str(path), None, "", NO_VALUE, "not UTF-8 text") from None
     except OSError as exc:

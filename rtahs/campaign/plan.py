@@ -23,10 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
 from pydantic_core import to_jsonable_python
 
 from rtahs.campaign.definitions import ProcedureDefinition, available, find_procedures_dir, load_definition
-from rtahs.campaign.errors import CampaignError
+from rtahs.campaign.errors import NO_VALUE, CampaignError, from_validation
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
@@ -85,7 +86,26 @@ def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir:
                                  f"no {directory / step.procedure}.yaml; allowed: {', '.join(names) or 'none'}")
         if step.procedure not in definitions:
             definitions[step.procedure] = load_definition(directory, step.procedure)
+    _check_references(document, spec, definitions)
     return Campaign(spec, document, definitions, file)
+
+
+def _check_references(document: Document, spec: CampaignSpec, definitions: dict[str, ProcedureDefinition]) -> None:
+    """Each ``reference:`` entry names a step and holds what that step's procedure compares
+    (its ``Reference`` model): a misspelt key would otherwise leave a table without the thesis."""
+    steps = {step.name: step for step in spec.steps}
+    for name, values in spec.reference.items():
+        where = join("reference", name)
+        step = steps.get(name)
+        if step is None:
+            raise document.error(where, NO_VALUE, f"no step named {name!r}; steps: {', '.join(steps)}")
+        procedure = definitions[step.procedure].procedure
+        if not procedure.Reference.model_fields:
+            raise document.error(where, NO_VALUE, f"procedure kind {procedure.name!r} compares nothing with a reference; leave it out")
+        try:
+            procedure.Reference.model_validate(values)
+        except ValidationError as exc:
+            raise from_validation(exc, procedure.Reference, lambda loc: document.locate(join(where, *loc))) from None
 
 
 def plan_runs(campaign: Campaign) -> list[Run]:

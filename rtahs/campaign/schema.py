@@ -7,7 +7,7 @@ A campaign (``campaigns/*.yaml``)::
     seed: 20210201                   # int >= 0 (default 0)
     rig: {...}                       # partial RigConfig, merged over the defaults
     controller: {...}                # partial ControllerConfig
-    reference: {...}                 # free-form: the thesis's values for the report
+    reference: {step: {...}}         # the thesis's values per step, as its procedure's Reference says
     steps:                           # non-empty, unique names
       - name: sweep                  # [a-z0-9_]+
         procedure: sine_sweep        # procedures/<procedure>.yaml
@@ -28,6 +28,7 @@ mappings here: the plan validates each run's merged values against the real mode
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar
 
@@ -39,6 +40,9 @@ from rtahs.config import Model
 
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
 IDENTIFIER = r"^[a-z0-9_]+$"
+MAX_NAME_CHARS = 64  # a campaign's or step's name (a folder name and a column of every table)
+MAX_RUNS = 10_000  # runs in one campaign (each is planned and prepared before any runs)
+MAX_SEED = 2**63 - 1
 SECTIONS = ("params", "rig", "controller")
 SETTINGS = ("rig", "controller")  # the sections a campaign sets for all its steps, and a step for itself
 REPLICATE = "replicate"  # the parameter a step's replicates set
@@ -79,6 +83,10 @@ class GridSpec(Model):
     product: dict[str, NonEmptyList] = {}
     zip: dict[str, NonEmptyList] = {}
 
+    def sizes(self) -> list[int]:
+        """The number of values of each product axis, then of the zipped lists (if any)."""
+        return [len(values) for values in self.product.values()] + ([len(next(iter(self.zip.values())))] if self.zip else [])
+
     def points(self) -> list[tuple[GridValue, ...]]:
         """Every grid point in order: the product's keys vary slowest-first, zipped values innermost."""
         product = [_axis("product", key, values) for key, values in self.product.items()]
@@ -92,8 +100,8 @@ def _axis(kind: str, key: str, values: list[Any]) -> list[GridValue]:
 
 
 class StepSpec(Model):
-    name: Annotated[str, Field(pattern=IDENTIFIER)]
-    procedure: Annotated[str, Field(pattern=IDENTIFIER)]
+    name: Annotated[str, Field(pattern=IDENTIFIER, max_length=MAX_NAME_CHARS)]
+    procedure: Annotated[str, Field(pattern=IDENTIFIER, max_length=MAX_NAME_CHARS)]
     params: dict[str, Any] = {}
     rig: dict[str, Any] = {}
     controller: dict[str, Any] = {}
@@ -102,9 +110,9 @@ class StepSpec(Model):
 
 
 class CampaignSpec(Model):
-    name: Annotated[str, Field(pattern=CAMPAIGN_NAME)]
+    name: Annotated[str, Field(pattern=CAMPAIGN_NAME, max_length=MAX_NAME_CHARS)]
     description: str = ""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     rig: dict[str, Any] = {}
     controller: dict[str, Any] = {}
     reference: dict[str, Any] = {}
@@ -114,7 +122,7 @@ class CampaignSpec(Model):
 class ProcedureSpec(Model):
     """A procedure definition (``procedures/<name>.yaml``): a kind and its protocol's defaults."""
 
-    procedure: Annotated[str, Field(min_length=1)]
+    procedure: Annotated[str, Field(min_length=1, max_length=MAX_NAME_CHARS)]
     description: str = ""
     params: dict[str, Any] = {}
 
@@ -134,14 +142,29 @@ def validate_campaign(document: Document) -> CampaignSpec:
     """The campaign in ``document``: the schema, unique step names and well-formed grids."""
     campaign = validate_document(CampaignSpec, document)
     first_with: dict[str, int] = {}
+    total = 0
     for i, step in enumerate(campaign.steps):
         if step.name in first_with:
             raise document.error(f"steps.{i}.name", step.name, f"duplicate step name (step {first_with[step.name]} has it)")
         first_with[step.name] = i
         _check_grid(document, f"steps.{i}.grid", step.grid)
+        total = _check_run_count(document, f"steps.{i}", step, total)
         _check_set_once(document, f"steps.{i}", step)
     _check_sets_reach_runs(document, campaign)
     return campaign
+
+
+def _check_run_count(document: Document, path: str, step: StepSpec, before: int) -> int:
+    """The campaign's run count up to this step (``before`` it), counted from the list lengths
+    before any grid point exists; more than ``MAX_RUNS`` is refused with the count."""
+    factors = step.grid.sizes() + ([step.replicates] if step.replicates > 1 else [])
+    runs = math.prod(factors)
+    if before + runs > MAX_RUNS:
+        how = " x ".join(map(str, factors)) + " = " if len(factors) > 1 else ""
+        where = join(path, "grid") if step.grid.sizes() else join(path, "replicates")
+        earlier = f", {before + runs} with the steps before it" if before else ""
+        raise document.error(where, NO_VALUE, f"expands to {how}{runs} runs{earlier}; a campaign may have at most {MAX_RUNS} runs")
+    return before + runs
 
 
 def varied(step: StepSpec) -> list[tuple[str, tuple[str, ...], str]]:

@@ -11,10 +11,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
 from typing import Annotated, Any, ClassVar
 
 import pandas as pd
-from pydantic import Field
+from pydantic import AfterValidator, Field
 
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
 from rtahs.recording import Recording
@@ -64,7 +65,36 @@ def check_below(params: Model, name: str, limit_name: str) -> None:
 class ProcedureParams(Model):
     """What every procedure's parameters have: the replicate index a campaign's ``replicates`` sets."""
 
-    replicate: Annotated[int, Field(ge=0, description="replicate index (set by the campaign)")] = 0
+    replicate: Annotated[int, Field(ge=0, le=10_000, description="replicate index (set by the campaign)")] = 0
+
+
+# Bounds shared by the procedures' parameters (every number is finite: ``Model`` refuses .nan/.inf).
+TargetMassKg = Annotated[float, Field(gt=0, le=10_000, description="target mass M")]
+TargetFrequencyHz = Annotated[float, Field(gt=0, le=250, description="target natural frequency f_t")]
+DampingPct = Annotated[float, Field(ge=0, lt=100)]
+RecordS = Annotated[float, Field(gt=0, le=3600)]
+DisplacementMm = Annotated[float, Field(gt=0, le=1000)]
+SpanS = Annotated[float, Field(ge=0, le=3600)]
+
+_NUMBER_G = r"(?:0|[1-9][0-9]*)(?:\.[0-9]*[1-9])?"  # a number as the report writes it (format g: 0.2, 60, 2.25)
+
+
+def condition_key(*units: str) -> AfterValidator:
+    """A reference key naming a test condition as the procedure's ``compare`` spells it, numbers
+    followed by their units and joined by ``_`` (``condition_key("Hz", "pct", "kg")``: 3Hz_0.2pct_60kg)."""
+    pattern = re.compile("_".join(_NUMBER_G + re.escape(unit) for unit in units))
+    example = "_".join(f"{n}{unit}" for n, unit in zip(("3", "0.2", "60", "1"), units))
+
+    def check(key: str) -> str:
+        if not pattern.fullmatch(key):
+            raise ValueError(f"a condition like {example} (numbers as the report writes them: 60, not 60.0)")
+        return key
+
+    return AfterValidator(check)
+
+
+class NoReference(Model):
+    """The reference of a procedure that compares nothing with the thesis: nothing is allowed."""
 
 
 def with_compensation(controller: ControllerConfig, method: str, why: str) -> ControllerConfig:
@@ -127,6 +157,7 @@ class Procedure(ABC):
     name: ClassVar[str]
     description: ClassVar[str]
     Params: ClassVar[type[Model]]
+    Reference: ClassVar[type[Model]] = NoReference  # what ``compare`` reads from the campaign's reference for a step
 
     def rig_for_run(self, params: Model, rig: RigConfig) -> RigConfig:
         """The rig configuration this run needs (e.g. the tunnel's wind speed); default unchanged."""

@@ -18,7 +18,7 @@ from pydantic import Field
 
 from rtahs import channels as ch
 from rtahs.analysis.frf import delay_from_phase, frequency_response
-from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
@@ -40,21 +40,30 @@ from rtahs.signals import band_limited_random
 
 class DelayIdentificationParams(ProcedureParams):
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the random-signal record")] = 60.0
-    f_min_hz: Annotated[float, Field(gt=0, description="lowest frequency of the signal and of the phase fit")] = 0.1
-    f_max_hz: Annotated[float, Field(gt=0, description="highest frequency of the signal and of the phase fit")] = 10.0
-    peak_amplitude_mm: Annotated[float, Field(gt=0, description="largest |target| (1 mm in the thesis)")] = 1.0
-    taper_s: Annotated[float, Field(ge=0, description="half-cosine fade-in and fade-out")] = 1.0
-    signal_seed: Annotated[int, Field(ge=0, description="seed of the random signal (the rig noise has the run seed)")] = 1
+    f_min_hz: Annotated[float, Field(gt=0, le=1000, description="lowest frequency of the signal and of the phase fit")] = 0.1
+    f_max_hz: Annotated[float, Field(gt=0, le=1000, description="highest frequency of the signal and of the phase fit")] = 10.0
+    peak_amplitude_mm: Annotated[float, Field(gt=0, le=1000, description="largest |target| (1 mm in the thesis)")] = 1.0
+    taper_s: Annotated[float, Field(ge=0, le=3600, description="half-cosine fade-in and fade-out")] = 1.0
+    signal_seed: Annotated[int, Field(ge=0, le=2**32 - 1, description="seed of the random signal (the rig noise has the run seed)")] = 1
     dof: Annotated[Literal["heave", "pitch"], Field(description="degree of freedom driven")] = "heave"
     compensation: Annotated[CompensationMethod, Field(description="delay compensation during the test (none: identify the raw rig)")] = "none"
-    segment_ticks: Annotated[int, Field(ge=64, description="Welch segment length of the H1 estimate")] = 4096
+    segment_ticks: Annotated[int, Field(ge=64, le=2**20, description="Welch segment length of the H1 estimate")] = 4096
     min_coherence: Annotated[float, Field(gt=0, lt=1, description="bins below this coherence are left out of the fit")] = 0.9
+
+
+class DelayIdentificationReference(Model):
+    """The thesis's identified delay (Eq. 3.1): what ``compare`` sets beside the runs' means."""
+
+    delay_ms: Annotated[float, Field(ge=0, le=1000)] | None = None
+    phase_slope_deg_per_hz: Annotated[float, Field(ge=-1000, le=1000)] | None = None
+    magnitude_mean: Annotated[float, Field(gt=0, le=10)] | None = None
 
 
 class DelayIdentification(Procedure):
     name = "delay_identification"
     description = "Random-signal delay identification: H1 frequency response and phase-slope delay (Eq. 3.1)"
     Params = DelayIdentificationParams
+    Reference = DelayIdentificationReference
 
     def prepare(self, params: DelayIdentificationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s

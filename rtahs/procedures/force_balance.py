@@ -13,11 +13,11 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
-from rtahs.config import ControllerConfig, RigConfig
+from rtahs.config import Coefficient, ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
@@ -41,13 +41,38 @@ class ForceBalanceParams(ProcedureParams):
     wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20, description="attack angle (sets rig.tunnel.attack_angle_deg)")] = 0.0
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the averaged record")] = 60.0
-    settle_s: Annotated[float, Field(ge=0, description="start of the record left out of the average")] = 1.0
+    settle_s: Annotated[float, Field(ge=0, le=3600, description="start of the record left out of the average")] = 1.0
+
+
+class CoefficientReference(Model):
+    """A table of the thesis's coefficients over attack angle; each coefficient given has one value per angle."""
+
+    attack_angle_deg: list[Annotated[float, Field(ge=-90, le=90)]]
+    cd: list[Coefficient] = []
+    cl: list[Coefficient] = []
+    cm: list[Coefficient] = []
+
+    @model_validator(mode="after")
+    def _one_value_per_angle(self) -> "CoefficientReference":
+        n = len(self.attack_angle_deg)
+        for name in ("cd", "cl", "cm"):
+            if name in self.model_fields_set and len(getattr(self, name)) != n:
+                raise ValueError(f"{name} has {len(getattr(self, name))} values for {n} attack angles")
+        return self
+
+
+class ForceBalanceReference(Model):
+    """The thesis's Table 3.2 (``rtahs``, measured by the RTAHS system) and 3.3 (``conventional``)."""
+
+    rtahs: CoefficientReference | None = None
+    conventional: CoefficientReference | None = None
 
 
 class ForceBalance(Procedure):
     name = "force_balance"
     description = "Force balance: mean aerodynamic coefficients of the held model (Tables 3.2-3.3, Fig 3.9)"
     Params = ForceBalanceParams
+    Reference = ForceBalanceReference
 
     def rig_for_run(self, params: ForceBalanceParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms, attack_angle_deg=params.attack_angle_deg)

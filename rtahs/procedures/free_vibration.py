@@ -31,16 +31,23 @@ from rtahs.analysis.damping import (
     peak_frequency_hz,
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
-from rtahs.config import CompensationMethod, ControllerConfig, RigConfig
+from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
+    DampingPct,
+    DisplacementMm,
     Figure,
     Procedure,
     ProcedureParams,
     RunAnalysis,
+    RecordS,
+    SpanS,
     StepResults,
+    TargetFrequencyHz,
+    TargetMassKg,
     check_below,
     check_inside_stroke,
+    condition_key,
     finished_runs,
 )
 from rtahs.procedures.release import (
@@ -54,14 +61,14 @@ from rtahs.runplan import RunPlan
 
 
 class FreeVibrationParams(ProcedureParams):
-    mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 60.0
-    frequency_hz: Annotated[float, Field(gt=0, description="target natural frequency f_t")] = 3.0
-    damping_pct: Annotated[float, Field(ge=0, lt=100, description="target damping ratio zeta_t")] = 0.2
-    initial_displacement_mm: Annotated[float, Field(gt=0, description="displacement released from (10 mm; 5 mm at 5 Hz)")] = 10.0
-    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the free decay")] = 60.0
-    lead_in_s: Annotated[float, Field(gt=0, description="smooth move to the initial displacement")] = 2.0
-    hold_s: Annotated[float, Field(ge=0, description="hold at the initial displacement before release")] = 0.5
-    release_s: Annotated[float, Field(ge=0, description="time over which the holding force is let go")] = 0.04
+    mass_kg: TargetMassKg = 60.0
+    frequency_hz: TargetFrequencyHz = 3.0
+    damping_pct: Annotated[DampingPct, Field(description="target damping ratio zeta_t")] = 0.2
+    initial_displacement_mm: Annotated[DisplacementMm, Field(description="displacement released from (10 mm; 5 mm at 5 Hz)")] = 10.0
+    duration_s: Annotated[RecordS, Field(description="length of the free decay")] = 60.0
+    lead_in_s: Annotated[RecordS, Field(description="smooth move to the initial displacement")] = 2.0
+    hold_s: Annotated[SpanS, Field(description="hold at the initial displacement before release")] = 0.5
+    release_s: Annotated[SpanS, Field(description="time over which the holding force is let go")] = 0.04
     force_feedback: Annotated[bool, Field(description="feed the measured force back (Eq. 2.2)")] = True
     compensation: Annotated[CompensationMethod, Field(description="delay compensation")] = "improved_aic"
     correct_sensor_skew: Annotated[bool, Field(description="lower the target damping by the sensor skew of Eq. 4.7")] = False
@@ -88,6 +95,13 @@ def _parse_key(key: str, frequency_hz: float) -> tuple[float | None, float]:
     return float(parts[1].removesuffix("pct")), float(parts[2].removesuffix("kg"))
 
 
+class FreeVibrationReference(Model):
+    """The thesis's Table 4.1: measured damping per (f_t, zeta_t, M), measured frequency per (f_t, M)."""
+
+    damping_measured_pct: dict[Annotated[str, condition_key("Hz", "pct", "kg")], DampingPct] = {}
+    frequency_measured_hz: dict[Annotated[str, condition_key("Hz", "kg")], Annotated[float, Field(gt=0, le=1000)]] = {}
+
+
 RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
 
 
@@ -95,6 +109,7 @@ class FreeVibration(Procedure):
     name = "free_vibration"
     description = "Free vibration with force feedback and inertial-force removal (Table 4.1, Figs 4.2-4.4)"
     Params = FreeVibrationParams
+    Reference = FreeVibrationReference
 
     def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s

@@ -17,26 +17,33 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from rtahs.analysis.aero import scruton_number, va_curve
 from rtahs.analysis.damping import peak_frequency_hz
 from rtahs.config import (
     CompensationMethod,
     ControllerConfig,
+    Model,
     RigConfig,
     SpecimenConfig,
     TunnelConfig,
 )
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
+    DampingPct,
+    DisplacementMm,
     Figure,
     Procedure,
     ProcedureParams,
     RunAnalysis,
+    RecordS,
     StepResults,
+    TargetFrequencyHz,
+    TargetMassKg,
     check_below,
     check_inside_stroke,
+    condition_key,
     finished_runs,
     in_the_wind,
 )
@@ -53,22 +60,37 @@ RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
 
 
 class VivParams(ProcedureParams):
-    mass_kg: Annotated[float, Field(gt=0, description="target mass M")] = 15.0
-    frequency_hz: Annotated[float, Field(gt=0, description="target heave frequency")] = 3.0
-    damping_pct: Annotated[float, Field(ge=0, lt=100, description="intended damping ratio")] = 1.2
+    mass_kg: TargetMassKg = 15.0
+    frequency_hz: Annotated[TargetFrequencyHz, Field(description="target heave frequency")] = 3.0
+    damping_pct: Annotated[DampingPct, Field(description="intended damping ratio")] = 1.2
     wind_speed_ms: Annotated[float, Field(ge=0, le=23, description="wind speed of this run (sets rig.tunnel.wind_speed_ms)")] = 1.8
-    initial_displacement_mm: Annotated[float, Field(gt=0, description="small release displacement that seeds the oscillation")] = 1.0
-    duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the run")] = 90.0
-    measure_s: Annotated[float, Field(gt=0, description="last part of the run the amplitude is taken from")] = 20.0
+    initial_displacement_mm: Annotated[DisplacementMm, Field(description="small release displacement that seeds the oscillation")] = 1.0
+    duration_s: Annotated[RecordS, Field(description="length of the run")] = 90.0
+    measure_s: Annotated[RecordS, Field(description="last part of the run the amplitude is taken from")] = 20.0
     correct_sensor_skew: Annotated[bool, Field(description="hybrid rig: lower the target damping by Eq. 4.7 so both rigs have the same damping")] = True
     compensation: Annotated[CompensationMethod, Field(description="delay compensation")] = "improved_aic"
-    pretest_step: Annotated[str, Field(description="step whose free-vibration runs identified the damping (Scruton number)")] = "viv_pretest"
+    pretest_step: Annotated[str, Field(pattern=r"^[a-z0-9_]+$", max_length=64,  # a step name
+                                       description="step whose free-vibration runs identified the damping (Scruton number)")] = "viv_pretest"
+
+
+class VivReference(Model):
+    """The thesis's Table 4.2 Scruton numbers per target damping and its lock-in range (m/s)."""
+
+    scruton: dict[Annotated[str, condition_key("pct")], Annotated[float, Field(gt=0, le=100_000)]] = {}
+    lock_in_ms: Annotated[list[Annotated[float, Field(ge=0, le=23)]], Field(min_length=2, max_length=2)] | None = None
+
+    @model_validator(mode="after")
+    def _lock_in_increases(self) -> "VivReference":
+        if self.lock_in_ms is not None and self.lock_in_ms[0] > self.lock_in_ms[1]:
+            raise ValueError(f"lock_in_ms {self.lock_in_ms} must be [lowest, highest] wind speed")
+        return self
 
 
 class Viv(Procedure):
     name = "viv"
     description = "Vortex-induced vibration: wind-speed sweep and VA curve, hybrid and conventional (Fig 4.7, Table 4.2)"
     Params = VivParams
+    Reference = VivReference
 
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms)

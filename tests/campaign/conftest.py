@@ -39,12 +39,19 @@ class FakeParams(PlainParams):
     replicate: Annotated[int, Field(ge=0)] = 0
 
 
+class FakeReference(Model):
+    """What the fake procedures take as a reference (their ``compare`` shows nothing)."""
+
+    value: Annotated[float, Field(ge=0, le=100)] = 0.0
+
+
 class PlainProcedure(Procedure):
     """Free vibration from ``initial_mm``; PlanErrors for CDM stability and the stroke."""
 
     name = "plain"
     description = "free vibration for tests"
     Params = PlainParams
+    Reference = FakeReference
 
     def prepare(self, params: PlainParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s

@@ -63,9 +63,9 @@ def test_unknown_fields_are_reported_at_the_set(project, write_campaign, basic):
     with pytest.raises(CampaignError) as caught:
         plan_runs(load_campaign(path, sets=["rig.motr.x=1"]))
     assert str(caught.value).startswith("--set rig.motr.x=1: rig.motr: unknown field; allowed: kind, motor, load_cell,")
-    with pytest.raises(CampaignError, match=r"^--set steps.free.params.damping_pct=-2: steps.0.params.damping_pct = -2: must be >= 0$"):
+    with pytest.raises(CampaignError, match=r"^--set steps.free.params.damping_pct=-2: steps.0.params.damping_pct = -2: must be >= 0 %$"):
         plan_runs(load_campaign(path, sets=["steps.free.params.damping_pct=-2"]))
-    with pytest.raises(CampaignError, match=r"^--set steps.0.params.mass_kg=-2: steps.0.params.mass_kg = -2: must be > 0$"):
+    with pytest.raises(CampaignError, match=r"^--set steps.0.params.mass_kg=-2: steps.0.params.mass_kg = -2: must be > 0 kg$"):
         plan_runs(load_campaign(path, sets=["steps.0.grid={}", "steps.0.params.mass_kg=-2"]))
 
 
