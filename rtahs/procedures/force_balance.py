@@ -13,7 +13,7 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
@@ -52,13 +52,13 @@ class CoefficientReference(Model):
     cl: list[Coefficient] = []
     cm: list[Coefficient] = []
 
-    @model_validator(mode="after")
-    def _one_value_per_angle(self) -> "CoefficientReference":
-        n = len(self.attack_angle_deg)
-        for name in ("cd", "cl", "cm"):
-            if name in self.model_fields_set and len(getattr(self, name)) != n:
-                raise ValueError(f"{name} has {len(getattr(self, name))} values for {n} attack angles")
-        return self
+    @field_validator("cd", "cl", "cm")
+    @classmethod
+    def _one_value_per_angle(cls, values: list[float], info: ValidationInfo) -> list[float]:
+        angles = info.data.get("attack_angle_deg")
+        if angles is not None and len(values) != len(angles):
+            raise ValueError(f"has {len(values)} values for {len(angles)} attack angles")
+        return values
 
 
 class ForceBalanceReference(Model):

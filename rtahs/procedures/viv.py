@@ -17,7 +17,7 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator
 
 from rtahs.analysis.aero import scruton_number, va_curve
 from rtahs.analysis.damping import peak_frequency_hz
@@ -79,11 +79,12 @@ class VivReference(Model):
     scruton: dict[Annotated[str, condition_key("pct")], Annotated[float, Field(gt=0, le=100_000)]] = {}
     lock_in_ms: Annotated[list[Annotated[float, Field(ge=0, le=23)]], Field(min_length=2, max_length=2)] | None = None
 
-    @model_validator(mode="after")
-    def _lock_in_increases(self) -> "VivReference":
-        if self.lock_in_ms is not None and self.lock_in_ms[0] > self.lock_in_ms[1]:
-            raise ValueError(f"lock_in_ms {self.lock_in_ms} must be [lowest, highest] wind speed")
-        return self
+    @field_validator("lock_in_ms")
+    @classmethod
+    def _lock_in_increases(cls, lock_in_ms: list[float] | None) -> list[float] | None:
+        if lock_in_ms is not None and lock_in_ms[0] > lock_in_ms[1]:
+            raise ValueError("must be [lowest, highest] wind speed")
+        return lock_in_ms
 
 
 class Viv(Procedure):

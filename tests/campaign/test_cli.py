@@ -1,4 +1,6 @@
 import re
+import shlex
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -12,9 +14,25 @@ REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "procedures"
 runner = CliRunner()
 
 
-def expectations(path: Path) -> tuple[str, int]:
+@dataclass(frozen=True)
+class Expected:
+    """What a bad campaign's header says it must give (``# expect:``, and ``# line:`` or ``# args:``/``# starts:``)."""
+
+    text: str  # ``# expect:`` a part of the message
+    prefix: str  # the message starts with this: ``<file>:<line>:`` (``# line: N``) or ``# starts:``
+    args: list[str]  # ``# args:`` more command-line arguments (shell words), e.g. a --set
+    absent: list[str]  # ``# absent:`` text the message must not hold (what an included file holds)
+
+
+def expectations(path: Path) -> Expected:
     text = path.read_text()
-    return re.search(r"^# expect: (.+)$", text, re.M).group(1), int(re.search(r"^# line: (\d+)$", text, re.M).group(1))
+
+    def header(key: str) -> list[str]:
+        return re.findall(rf"^# {key}: (.+)$", text, re.M)
+
+    lines, starts = header("line"), header("starts")
+    prefix = f"{path}:{int(lines[0])}:" if lines else starts[0]
+    return Expected(header("expect")[0], prefix, shlex.split(" ".join(header("args"))), header("absent"))
 
 
 def procedures_for(path: Path) -> str:
@@ -28,24 +46,31 @@ def listing(root: Path) -> list[str]:
 
 @pytest.mark.parametrize("path", sorted(BAD.glob("*.yaml")), ids=lambda p: p.stem)
 def test_bad_campaign_exits_2_with_one_line_and_writes_nothing(project, path):
-    expected, line = expectations(path)
+    expected = expectations(path)
     before = listing(project)
-    result = runner.invoke(app, ["campaign", str(path), "--out", "results", "--procedures", procedures_for(path)])
+    result = runner.invoke(app, ["campaign", str(path), "--out", "results", "--procedures", procedures_for(path), *expected.args])
     assert result.exit_code == 2, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception  # no crash behind the exit
     message = result.stderr.strip()
     assert "\n" not in message
-    assert message.startswith(f"{path}:{line}: "), message
-    assert expected in message
+    assert "Traceback" not in result.stderr
+    assert message.startswith(expected.prefix + " "), message
+    assert expected.text in message
+    assert not any(text in result.stderr for text in expected.absent), message
     assert result.stdout == ""
+    assert not (project / "results").exists()
     assert listing(project) == before
 
 
 def test_bad_campaigns_cover_every_error_class():
     names = {p.stem for p in BAD.glob("*.yaml")}
-    assert len(names) >= 30
+    assert len(names) >= 100
     assert {"unknown_procedure", "misspelled_field", "negative_mass", "wrong_type", "broken_yaml", "empty_grid",
             "duplicate_steps", "missing_include", "unknown_top_key", "unknown_grid_key", "unknown_param", "zero_frequency",
-            "negative_target_mass", "cdm_unstable_dt", "initial_beyond_stroke", "wind_beyond_tunnel"} <= names
+            "negative_target_mass", "cdm_unstable_dt", "initial_beyond_stroke", "wind_beyond_tunnel",
+            "fault_negative_saturation", "fault_negative_delay_spike", "nan_mass", "inf_stroke", "float_1e9_beyond_bounds",
+            "alias_bomb", "deep_nesting", "huge_grid", "campaign_name_too_long", "include_etc_passwd", "include_not_a_campaign",
+            "reference_unknown_key", "reference_value_beyond_bounds", "set_nan", "jobs_zero", "jobs_negative", "jobs_huge"} <= names
     for path in BAD.glob("*.yaml"):
         expectations(path)  # every file says what it must give
 

@@ -1,0 +1,8 @@
+# expect: rig.faults.0.duration_s = 0.0: must be > 0; allowed: (0, 86400] s
+# line: 6
+name: bad
+rig:
+  faults:
+    - {kind: sensor_dropout, duration_s: 0.0}
+steps:
+  - {name: s, procedure: fake}

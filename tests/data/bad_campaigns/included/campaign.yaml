@@ -1,0 +1,3 @@
+name: included
+steps:
+  - {name: a, procedure: fake}
