@@ -2,9 +2,9 @@
 
 Every physical parameter of the simulated rig and every controller setting lives here, with its
 unit in its name and its allowed range in its type: every number is finite (``.nan`` and ``.inf``
-are refused) and inside physical bounds wide enough for any lab rig (a delay in [0, 1000] ms, a
-bandwidth in (0, 1000] Hz, masses in (0, 1000] kg, a tick in [1e-5, 0.1] s). A campaign's ``rig:`` and ``controller:``
-blocks are validated against these models (``extra="forbid"``: a misspelled field is an error),
+are refused) and inside physical bounds wide enough for any lab rig, or a near-ideal simulated
+one (a delay in [0, 1000] ms, a servo bandwidth in (0, 10000] Hz, masses in (0, 1000] kg, a tick
+in [1e-5, 0.1] s). A campaign's ``rig:`` and ``controller:`` blocks are validated against these models (``extra="forbid"``: a misspelled field is an error),
 so a user can study a different rig without touching code.
 
 Defaults reproduce Shim (2021): ~18 ms equivalent motor delay (Eq. 3.1), |H| ~ 1 over 0.1-10 Hz,
@@ -56,7 +56,7 @@ class MotorConfig(Model):
     """
 
     transport_delay_ms: DelayMs = 14.0
-    bandwidth_hz: Annotated[float, Field(gt=0, le=1000)] = 40.0
+    bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = 40.0  # 2000 Hz: a near-ideal servo (tests/control)
     velocity_bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = 150.0
     damping_ratio: Annotated[float, Field(gt=0, le=10)] = 0.7
     carriage_mass_kg: MassKg = 1.2

@@ -1,4 +1,4 @@
-# expect: rig.motor.bandwidth_hz = 1000000000.0: must be <= 1000; allowed: (0, 1000] Hz
+# expect: rig.motor.bandwidth_hz = 1000000000.0: must be <= 10000; allowed: (0, 10000] Hz
 # line: 6
 name: bad
 rig:
