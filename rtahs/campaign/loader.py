@@ -162,7 +162,15 @@ class _Builder:
             return self._mapping(node, path, active | {id(node)}, depth + 1)
         if isinstance(node, yaml.SequenceNode):
             return self._sequence(node, path, active | {id(node)}, depth + 1)
-        return self.loader.construct_object(node, deep=True)
+        return self._scalar(node, path)
+
+    def _scalar(self, node: yaml.Node, path: str) -> Any:
+        """The value of a scalar node; one Python cannot make (an integer of more than 4300 digits,
+        a date like 2021-13-45) is refused like broken YAML."""
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except ValueError as exc:
+            raise self.error(node, path, f"cannot read this value: {str(exc).partition(';')[0]}") from None
 
     def _mapping(self, node: yaml.MappingNode, path: str, active: frozenset[int], depth: int) -> dict[Any, Any]:
         own = {id(key) for key, _ in node.value if key.tag != MERGE_TAG}
@@ -173,7 +181,7 @@ class _Builder:
             line = key_node.start_mark.line + 1
             if not isinstance(key_node, yaml.ScalarNode):
                 raise self.error(key_node, path, "mapping keys must be plain scalars")
-            key = self.loader.construct_object(key_node, deep=True)
+            key = self._scalar(key_node, path)
             if len(str(key)) > MAX_KEY_CHARS:
                 raise self.error(key_node, path, f"a key is at most {MAX_KEY_CHARS} characters (this one has {len(str(key))})")
             child = join(path, key)
