@@ -18,7 +18,7 @@ from typing import Annotated
 
 import numpy as np
 import pandas as pd
-from pydantic import Field
+from pydantic import Field, ValidationInfo, field_validator
 
 from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
@@ -48,6 +48,9 @@ from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
 
 
+MAX_SWEEP_S = 3600.0
+
+
 class SineSweepParams(ProcedureParams):
     mass_kg: TargetMassKg = 60.0
     damping_pct: Annotated[DampingPct, Field(description="target damping ratio")] = 0.0
@@ -57,6 +60,15 @@ class SineSweepParams(ProcedureParams):
     compensation: Annotated[CompensationMethod, Field(description="delay compensation (none or improved_aic in Table 3.1)")] = "improved_aic"
     settle_s: Annotated[SpanS, Field(description="start of each segment left out of the per-frequency fit")] = 2.0
     lead_in_s: Annotated[RecordS, Field(description="smooth move to the amplitude before release")] = 2.0
+
+    @field_validator("segment_s")
+    @classmethod
+    def _sweep_within_an_hour(cls, segment_s: float, info: ValidationInfo) -> float:
+        """The whole sweep is a record like any other: at most ``MAX_SWEEP_S``."""
+        n = len(info.data.get("frequencies_hz") or [])
+        if n * segment_s > MAX_SWEEP_S:
+            raise ValueError(f"{n} segments of {segment_s:g} s make a {n * segment_s:g} s sweep; at most {MAX_SWEEP_S:g} s")
+        return segment_s
 
 
 PerCompensation = dict[CompensationMethod, Annotated[float, Field(ge=0, le=1000)]]

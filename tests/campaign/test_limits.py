@@ -154,3 +154,26 @@ def test_a_real_process_prints_one_line_and_no_traceback(tmp_path, name):
     assert result.stderr.count("\n") == 1 and result.stdout == ""
     assert "root:" not in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "procedures"
+
+
+def test_every_default_is_inside_its_own_bounds():
+    """pydantic does not validate defaults: each model's defaults are validated here, as a campaign's values are."""
+    from rtahs.config import ControllerConfig, FaultConfig, RigConfig
+    from rtahs.procedures import registry
+
+    for model in (RigConfig, ControllerConfig, *(procedure.Params for procedure in registry.PROCEDURES.values())):
+        assert model.model_validate(model().model_dump()) == model()
+    for kind in ("sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"):
+        FaultConfig.model_validate({"kind": kind})
+
+
+def test_every_procedure_definition_s_defaults_are_inside_the_bounds():
+    from rtahs.campaign.definitions import load_all
+
+    definitions = load_all(REPO_PROCEDURES)
+    assert len(definitions) == 5
+    for definition in definitions:
+        definition.procedure.Params.model_validate(definition.spec.params)
