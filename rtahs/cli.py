@@ -247,9 +247,10 @@ def procedures_command(
     for definition in definitions:
         console.print(f"\n{definition.name} (kind {definition.spec.procedure}): "
                       f"{definition.spec.description or definition.procedure.description}", markup=False)
-        table = Table("parameter", "unit", "default", "description")
+        table = Table("parameter", "unit", "default", "allowed", "description")
         for row in parameter_rows(definition):
-            table.add_row(row.name, row.unit, row.default if row.default is REQUIRED else format_value(row.default), row.description)
+            table.add_row(row.name, row.unit, row.default if row.default is REQUIRED else format_value(row.default), row.allowed,
+                          row.description)
         console.print(table)
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtahs.campaign.errors import CampaignError, unit_of
+from rtahs.campaign.errors import CampaignError, bounds_at, interval, unit_of
 from rtahs.campaign.loader import Document, load_document
 from rtahs.campaign.schema import ProcedureSpec, validate_document
 from rtahs.procedures import registry
@@ -35,6 +35,7 @@ class ParameterRow:
     unit: str
     default: Any  # the definition's default, else the kind's; REQUIRED if neither
     description: str
+    allowed: str = ""  # the range its type allows, with the unit: (0, 3600] s
 
 
 REQUIRED = "(required)"
@@ -76,7 +77,7 @@ def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:
             default = definition.spec.params[name]
         else:
             default = REQUIRED if field.is_required() else field.get_default(call_default_factory=True)
-        rows.append(ParameterRow(name, unit_of(name), default, field.description or ""))
+        rows.append(ParameterRow(name, unit_of(name), default, field.description or "", interval(*bounds_at(definition.procedure.Params, (name,)))))
     return rows
 
 

@@ -103,6 +103,7 @@ _EXPECTED = {
 }
 _BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="), "less_than": ("lt", "<"),
            "less_than_equal": ("le", "<=")}
+_OPERATORS = dict(_BOUNDS.values())  # gt -> >, ...
 
 # Unit of a field from its name's suffix (DESIGN.md section 7); longest suffixes first.
 _UNITS = (
@@ -138,7 +139,10 @@ def describe(error: dict[str, Any], allowed_fields: list[str] | None, bounds: di
         return f"expected {_EXPECTED[kind]}, got {type_name(error['input'])}"
     if kind in _BOUNDS:
         key, op = _BOUNDS[kind]
-        return f"must be {op} {_number(ctx[key])}" + _range(bounds or {}, unit)
+        violated = f"must be {op} {_number(ctx[key])}"
+        if len(bounds or {}) == 2:  # bounded on both sides: the whole range too
+            return f"{violated}; allowed: {interval(bounds or {}, unit)}"
+        return f"{violated} {unit}".rstrip()
     if kind == "literal_error":
         return f"must be one of {ctx['expected']}"
     if kind == "string_pattern_mismatch":
@@ -154,14 +158,15 @@ def describe(error: dict[str, Any], allowed_fields: list[str] | None, bounds: di
     return error["msg"][0].lower() + error["msg"][1:]
 
 
-def _range(bounds: dict[str, Any], unit: str) -> str:
-    """``; allowed: (0, 1000] Hz`` for a field bounded on both sides, else just `` Hz``."""
+def interval(bounds: dict[str, Any], unit: str) -> str:
+    """The range ``bounds`` allow, with ``unit``: ``(0, 1000] Hz``, ``>= 0 %`` (one side), or '' (none)."""
     low = next(((key, bounds[key]) for key in ("gt", "ge") if key in bounds), None)
     high = next(((key, bounds[key]) for key in ("lt", "le") if key in bounds), None)
     unit = f" {unit}" if unit else ""
-    if low is None or high is None:
-        return unit
-    return f"; allowed: {'(' if low[0] == 'gt' else '['}{_number(low[1])}, {_number(high[1])}{')' if high[0] == 'lt' else ']'}{unit}"
+    if low is not None and high is not None:
+        return f"{'(' if low[0] == 'gt' else '['}{_number(low[1])}, {_number(high[1])}{')' if high[0] == 'lt' else ']'}{unit}"
+    one = low or high
+    return f"{_OPERATORS[one[0]]} {_number(one[1])}{unit}" if one else ""
 
 
 Loc = tuple[str, ...]
