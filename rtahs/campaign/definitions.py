@@ -55,8 +55,12 @@ def find_procedures_dir(campaign_file: Path, override: Path | None = None) -> Pa
 
 
 def available(directory: Path) -> list[str]:
-    """Names of the definitions in ``directory`` (file names without ``.yaml``), sorted."""
-    return sorted(p.stem for p in directory.glob("*.yaml") if p.is_file())
+    """Names of the definitions in ``directory`` (file names without ``.yaml``), sorted; a
+    directory the system cannot look into (its name too long) is a ``CampaignError``."""
+    try:
+        return sorted(p.stem for p in directory.glob("*.yaml") if p.is_file())
+    except OSError as exc:
+        raise CampaignError(str(directory), None, "", allowed=f"cannot read the procedures directory: {exc.strerror or exc}") from None
 
 
 def load_definition(directory: Path, name: str) -> ProcedureDefinition:
@@ -83,6 +87,7 @@ def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:
 
 def load_all(directory: Path) -> list[ProcedureDefinition]:
     """Every definition in ``directory``; a broken one raises ``CampaignError``."""
+    names = available(directory)  # first: it refuses a name the system cannot look up
     if not directory.is_dir():
         raise CampaignError(str(directory), None, "", allowed="no procedures directory")
-    return [load_definition(directory, name) for name in available(directory)]
+    return [load_definition(directory, name) for name in names]

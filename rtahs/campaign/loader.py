@@ -11,7 +11,7 @@ raise ``CampaignError`` with the line of the problem, before anything large is b
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -273,7 +273,7 @@ def _included(document: Document, directory: Path, names: list[str], k: int) -> 
     if name in names[:k]:
         raise document.error(where, name, f"is already included ({join(INCLUDE, names.index(name))})")
     path = directory / name
-    if not path.is_file():
+    if not is_file(path, lambda problem: document.error(where, name, problem)):
         raise document.error(where, name, f"no such campaign file {path}")
     sub = load_document(path)
     is_mapping = isinstance(sub.data, dict) and "name" in sub.data
@@ -326,6 +326,15 @@ def load_document(path: Path) -> Document:
     return parse_document(text, str(path))
 
 
+def is_file(path: Path, error: Callable[[str], CampaignError]) -> bool:
+    """Whether ``path`` is a regular file; a name the system refuses to look up (too long, a
+    loop of links) is ``error("cannot read: <why>")``, not an ``OSError``."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise error(f"cannot read: {exc.strerror or exc}") from None
+
+
 def find_campaign(arg: str | Path) -> Path:
     """The campaign file ``arg`` names: as given, else (a bare name) in ``campaigns/``; ``.yaml`` optional."""
     given = Path(arg)
@@ -335,6 +344,6 @@ def find_campaign(arg: str | Path) -> Path:
     if not given.suffix:
         candidates += [c.with_name(c.name + ".yaml") for c in candidates]
     for candidate in candidates:
-        if candidate.is_file():
+        if is_file(candidate, lambda problem: CampaignError(str(arg), None, "", NO_VALUE, problem)):
             return candidate
     raise CampaignError(str(arg), None, "", NO_VALUE, f"no such campaign file (looked in ./ and {CAMPAIGNS_DIR}/)")

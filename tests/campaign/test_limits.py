@@ -177,3 +177,21 @@ def test_every_procedure_definition_s_defaults_are_inside_the_bounds():
     assert len(definitions) == 5
     for definition in definitions:
         definition.procedure.Params.model_validate(definition.spec.params)
+
+
+def test_names_too_long_for_the_file_system_are_one_line(project, write_campaign, basic):
+    too_long = "a" * 300
+    path = write_campaign(f"name: x\ninclude: [{too_long}.yaml]\n")
+    cases = [
+        (["validate", str(path)], f"{path}:2: include.0 = 'aaa"),
+        (["validate", f"{too_long}.yaml"], f"{too_long}.yaml: cannot read: File name too long"),
+        (["validate", str(write_campaign(basic, "basic.yaml")), "--procedures", too_long],
+         f"{too_long}: cannot read the procedures directory: File name too long"),
+        (["procedures", "--dir", too_long], f"{too_long}: cannot read the procedures directory: File name too long"),
+    ]
+    for args, start in cases:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2
+        assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
+        assert result.stderr.startswith(start) and result.stderr.count("\n") == 1, result.stderr
+    assert runner.invoke(app, ["validate", str(path)]).stderr.endswith(": cannot read: File name too long\n")
