@@ -195,3 +195,14 @@ def test_names_too_long_for_the_file_system_are_one_line(project, write_campaign
         assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
         assert result.stderr.startswith(start) and result.stderr.count("\n") == 1, result.stderr
     assert runner.invoke(app, ["validate", str(path)]).stderr.endswith(": cannot read: File name too long\n")
+
+
+@pytest.mark.parametrize("content", ["password: hunter2\n", "hunter2: [unclosed\n", "- hunter2\n", "hunter2\n"])
+def test_an_included_file_that_is_not_a_campaign_is_never_shown(project, write_campaign, tmp_path, content):
+    secret = tmp_path / "secret.txt"
+    secret.write_text(content)
+    (project / "campaigns" / "link.yaml").symlink_to(secret)  # a campaign's name, another file's contents
+    path = write_campaign("name: x\ninclude: [link.yaml]\n")
+    result = runner.invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2 and result.stderr.count("\n") == 1
+    assert "hunter2" not in result.stderr, result.stderr
