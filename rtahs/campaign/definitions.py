@@ -11,21 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtahs.campaign.errors import CampaignError
+from rtahs.campaign.errors import CampaignError, bounds_at, interval, unit_of
 from rtahs.campaign.loader import Document, load_document
 from rtahs.campaign.schema import ProcedureSpec, validate_document
 from rtahs.procedures import registry
 from rtahs.procedures.base import Procedure
 
 PROCEDURES_DIR = "procedures"
-
-# Unit of a parameter from its name's suffix (DESIGN.md section 7); longest suffixes first.
-_UNITS = (
-    ("_deg_per_hz", "deg/Hz"), ("_speed_ms", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"), ("_rads2", "rad/s^2"),
-    ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"), ("_um", "um"),
-    ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
-)
-
 
 @dataclass(frozen=True)
 class ProcedureDefinition:
@@ -43,6 +35,7 @@ class ParameterRow:
     unit: str
     default: Any  # the definition's default, else the kind's; REQUIRED if neither
     description: str
+    allowed: str = ""  # the range its type allows, with the unit: (0, 3600] s
 
 
 REQUIRED = "(required)"
@@ -62,8 +55,12 @@ def find_procedures_dir(campaign_file: Path, override: Path | None = None) -> Pa
 
 
 def available(directory: Path) -> list[str]:
-    """Names of the definitions in ``directory`` (file names without ``.yaml``), sorted."""
-    return sorted(p.stem for p in directory.glob("*.yaml") if p.is_file())
+    """Names of the definitions in ``directory`` (file names without ``.yaml``), sorted; a
+    directory the system cannot look into (its name too long) is a ``CampaignError``."""
+    try:
+        return sorted(p.stem for p in directory.glob("*.yaml") if p.is_file())
+    except OSError as exc:
+        raise CampaignError(str(directory), None, "", allowed=f"cannot read the procedures directory: {exc.strerror or exc}") from None
 
 
 def load_definition(directory: Path, name: str) -> ProcedureDefinition:
@@ -76,11 +73,6 @@ def load_definition(directory: Path, name: str) -> ProcedureDefinition:
     return ProcedureDefinition(name, spec, document, procedure)
 
 
-def unit_of(name: str) -> str:
-    """The unit a parameter's name declares by its suffix (``amplitude_mm`` -> mm), or ''."""
-    return next((unit for suffix, unit in _UNITS if name.endswith(suffix)), "")
-
-
 def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:
     """Every parameter of the definition's kind with its unit and effective default."""
     rows = []
@@ -89,12 +81,13 @@ def parameter_rows(definition: ProcedureDefinition) -> list[ParameterRow]:
             default = definition.spec.params[name]
         else:
             default = REQUIRED if field.is_required() else field.get_default(call_default_factory=True)
-        rows.append(ParameterRow(name, unit_of(name), default, field.description or ""))
+        rows.append(ParameterRow(name, unit_of(name), default, field.description or "", interval(*bounds_at(definition.procedure.Params, (name,)))))
     return rows
 
 
 def load_all(directory: Path) -> list[ProcedureDefinition]:
     """Every definition in ``directory``; a broken one raises ``CampaignError``."""
+    names = available(directory)  # first: it refuses a name the system cannot look up
     if not directory.is_dir():
         raise CampaignError(str(directory), None, "", allowed="no procedures directory")
-    return [load_definition(directory, name) for name in available(directory)]
+    return [load_definition(directory, name) for name in names]
