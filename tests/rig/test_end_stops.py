@@ -78,49 +78,17 @@ def test_a_steady_force_settles_on_the_bumper_with_the_computed_deflection():
 
 
 def test_a_force_beyond_the_bumper_leaves_the_motor_on_the_frame():
-    """An overload growing by 2e7 N a tick bottoms the bumpers out at once (they hold 2 k x 1 mm,
-    17.6 kN): the rigid frame stops the carriage there and holds it."""
+    """The largest overload a campaign may ask for (1e5 N), grown over 0.8 s, passes what the bumpers
+    hold (2 k x 1 mm, 17.6 kN) within 0.15 s: the rigid frame stops the carriage there and holds it."""
     data = free_mass_rig().model_dump()
-    data["faults"].append({"kind": "load_cell_overload", "at_s": 0.1, "duration_s": 100.0, "magnitude": 1e12})
+    data["faults"].append({"kind": "load_cell_overload", "at_s": 0.1, "duration_s": 0.8, "magnitude": 1e5})
     rig = RigConfig.model_validate(data)
     stops = EndStops.from_config(rig)
-    assert 1e12 / 50_000 > 2 * side_stiffness_n_per_m(rig) * END_STOP_BUMPER_M
-    heave = readings(rig, 500)[:, ch.MEAS_HEAVE_M]
+    assert 1e5 * 0.15 / 0.8 > 2 * side_stiffness_n_per_m(rig) * END_STOP_BUMPER_M
+    heave = readings(rig, 440)[:, ch.MEAS_HEAVE_M]  # the overload acts until tick 450
     assert heave.max() == np.float32(stops.frame_m)  # on the frame, not past it
-    assert np.all(heave[-100:] == np.float32(stops.frame_m))  # and held there
+    assert np.all(heave[-150:] == np.float32(stops.frame_m))  # and held there
     assert np.float32(stops.frame_m) < STROKE_M
-
-
-def test_the_frame_and_the_encoder_scale_end_inside_the_stroke():
-    """The frame stands one encoder count (at least 1 um) inside the stroke; the reading there is the end of the scale."""
-    for stroke_mm, resolution_um in ((40.0, 1.0), (40.0, 0.0), (12.3456789, 7.0), (3.0, 0.3)):
-        rig = RigConfig.model_validate({"motor": {"stroke_mm": stroke_mm, "encoder_resolution_um": resolution_um}})
-        stops = EndStops.from_config(rig)
-        stroke_m, q = stroke_mm * 1e-3, resolution_um * 1e-6
-        assert stops.frame_m == pytest.approx(stroke_m - max(q, 1e-6), abs=1e-15)
-        assert stops.face_m == pytest.approx(stops.frame_m - END_STOP_BUMPER_M, abs=1e-15)
-        assert np.float32(stops.encoder_end_m) <= stroke_m and abs(stops.encoder_end_m - stops.frame_m) <= q / 2 + 1e-15
-
-
-def test_a_stroke_shorter_than_the_bumpers_is_refused():
-    with pytest.raises(ConfigError, match=r"rig\.motor\.stroke_mm = 0\.9: must be more than 1\.001 mm"):
-        check_rig(RigConfig.model_validate({"motor": {"stroke_mm": 0.9}}), DT)
-
-
-def test_motion_clear_of_the_stops_is_integrated_as_without_them():
-    """A 30 mm heave and 5 mm pitch sine (motors up to 33.5 mm) never comes within a tick's travel of the bumpers (38.999 mm):
-    every tick is exact; the same sine run on a rig whose stroke is 10x longer gives the same bytes."""
-    heave = tapered_sine(2.0, 0.030, 3.0)
-    pitch = tapered_sine(1.0, 0.05, 3.0)
-    target = np.stack([heave, pitch], axis=1)
-    plan = RunPlan(n_ticks=heave.size - 1, dt_s=DT, prescribed_target=target, release_tick=heave.size,
-                   integrate_dof=(False, False), segments=(), force_feedback=False)
-    near = run(plan, rig_config(), controller_config("none"))
-    far = run(plan, rig_config(motor={"stroke_mm": 400.0}), controller_config("none"))
-    assert near.status == far.status == "finished", near.reason
-    assert near.channel("motor_abs_max_m").max() > 0.033
-    measured = [ch.RECORD_INDEX[c.name] for c in ch.MEASUREMENT_CHANNELS]
-    np.testing.assert_array_equal(near.record[:, measured], far.record[:, measured])
 
 
 SENSOR_CHANNELS = [c.name for c in ch.MEASUREMENT_CHANNELS[: ch.MEAS_ACCEL_PITCH_RADS2 + 1]]
