@@ -4,6 +4,7 @@
                         [--keep-going/--fail-fast] [--max-failures N] [--procedures DIR]
     rtahs validate PATH [--set KEY=VALUE ...]
     rtahs report DIR
+    rtahs verify DIR
     rtahs procedures
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
 
@@ -13,9 +14,12 @@ validated and prepared before any folder is created) or the results folder is in
 process; 130 interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in
 flight end safely, a second stops at once).
 
-``campaign`` resumes by default: finished runs are kept, the others run (``--dry-run`` says which
-and why, and lists stored runs the campaign no longer has as ``stale``). It ends with a status
-table and, unless everything finished, the command that resumes it.
+``campaign`` resumes by default: finished runs whose folder is intact and whose code is this
+code are kept, runs whose analysis code alone changed are re-analysed, the others run
+(``--dry-run`` says which and why, and lists stored runs the campaign no longer has as
+``stale``). It ends with a status table and, unless everything finished, the command that
+resumes it. ``verify`` and ``report`` exit 1 when a stored run is not intact (one line per
+problem; ``rtahs.campaign.verify``).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from rtahs.campaign.lock import CampaignLock, LockHeld, read_lock
 from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
                                    stale_runs, status_tables)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
+from rtahs.campaign.verify import check_folder, stored_run_ids
 from rtahs.replay import replay_command
 from rtahs.report import build_report
 
@@ -104,8 +109,7 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
     note = "(deleted by --fresh)" if not resume else "(stored, no longer in the campaign: kept, not in the tables)"
     for run in stale:
         say(f"  {'stale':<{width}}  {run}  {note}")
-    kinds = Counter("keep" if a.kind == "keep" else "run (new inputs)" if a.kind == "new" else
-                    "run (unfinished)" if a.kind == "unfinished" else "run (fresh start)" for a in actions)
+    kinds = Counter(action.tally for action in actions)
     say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(stale)} stale" if stale else ""))
 
 
@@ -206,9 +210,7 @@ def report(
 
     Takes the folder's lock like a campaign: a folder a live campaign is writing is refused (exit 2).
     """
-    for name in (RUNS_TABLE, CAMPAIGN_YAML):
-        if not (directory / name).is_file():
-            _invalid(f"{directory}: not a campaign results folder (no {name})")
+    _results_folder(directory)
     try:
         lock = CampaignLock(directory, shlex.join(["rtahs", "report", str(directory), "--jobs", str(jobs)])).acquire()
     except LockHeld as error:
@@ -216,12 +218,47 @@ def report(
     try:
         if lock.warning:
             typer.echo(lock.warning, err=True)
-        problems = rebuild_from_store(directory)
+        check = check_folder(directory, run_ids=_tabled(directory))
+        problems = check.problems() + rebuild_from_store(directory, intact={run.run_id for run in check.runs if run.intact})
         for problem in problems:
             typer.echo(problem, err=True)
-        console.print(str(build_report(directory, jobs)))
+        console.print(str(build_report(directory, jobs, missing=check.missing)))
     finally:
         lock.release()
+    if problems:
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _results_folder(directory: Path) -> None:
+    """Exit 2 unless ``directory`` holds a campaign's results (runs.parquet and campaign.yaml)."""
+    for name in (RUNS_TABLE, CAMPAIGN_YAML):
+        if not (directory / name).is_file():
+            _invalid(f"{directory}: not a campaign results folder (no {name})")
+
+
+def _tabled(directory: Path) -> list[str]:
+    """The run ids of ``directory``'s runs.parquet, in order; an unreadable one exits 2."""
+    try:
+        return stored_run_ids(directory, folders=False)
+    except (OSError, ValueError, KeyError) as error:
+        _invalid(f"{directory / RUNS_TABLE}: unreadable ({type(error).__name__}); run the campaign again to rebuild it")
+
+
+@app.command()
+def verify(
+    directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/free_vibration.")],
+) -> None:
+    """Check every stored run of a results folder: run ids, inputs, run.json against the journal, file hashes.
+
+    One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
+    """
+    _results_folder(directory)
+    check = check_folder(directory)
+    problems = check.problems()
+    for problem in problems:
+        console.print(problem, markup=False, soft_wrap=True)
+    intact = sum(run.intact for run in check.runs)
+    console.print(f"{directory}: {intact} of {_count(len(check.runs), 'run')} intact", markup=False, soft_wrap=True)
     if problems:
         raise typer.Exit(EXIT_FAILED)
 

@@ -8,7 +8,10 @@ out in one write, after the replacements were handed over, so that no worker wai
 
     {"time": "2025-02-01T10:00:00.123Z", "session": 2, "run_id": "3f0c...", "step": "free", "index": 0, "state": "started"}
 
-with ``"reason"`` when a run fails, aborts or is interrupted. States move
+with ``"reason"`` when a run fails, aborts or is interrupted, ``"run_json_sha256"`` (the sha256 of
+the ``run.json`` it just wrote: the file cannot hold its own hash) on the end line of a run that
+wrote one, and ``"analysis_only": true`` on the lines of a run re-analysed from its stored time
+series (its analysis code changed, its simulation code did not). States move
 ``planned -> started -> finished | failed | aborted | interrupted``; a re-run starts again at
 ``planned`` in a later session. Each invocation of the runner is a session, opened and closed by a
 line with ``"event": "begin"`` (pid, host, command, counts) and ``"event": "end"`` (outcome).
@@ -65,6 +68,20 @@ def _parse(data: bytes) -> list[dict[str, Any]]:
         if isinstance(entry, dict):
             entries.append(entry)
     return entries
+
+
+def recorded_run_json(entries: Iterable[dict[str, Any]]) -> dict[str, str]:
+    """run_id -> the sha256 of its run.json that the run's last end line records (runs whose last
+    end line records none are left out)."""
+    recorded: dict[str, str] = {}
+    for entry in entries:
+        if "run_id" in entry and entry.get("state") in END_STATES:
+            sha = entry.get("run_json_sha256")
+            if isinstance(sha, str) and sha:
+                recorded[entry["run_id"]] = sha
+            else:
+                recorded.pop(entry["run_id"], None)
+    return recorded
 
 
 def last_states(entries: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -127,11 +144,19 @@ class Journal:
         self.close()
 
 
-def run_line(run: RunLike, state: str, reason: str = "") -> dict[str, Any]:
-    """The journal line of ``run`` moving to ``state``, for ``Journal.write`` (several in one write)."""
+def run_line(run: RunLike, state: str, reason: str = "", *, run_json_sha256: str = "", analysis_only: bool = False) -> dict[str, Any]:
+    """The journal line of ``run`` moving to ``state``, for ``Journal.write`` (several in one write).
+
+    ``run_json_sha256`` (end states only) is the hash of the run.json the run wrote;
+    ``analysis_only`` marks a re-analysis.
+    """
     if state not in STATES:
         raise ValueError(f"unknown run state {state!r}; allowed: {', '.join(STATES)}")
     line: dict[str, Any] = {"run_id": run.run_id, "step": run.step, "index": run.index, "state": state}
     if state in (FAILED, ABORTED, INTERRUPTED):
         line["reason"] = reason
+    if analysis_only:
+        line["analysis_only"] = True
+    if run_json_sha256 and state in END_STATES:
+        line["run_json_sha256"] = run_json_sha256
     return line

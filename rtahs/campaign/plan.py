@@ -35,6 +35,7 @@ from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.execution import check_rig_config
 
 RUN_ID_HEX = 16
+RUN_INPUTS = ("procedure", "params", "rig", "controller", "seed")  # what a run id hashes (run.json holds each)
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,11 @@ def canonical_json(value: Any) -> str:
 
 def _sha256(value: Any) -> bytes:
     return hashlib.sha256(canonical_json(value).encode()).digest()
+
+
+def run_id_of(inputs: dict[str, Any]) -> str:
+    """The run id of a run's ``RUN_INPUTS`` (as JSON data): a resumed or verified folder recomputes it."""
+    return _sha256({key: inputs[key] for key in RUN_INPUTS}).hex()[:RUN_ID_HEX]
 
 
 def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir: Path | None = None) -> Campaign:
@@ -141,7 +147,7 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     seed = int.from_bytes(_sha256([campaign.spec.seed, step.name, params_json]), "big") % 2**32
     inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
               "controller": controller.model_dump(mode="json"), "seed": seed}
-    run_id = _sha256(inputs).hex()[:RUN_ID_HEX]
+    run_id = run_id_of(inputs)
     return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid)
 
 

@@ -5,22 +5,30 @@ Each call of ``run_campaign`` is a *session*:
 1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
    over with a warning); ``resume=False`` (``--fresh``) then empties it; temporaries a killed
    process left behind (``.*.tmp``) are removed;
-2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished (its folder is
-   named by the run id, a hash of its inputs: same id, same inputs), otherwise run it (new inputs,
-   or unfinished, with the journal's last state). Stored runs no longer in the campaign are
-   ``stale``: listed, never deleted, left out of the tables;
+2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished, the folder is
+   intact (``rtahs.campaign.verify``: run id, inputs, the journal's hash of run.json, every file's
+   hash) and the code that made it is this code (``rtahs.campaign.fingerprint``); ``re-analyse``
+   when only its analysis code changed (the stored time series analyzed again, nothing simulated);
+   otherwise run it (new inputs, unfinished with the journal's last state, not intact and why, or
+   simulation code changed). Stored runs no longer in the campaign are ``stale``: listed, never
+   deleted, left out of the tables;
 3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
    and conventional rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
    interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition; with
    ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
    the freed workers have their next runs);
 4. after each step rebuild ``runs.parquet`` and the summaries from stored data, in plan order, so
-   the results are byte-identical whatever ``jobs`` and however many sessions it took; when every
-   run was attempted, build the report.
+   the results are byte-identical whatever ``jobs`` and however many sessions it took (only runs
+   whose folder was intact at the start or that this session wrote); when every run was attempted,
+   build the report.
 
 One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (the recording as
 stored: float32 channels, JSON metadata; tests check it equals an analysis of the file) -> per-run tables -> ``run.json``, written last, with the provenance (package
-versions, git revision and dirtiness, host, wall-clock times, tick timing). A Python exception
+versions, git revision and dirtiness, host, wall-clock times, tick timing), the code fingerprints
+(``code``) and the sha256 of every other file of the folder (``files``); the journal's end line
+records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
+rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``reanalyzed_at``) and
+never touches the time series. A Python exception
 inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
@@ -64,12 +72,15 @@ from rich.text import Text
 
 import rtahs
 from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
+from rtahs.campaign import fingerprint
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
+from rtahs.campaign.store import (as_stored, read_json, read_timeseries, sha256_file, write_json, write_tick_timing, write_timeseries,
+                                  write_yaml)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
+from rtahs.campaign.verify import check_run, file_hashes, journal_hashes
 from rtahs.execution import build_rig, execute
 from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
@@ -77,7 +88,7 @@ from rtahs.procedures import registry
 from rtahs.recording import Recording
 
 __all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
-           "plan_actions", "provenance", "run_campaign", "stale_runs", "status_tables"]
+           "plan_actions", "provenance", "reanalyze_run", "run_campaign", "stale_runs", "status_tables"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 NOT_RUN = "not run"
@@ -97,21 +108,33 @@ def stopped_at_once(signal_name: str) -> str:
 
 # --- what a session will do -------------------------------------------------------------------
 
-KEEP, NEW, UNFINISHED, FRESH = "keep", "new", "unfinished", "fresh"
+KEEP, NEW, UNFINISHED, FRESH, NOT_INTACT, SIMULATION_CHANGED, REANALYZE = (
+    "keep", "new", "unfinished", "fresh", "not intact", "simulation code changed", "re-analyse")
+_TALLIES = {KEEP: "keep", NEW: "run (new inputs)", UNFINISHED: "run (unfinished)", FRESH: "run (fresh start)",
+            NOT_INTACT: "run (not intact)", SIMULATION_CHANGED: "run (simulation code changed)",
+            REANALYZE: "re-analyse (analysis code changed)"}
 
 
 @dataclass(frozen=True)
 class Action:
-    """What a session does with one planned run: keep it, or run it (and why)."""
+    """What a session does with one planned run: keep it, re-analyse it or run it (and why)."""
 
     run: Run
-    kind: str  # keep | new | unfinished | fresh
-    last_state: str = ""  # for unfinished runs: the journal's last state (or run.json's status)
+    kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse
+    why: str = ""  # unfinished: the journal's last state (or run.json's status); not intact: the first problem
+    intact: bool = False  # its stored folder passed every check (rtahs.campaign.verify): its data may be tabled
 
     def __str__(self) -> str:
         if self.kind == UNFINISHED:
-            return f"run (unfinished: {self.last_state})"
-        return {KEEP: "keep (finished, same inputs)", NEW: "run (new inputs)", FRESH: "run (fresh start)"}[self.kind]
+            return f"run (unfinished: {self.why})"
+        if self.kind == NOT_INTACT:
+            return f"run ({self.why})"
+        return {KEEP: "keep (finished, verified)"}.get(self.kind, _TALLIES[self.kind])
+
+    @property
+    def tally(self) -> str:
+        """The action without its run's details, for counts (``run (unfinished)``)."""
+        return _TALLIES[self.kind]
 
 
 @dataclass(frozen=True)
@@ -128,40 +151,45 @@ class StaleRun:
         return f"{where}{self.run_id}" + (f" ({self.status})" if self.status else "")
 
 
-def _status_of(directory: Path) -> str | None:
-    """The status in ``directory``'s run.json, or None without a readable one."""
-    try:
-        return str(read_json(directory / RUN_JSON).get("status"))
-    except (OSError, ValueError, AttributeError):
-        return None
-
-
-def is_finished(directory: Path) -> bool:
-    return _status_of(directory) == FINISHED
-
-
 def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> list[Action]:
-    """Per run, in order: keep (finished: same run id, run.json status finished) or run, and why."""
+    """Per run, in order: keep (finished, intact, same code), re-analyse (only the analysis code
+    changed) or run, and why; each with whether its stored folder is intact."""
+    if not resume:
+        return [Action(run, FRESH) for run in runs]
     last = last_states(read_journal(out_dir / JOURNAL))
+    hashes = journal_hashes(out_dir)
     actions = []
     for run in runs:
         directory = run_dir(out_dir, run.run_id)
-        if not resume:
-            actions.append(Action(run, FRESH))
-            continue
-        status = _status_of(directory)
+        stored = check_run(directory, hashes) if (directory / RUN_JSON).exists() else None
+        intact = stored is not None and stored.intact
+        status = None if stored is None or stored.record is None else str(stored.record.get("status"))
         if status == FINISHED:
-            actions.append(Action(run, KEEP))
+            assert stored is not None and stored.record is not None
+            kind, why = _finished_action(run, stored.record, stored.problems)
         elif run.run_id in last:
             state = last[run.run_id]["state"]
-            actions.append(Action(run, UNFINISHED, f"{state}, but its run.json is missing" if state == FINISHED else state))
+            kind, why = UNFINISHED, f"{state}, but its run.json is missing" if state == FINISHED and stored is None else state
         elif status is not None:
-            actions.append(Action(run, UNFINISHED, status))
-        elif directory.exists():
-            actions.append(Action(run, UNFINISHED, STARTED))
+            kind, why = UNFINISHED, status
+        elif stored is not None:  # a run.json that does not read
+            kind, why = NOT_INTACT, stored.problems[0]
         else:
-            actions.append(Action(run, NEW))
+            kind, why = (UNFINISHED, STARTED) if directory.exists() else (NEW, "")
+        actions.append(Action(run, kind, why, intact))
     return actions
+
+
+def _finished_action(run: Run, record: dict[str, Any], problems: Sequence[str]) -> tuple[str, str]:
+    """A finished run's kind and why: not intact (its first problem), its code changed, or keep."""
+    if problems:
+        return NOT_INTACT, problems[0]
+    stored, current = record.get("code") or {}, fingerprint.of_procedure(run.procedure)
+    if stored.get("simulation") != current.simulation:
+        return SIMULATION_CHANGED, ""
+    if stored.get("analysis") != current.analysis:
+        return REANALYZE, ""
+    return KEEP, ""
 
 
 def stale_runs(out_dir: Path, runs: Sequence[Run]) -> list[StaleRun]:
@@ -228,8 +256,8 @@ def _base_record(run: Run) -> dict[str, Any]:
         "run_id": run.run_id, "step": run.step, "index": run.index, "procedure": run.procedure,
         "status": FAILED, "reason": "", "trip_rule": "", "seed": run.seed, "grid": run.grid,
         "params": run.params.model_dump(mode="json"), "rig": run.rig.model_dump(mode="json"),
-        "controller": run.controller.model_dump(mode="json"), "metrics": {}, "tables": [],
-        "simulated_s": 0.0, "timing": {}, "started_at": now_iso(),
+        "controller": run.controller.model_dump(mode="json"), "code": fingerprint.of_procedure(run.procedure).as_record(),
+        "metrics": {}, "tables": [], "files": {}, "simulated_s": 0.0, "timing": {}, "started_at": now_iso(),
     }
 
 
@@ -269,6 +297,35 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
     record["timing"]["run_wall_s"] = time.perf_counter() - started
     record["finished_at"] = now_iso()
     record.update(provenance)
+    record["files"] = file_hashes(directory)
+    record["timing"]["files"] = file_hashes(directory, clocked=True)
+    write_json(directory / RUN_JSON, record)
+    return record
+
+
+def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
+    """Analyze a finished run's stored time series again with this code; returns its new run.json record.
+
+    For a run whose analysis code alone changed (``plan_actions``: re-analyse): the per-run tables
+    of the earlier analysis are removed, the new ones written, and run.json rewritten with the new
+    metrics, tables, ``files``, ``code`` and ``reanalyzed_at``; the time series is only read. A
+    failing analysis leaves the run ``failed`` (its reason, its traceback in ``error``), as in
+    ``execute_run``: the next session runs it again.
+    """
+    record = read_json(directory / RUN_JSON)
+    for name in record.get("tables", []):
+        (directory / f"{name}.csv").unlink(missing_ok=True)
+    record.update(metrics={}, tables=[], code=fingerprint.of_procedure(run.procedure).as_record())
+    record.pop("error", None)
+    try:
+        analysis = registry.PROCEDURES[run.procedure].analyze(read_timeseries(directory / TIMESERIES), run.params)
+        record["tables"] = write_run_tables(directory, analysis.tables)
+        record["metrics"] = analysis.metrics
+    except Exception as exc:  # as in execute_run: recorded, the campaign goes on
+        record.update(status=FAILED, reason=f"analysis failed: {type(exc).__name__}: {' '.join(str(exc).split())}",
+                      error=traceback.format_exc())
+    record["timing"] = dict(record.get("timing") or {}, reanalyzed_at=now_iso())  # wall clock, like the run's own times
+    record["files"] = file_hashes(directory)
     write_json(directory / RUN_JSON, record)
     return record
 
@@ -371,6 +428,10 @@ class _Session:
         self.result = CampaignResult(out_dir, runs)
         self.interrupt = interrupt
         self.provenance = provenance()
+        for kind in {run.procedure for run in runs}:  # once, in this process: forked workers inherit them
+            fingerprint.of_procedure(kind)
+        self.reanalyze: set[str] = set()  # runs whose analysis alone is redone
+        self.intact: set[str] = set()  # runs whose stored data may be tabled: intact at the start, or written now
         self.failures = 0
         self.in_flight: dict[str, Run] = {}
         self.pool: ProcessPoolExecutor | None = None
@@ -392,6 +453,8 @@ class _Session:
         result, journal = self.result, self.journal
         actions = plan_actions(self.out_dir, self.runs)
         todo = {a.run.run_id for a in actions if a.kind != KEEP}
+        self.reanalyze = {a.run.run_id for a in actions if a.kind == REANALYZE}
+        self.intact = {a.run.run_id for a in actions if a.intact}
         for action in actions:
             result.statuses[action.run.run_id] = NOT_RUN if action.run.run_id in todo else FINISHED
             if action.kind == KEEP:
@@ -435,9 +498,9 @@ class _Session:
                         (self._run_sequential if self.jobs == 1 else self._run_parallel)(pending)
                     done += [run.run_id for run in step_runs]
                     stopped = self.stop_reason()
-                    # on a stop, the tables show every stored run of the campaign (later steps' kept ones too)
-                    result.problems = rebuild(self.out_dir, [r.run_id for r in self.runs] if stopped else done,
-                                              self.campaign.spec.reference)
+                    # on a stop, the tables show every intact run of the campaign (later steps' kept ones too)
+                    tabled = [r.run_id for r in self.runs] if stopped else done
+                    result.problems = rebuild(self.out_dir, [i for i in tabled if i in self.intact], self.campaign.spec.reference)
                     if stopped:
                         break
                 left = result.count(NOT_RUN) > 0
@@ -470,8 +533,9 @@ class _Session:
             if self.stop_reason():
                 return
             self._started(run)
-            record = execute_run(run, run_dir(self.out_dir, run.run_id), realtime=self.realtime, provenance=self.provenance,
-                                 stop_requested=self.interrupt)
+            directory = run_dir(self.out_dir, run.run_id)
+            record = reanalyze_run(run, directory) if run.run_id in self.reanalyze else \
+                execute_run(run, directory, realtime=self.realtime, provenance=self.provenance, stop_requested=self.interrupt)
             self._ended(run, record)
 
     def _run_parallel(self, pending: list[Run]) -> None:
@@ -505,8 +569,10 @@ class _Session:
         """Fill the free workers from ``queue`` (unless stopping); their journal lines join the unwritten ones."""
         while queue and len(futures) < self.jobs and not self.stop_reason():
             run = queue.popleft()
-            futures[self._open_pool().submit(execute_run, run, run_dir(self.out_dir, run.run_id), realtime=False,
-                                             provenance=self.provenance)] = run
+            directory = run_dir(self.out_dir, run.run_id)
+            pool = self._open_pool()
+            futures[pool.submit(reanalyze_run, run, directory) if run.run_id in self.reanalyze else
+                    pool.submit(execute_run, run, directory, realtime=False, provenance=self.provenance)] = run
             self.unwritten.append(self._start(run))
 
     def _write_unwritten(self) -> None:
@@ -541,7 +607,7 @@ class _Session:
     def _start(self, run: Run) -> dict[str, Any]:
         """Count ``run`` in flight; returns its ``started`` journal line, for the caller to write."""
         self.in_flight[run.run_id] = run
-        return run_line(run, STARTED)
+        return run_line(run, STARTED, analysis_only=run.run_id in self.reanalyze)
 
     def _ended(self, run: Run, record: dict[str, Any]) -> None:
         self.journal.write([self._settle(run, record)])
@@ -550,6 +616,7 @@ class _Session:
         """Take in a run's result: its status, the failure count and limit, the screen. Returns its
         journal line, for the caller to write."""
         self.in_flight.pop(run.run_id, None)
+        self.intact.add(run.run_id)  # written by this session: its files are what its run.json says
         status, reason = record["status"], record["reason"]
         self.result.statuses[run.run_id] = status
         if status != FINISHED:
@@ -569,7 +636,16 @@ class _Session:
             wall = self.rate["wall_s"]
             speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
             self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
-        return run_line(run, status, reason)
+        return run_line(run, status, reason, run_json_sha256=_sha256_of(run_dir(self.out_dir, run.run_id) / RUN_JSON),
+                        analysis_only=run.run_id in self.reanalyze)
+
+
+def _sha256_of(path: Path) -> str:
+    """The sha256 of the run.json a run just wrote, for its journal line ("" if it could not be read)."""
+    try:
+        return sha256_file(path)
+    except OSError:
+        return ""
 
 
 def _build_report(out_dir: Path, jobs: int) -> list[str]:

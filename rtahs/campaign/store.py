@@ -8,6 +8,7 @@ files carry no timestamps; CSV floats use ``%.10g``; JSON keys keep their order)
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
@@ -25,6 +26,14 @@ from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
 FLOAT_FORMAT = "%.10g"
+
+
+def sha256_file(path: Path) -> str:
+    """The sha256 of the file at ``path``, as hex (read in chunks; OSError if it cannot be read)."""
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
 def jsonable(value: Any) -> Any:
     """``value`` as plain JSON data: numpy scalars and arrays unwrapped, NaN and infinities as null."""
     if isinstance(value, dict):

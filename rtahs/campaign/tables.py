@@ -11,7 +11,7 @@ seed, the grid's non-parameter keys (``rig.tunnel.wind_speed_ms``), the paramete
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,11 +71,14 @@ def stored_records(out_dir: Path, run_ids: Sequence[str]) -> list[dict[str, Any]
     return [read_json(path) for path in paths if path.is_file()]
 
 
-def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any]) -> list[str]:
-    """Write runs.parquet and every step's summary tables; returns the summaries that failed (one line each)."""
+def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any], *, write_runs: bool = True) -> list[str]:
+    """Write runs.parquet (unless not ``write_runs``) and the summary tables of every step of
+    ``run_ids`` (intact runs only: the caller checked them); returns the summaries that failed
+    (one line each)."""
     records = stored_records(out_dir, run_ids)
     runs = pd.DataFrame([row_of(r) for r in records], columns=None if records else list(_BASE_COLUMNS))
-    write_runs_parquet(out_dir / RUNS_TABLE, runs)
+    if write_runs:
+        write_runs_parquet(out_dir / RUNS_TABLE, runs)
     problems = []
     for step in runs["step"].drop_duplicates():
         try:
@@ -117,8 +120,14 @@ def write_run_tables(directory: Path, tables: dict[str, pd.DataFrame]) -> list[s
     return list(tables)
 
 
-def rebuild_from_store(out_dir: Path) -> list[str]:
-    """``rebuild`` for a results folder alone: its runs.parquet's runs and campaign.yaml's reference."""
+def rebuild_from_store(out_dir: Path, intact: Collection[str]) -> list[str]:
+    """``rebuild`` for a results folder alone: its runs.parquet's runs and campaign.yaml's reference.
+
+    Only the ``intact`` runs (``rtahs.campaign.verify``) feed the summaries; when one of
+    runs.parquet's runs is not intact, runs.parquet itself is left as it is (a file missing for a
+    moment must not shrink it): the next campaign session re-runs the run and rebuilds it.
+    """
     run_ids = list(pd.read_parquet(out_dir / RUNS_TABLE, columns=["run_id"])["run_id"])
     campaign = yaml.safe_load((out_dir / CAMPAIGN_YAML).read_text(encoding="utf-8")) or {}
-    return rebuild(out_dir, run_ids, campaign.get("reference") or {})
+    kept = [run_id for run_id in run_ids if run_id in intact]
+    return rebuild(out_dir, kept, campaign.get("reference") or {}, write_runs=len(kept) == len(run_ids))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import base64
 import html
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from concurrent.futures import Executor
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
@@ -34,6 +34,9 @@ DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md sec
 DEPARTURES_TITLE = "Rig and controller settings that differ from the defaults or that a grid varies"
 DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig, DESIGN.md section 5), "
                    "or a grid varies it: read the thesis's values beside ours with that in mind.")
+MISSING_TITLE = "Runs missing from this report"
+MISSING_NOTE = ("These runs' stored files are not what their run.json and the journal recorded (rtahs verify): they are left out "
+                "of every table and figure below. Running the campaign again re-runs them.")
 MAX_FIGURE_WORKERS = 8  # a report has a handful of figures per step: more processes only cost forks
 
 
@@ -183,14 +186,18 @@ def _figure_workers(jobs: int) -> Iterator[Executor | None]:
         raise
 
 
-def build_report(results_dir: Path, jobs: int = 1) -> Path:
+def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | None = None) -> Path:
     """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html.
 
     ``jobs`` > 1 draws the figures in that many forked processes; the files are the same bytes.
+    ``missing`` (run_id -> why: runs whose stored folder is not intact, ``rtahs.campaign.verify``)
+    are left out of everything and listed, with why, in a section of their own.
     """
     results_dir = Path(results_dir)
     campaign = yaml.safe_load((results_dir / "campaign.yaml").read_text())
-    runs = pd.read_parquet(results_dir / "runs.parquet")
+    tabled = pd.read_parquet(results_dir / "runs.parquet")
+    absent = tabled["run_id"].isin(list(missing or {}))
+    runs = tabled[~absent].reset_index(drop=True)
     reference = campaign.get("reference") or {}
     out = results_dir / "report"
     out.mkdir(parents=True, exist_ok=True)
@@ -211,6 +218,11 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
     else:
         md += [f"## {DEPARTURES_TITLE}\n", f"{DEPARTURES_NOTE}\n", _markdown_table(departures)]
         body += [f"<h2>{html.escape(DEPARTURES_TITLE)}</h2>", f"<p>{html.escape(DEPARTURES_NOTE)}</p>", _html_table(departures)]
+
+    if absent.any():
+        table = tabled.loc[absent, ["step", "index", "run_id"]].assign(why=[(missing or {})[i] for i in tabled.loc[absent, "run_id"]])
+        md += [f"## {MISSING_TITLE}\n", f"{MISSING_NOTE}\n", _markdown_table(table)]
+        body += [f"<h2>{html.escape(MISSING_TITLE)}</h2>", f"<p>{html.escape(MISSING_NOTE)}</p>", _html_table(table)]
 
     failed = runs[runs["status"] != "finished"]
     if not failed.empty:

@@ -106,7 +106,7 @@ def test_changed_campaign_reruns_only_changed_inputs_and_dry_run_says_why(projec
     lines = dry.stdout.splitlines()
     assert lines[0] == "basic: 5 runs in 2 steps -> results/basic"
     actions = [line.split("  ")[1].strip() for line in lines[1:6]]
-    assert actions == ["keep (finished, same inputs)", "keep (finished, same inputs)", "run (new inputs)", "run (new inputs)", "run (unfinished: finished, but its run.json is missing)"]
+    assert actions == ["keep (finished, verified)", "keep (finished, verified)", "run (new inputs)", "run (new inputs)", "run (unfinished: finished, but its run.json is missing)"]
     stale = [line for line in lines if line.lstrip().startswith("stale")]
     assert len(stale) == 2 and all("free [" in line and "(finished)" in line for line in stale)
     assert "kept, not in the tables" in stale[0]

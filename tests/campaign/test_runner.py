@@ -106,7 +106,7 @@ def test_ctrl_c_during_a_free_run_completes_it_and_stops(project, planned, monke
     assert list(result.statuses.values()) == ["finished", "finished", "not run", "not run", "not run"]
     assert list(pd.read_parquet(out / "runs.parquet")["run_id"]) == [runs[0].run_id, runs[1].run_id]
     assert not (out / "runs" / runs[2].run_id).exists()
-    assert rebuild_from_store(out) == []
+    assert rebuild_from_store(out, intact={runs[0].run_id, runs[1].run_id}) == []
     assert not (out / "lock").exists()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is put back
 
