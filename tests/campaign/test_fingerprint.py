@@ -1,0 +1,204 @@
+"""Code in a run's identity: a changed simulation re-runs, a changed analysis re-analyses the stored time series.
+
+``fingerprint.of_procedure`` hashes source read from disk: a temporary procedure module shows
+which edits change which fingerprint. The campaign tests change the fingerprint (and, for the
+analysis, the fake procedure's ``analyze``) with monkeypatch and check what a resumed campaign does.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from rtahs.campaign import fingerprint, runner
+from rtahs.campaign.compare import differences
+from rtahs.campaign.journal import JOURNAL, read_journal
+from rtahs.campaign.plan import load_campaign, plan_runs
+from rtahs.campaign.runner import plan_actions, run_campaign
+from rtahs.campaign.store import read_json
+from rtahs.cli import app
+from rtahs.procedures import registry
+from rtahs.procedures.base import RunAnalysis
+
+cli = CliRunner()
+PROBE = '''\
+"""A procedure for the fingerprint tests."""
+from rtahs.analysis.sine_fit import fit_sine
+from rtahs.procedures.base import Procedure
+from rtahs.signals import smooth_ramp
+
+
+class Probe(Procedure):
+    name = "probe"
+    description = "probe"
+
+    def prepare(self, params, rig, controller):
+        return smooth_ramp(1.0, 0.5)
+
+    def analyze(self, recording, params):
+        return fit_sine(recording, 1.0)
+
+    def summarize(self, step):
+        return {}
+'''
+
+
+def _probe(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, source: str) -> fingerprint.CodeFingerprint:
+    """The fingerprints of procedure ``probe`` defined by ``source`` (a fresh module, a fresh cache)."""
+    path = tmp_path / "probe_procedure.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("probe_procedure", path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "probe_procedure", module)
+    spec.loader.exec_module(module)
+    monkeypatch.setitem(registry.PROCEDURES, "probe", module.Probe())
+    fingerprint.of_procedure.cache_clear()
+    try:
+        return fingerprint.of_procedure("probe")
+    finally:
+        fingerprint.of_procedure.cache_clear()
+
+
+@pytest.mark.parametrize(("edit", "simulation", "analysis"), [
+    (("return smooth_ramp(1.0, 0.5)", "return smooth_ramp(1.0, 0.6)"), True, True),  # the planning side
+    (("return fit_sine(recording, 1.0)", "return fit_sine(recording, 2.0)"), False, True),  # the analysis
+    (("        return {}", "        return {'': None}"), False, False),  # a step's summary: rebuilt from stored data anyway
+    (("class Probe", "# a comment\nclass Probe"), False, False),  # comments and layout are not code
+])
+def test_an_edit_changes_the_fingerprint_of_its_side(tmp_path, monkeypatch, edit, simulation, analysis):
+    before = _probe(tmp_path, monkeypatch, PROBE)
+    after = _probe(tmp_path, monkeypatch, PROBE.replace(*edit))
+    assert (after.simulation != before.simulation, after.analysis != before.analysis) == (simulation, analysis)
+
+
+def test_imports_only_the_analysis_uses_are_not_simulation_code(tmp_path, monkeypatch):
+    """The simulation side follows what the planning side uses, module by module: here rtahs.signals, not rtahs.analysis."""
+    trees = []
+    real = fingerprint._whole
+
+    def spy(name):
+        trees.append(name)
+        return real(name)
+
+    monkeypatch.setattr(fingerprint, "_whole", spy)
+    path = tmp_path / "probe_procedure.py"
+    path.write_text(PROBE)
+    fingerprint._closure((), [(path, (*fingerprint.ANALYSIS_METHODS, *fingerprint.STEP_METHODS))])
+    simulation, trees = set(trees), []
+    fingerprint._closure((), [(path, fingerprint.STEP_METHODS)])
+    assert "rtahs.signals" in simulation and "rtahs.analysis.sine_fit" not in simulation and "rtahs.procedures.base" in simulation
+    assert "rtahs.analysis.sine_fit" in set(trees)
+
+
+def test_the_real_procedures_fingerprints_are_stable_and_distinct():
+    kinds = ("delay_identification", "sine_sweep", "force_balance", "free_vibration", "viv")
+    first = {kind: fingerprint.of_procedure(kind) for kind in kinds}
+    fingerprint.of_procedure.cache_clear()
+    assert {kind: fingerprint.of_procedure(kind) for kind in kinds} == first  # from the files alone, the same again
+    assert len({f.simulation for f in first.values()}) == len(kinds) == len({f.analysis for f in first.values()})
+
+
+# --- what a resumed campaign does --------------------------------------------------------------
+
+@pytest.fixture
+def finished(project, write_campaign, basic):
+    campaign = load_campaign(write_campaign(basic))
+    runs = plan_runs(campaign)
+    out = project / "results" / "basic"
+    assert run_campaign(campaign, runs, out, progress=False).exit_code == 0
+    return campaign, runs, out
+
+
+def _changed(monkeypatch: pytest.MonkeyPatch, kind: str, *, simulation: bool = False, analysis: bool = False) -> None:
+    """Make ``of_procedure(kind)`` answer as if that side of its code had been edited."""
+    real = fingerprint.of_procedure
+
+    def edited(name: str) -> fingerprint.CodeFingerprint:
+        code = real(name)
+        if name != kind:
+            return code
+        return fingerprint.CodeFingerprint(code.simulation + "-edited" if simulation else code.simulation,
+                                           code.analysis + "-edited" if analysis else code.analysis)
+
+    monkeypatch.setattr(fingerprint, "of_procedure", edited)
+
+
+def _session_lines(out: Path, session: int) -> list[dict]:
+    return [e for e in read_journal(out / JOURNAL) if e.get("session") == session and "run_id" in e]
+
+
+def test_changed_simulation_code_reruns_that_procedures_runs(project, finished, monkeypatch):
+    campaign, runs, out = finished
+    _changed(monkeypatch, "fake", simulation=True)
+    fake = {run.run_id for run in runs if run.procedure == "fake"}
+    assert len(fake) == 4
+    dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
+    assert dry.stdout.splitlines()[-1] == "4 run (simulation code changed), 1 keep", dry.output
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.exit_code == 0 and result.kept == {runs[4].run_id}
+    started = [e for e in _session_lines(out, 2) if e["state"] == "started"]
+    assert {e["run_id"] for e in started} == fake and not any(e.get("analysis_only") for e in started)
+    assert all(read_json(out / "runs" / i / "run.json")["code"]["simulation"].endswith("-edited") for i in fake)
+    assert [a.kind for a in plan_actions(out, runs)] == ["keep"] * 5
+
+
+def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, finished, monkeypatch):
+    campaign, runs, out = finished
+    fake = [run for run in runs if run.procedure == "fake"]
+    series = {run.run_id: out / "runs" / run.run_id / "timeseries.parquet" for run in fake}
+    stamps = {i: (path.read_bytes(), path.stat().st_ino, path.stat().st_mtime_ns) for i, path in series.items()}
+    peaks = {run.run_id: read_json(out / "runs" / run.run_id / "run.json")["metrics"]["peak_mm"] for run in fake}
+    _changed(monkeypatch, "fake", analysis=True)
+    analyze = type(registry.PROCEDURES["fake"]).analyze
+
+    def doubled(self, recording, params) -> RunAnalysis:
+        analysis = analyze(self, recording, params)
+        return RunAnalysis(analysis.metrics | {"peak_mm": 2 * analysis.metrics["peak_mm"]}, analysis.tables)
+
+    monkeypatch.setattr(type(registry.PROCEDURES["fake"]), "analyze", doubled)
+    simulated = []
+    execute = runner.execute
+    monkeypatch.setattr(runner, "execute", lambda *a, **k: simulated.append(a) or pytest.fail("re-simulated"))
+
+    dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
+    assert dry.stdout.splitlines()[-1] == "4 re-analyse (analysis code changed), 1 keep", dry.output
+    assert f"re-analyse (analysis code changed)  free [0] {fake[0].run_id}" in dry.stdout
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.exit_code == 0 and result.kept == {runs[4].run_id} and not simulated
+    for run in fake:
+        record = read_json(out / "runs" / run.run_id / "run.json")
+        assert record["metrics"]["peak_mm"] == 2 * peaks[run.run_id]  # recomputed by the new analysis
+        assert record["code"]["analysis"].endswith("-edited") and "reanalyzed_at" in record["timing"]
+        path = series[run.run_id]
+        assert (path.read_bytes(), path.stat().st_ino, path.stat().st_mtime_ns) == stamps[run.run_id]  # untouched
+    lines = _session_lines(out, 2)
+    assert {e["run_id"] for e in lines if e["state"] == "finished" and e.get("analysis_only")} == set(series)
+    assert cli.invoke(app, ["verify", str(out)]).exit_code == 0
+    assert [a.kind for a in plan_actions(out, runs)] == ["keep"] * 5
+
+    # the same bytes as a campaign run from scratch with the new analysis (run.json's reanalysis time aside)
+    reference = project / "reference" / "basic"
+    monkeypatch.setattr(runner, "execute", execute)
+    assert run_campaign(campaign, runs, reference, progress=False).exit_code == 0
+    assert differences(out, reference) == []
+
+
+def test_a_failing_reanalysis_marks_the_run_failed_and_keeps_its_time_series(project, finished, monkeypatch):
+    campaign, runs, out = finished
+    _changed(monkeypatch, "fake", analysis=True)
+
+    def broken(self, recording, params):
+        raise RuntimeError("new analysis bug")
+
+    monkeypatch.setattr(type(registry.PROCEDURES["fake"]), "analyze", broken)
+    result = run_campaign(campaign, runs, out, progress=False)
+    assert result.exit_code == 1 and result.count("failed") == 4
+    record = read_json(out / "runs" / runs[0].run_id / "run.json")
+    assert record["status"] == "failed" and record["reason"] == "analysis failed: RuntimeError: new analysis bug"
+    assert (out / "runs" / runs[0].run_id / "timeseries.parquet").is_file()
+    assert [a.kind for a in plan_actions(out, runs)] == ["unfinished"] * 4 + ["keep"]
