@@ -19,7 +19,9 @@ line with ``"event": "begin"`` (pid, host, command, counts) and ``"event": "end"
 Each append is one ``write(2)`` of whole lines on an ``O_APPEND`` descriptor, then ``fsync``: a crash
 or SIGKILL leaves at most a torn last line, which ``read_journal`` skips and the next writer closes
 with a newline before appending. The journal records what happened and why; what *finished* is
-decided by the runs' ``run.json`` (written last, atomically), never by the journal alone. Only
+decided by the runs' ``run.json`` (written last, atomically), never by the journal alone, and
+whether that run.json is the one the run wrote by the hash its end line records
+(``rtahs.campaign.verify``). Only
 ``time`` (wall clock) and the session lines differ between two sessions that do the same work.
 """
 

@@ -10,6 +10,9 @@ touched; ``rtahs verify`` exits 1 naming each affected run before, 0 after.
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 
@@ -194,3 +197,63 @@ def test_verify_names_a_tabled_run_whose_folder_is_gone_and_an_unlisted_file(fin
     problems = check_folder(out).problems()
     assert f"runs/{runs[0].run_id}: folder missing" in problems
     assert f"runs/{runs[1].run_id}: run.json: lists a file '../../campaign.yaml' that is not in the run's folder" in problems
+
+
+REAL = """\
+    name: real
+    seed: 5
+    steps:
+      - name: free
+        procedure: fv
+        grid:
+          product:
+            mass_kg: [15.0, 20.0, 25.0]
+            damping_pct: [6.0, 8.0]
+"""
+FREE_VIBRATION = """\
+    procedure: free_vibration
+    params: {mass_kg: 15.0, frequency_hz: 4.0, damping_pct: 6.0, initial_displacement_mm: 5.0,
+             duration_s: 1.5, lead_in_s: 0.3, hold_s: 0.1}
+"""
+
+
+def _rtahs(cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "rtahs.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300, check=False)
+
+
+@pytest.mark.slow
+def test_every_tampering_at_once_through_the_command_line(project):
+    """The real free-vibration procedure, six runs, ``rtahs`` in subprocesses: each of the five tamperings on
+    its own runs at once; verify names each (exit 1), the campaign re-runs exactly those, verify exits 0."""
+    (project / "procedures" / "fv.yaml").write_text(textwrap.dedent(FREE_VIBRATION))
+    (project / "campaigns" / "real.yaml").write_text(textwrap.dedent(REAL))
+    for out in ("results", "reference"):
+        done = _rtahs(project, "campaign", "campaigns/real.yaml", "--out", out, "--jobs", "2")
+        assert done.returncode == 0, done.stderr
+    out, reference = project / "results" / "real", project / "reference" / "real"
+    runs = plan_runs(load_campaign(project / "campaigns" / "real.yaml"))
+    (out / "runs" / runs[0].run_id / "timeseries.parquet").unlink()
+    series = out / "runs" / runs[1].run_id / "timeseries.parquet"
+    series.write_bytes(series.read_bytes()[:-100])
+    record = read_json(_run_json(out, runs[2]))
+    record["metrics"]["damping_measured_pct"] = 5.0
+    write_json(_run_json(out, runs[2]), record)
+    third, fourth = _run_json(out, runs[3]).read_bytes(), _run_json(out, runs[4]).read_bytes()
+    _run_json(out, runs[3]).write_bytes(fourth)
+    _run_json(out, runs[4]).write_bytes(third)
+    record = read_json(_run_json(out, runs[5]))
+    write_json(_run_json(out, runs[5]), record | {"run_id": runs[0].run_id})
+    ids = {run.run_id for run in runs}
+
+    before = _rtahs(project, "verify", str(out))
+    assert before.returncode == 1 and before.stderr == ""
+    named = {line.split(":")[0].removeprefix("runs/") for line in before.stdout.splitlines()[:-1]}
+    assert named == ids, before.stdout
+    rerun = _rtahs(project, "campaign", "campaigns/real.yaml", "--out", "results")
+    assert rerun.returncode == 0, rerun.stderr
+    assert "6 finished (0 kept from before)" in rerun.stdout
+    started = {e["run_id"] for e in read_journal(out / JOURNAL) if e.get("session") == 2 and e.get("state") == "started"}
+    assert started == ids
+    assert differences(out, reference) == []
+    after = _rtahs(project, "verify", str(out))
+    assert after.returncode == 0 and after.stdout.splitlines() == [f"{out}: 6 of 6 runs intact"]
