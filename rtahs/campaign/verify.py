@@ -6,20 +6,21 @@ A run folder ``runs/<run_id>/`` is *intact* when
    another run, e.g. two run.json files swapped);
 2. the run's inputs in it (procedure, params, rig, controller, seed) hash to that run id (else its
    inputs were edited);
-3. its sha256 equals the one the journal's last end line for the run records (else it was edited
+3. every file its ``files`` lists (``name: sha256``: the time series, the per-run tables), and
+   its ``timing.files`` (a paced run's tick timing, which the wall clock writes), is there with
+   that hash (else it is missing, truncated or corrupt). A run.json without ``files`` (written by
+   an rtahs without these checks) is not intact, and that is its one problem;
+4. its sha256 equals the one the journal's last end line for the run records (else it was edited
    after it was written: metrics, status, tables). The journal is the only record of that hash (a
    file cannot hold its own); a folder without ``journal.jsonl`` (copied without it) has no run
    whose run.json can be checked, so none is intact: a campaign re-runs them all and ``rtahs
    verify`` and ``rtahs report`` say so in one line. A journal that does not record a run's hash
-   (an older rtahs, or a run whose end line a kill lost) leaves that run not intact;
-4. every file its ``files`` lists (``name: sha256``: the time series, the per-run tables), and
-   its ``timing.files`` (a paced run's tick timing, which the wall clock writes), is there with that hash (else it is missing, truncated or corrupt). A run.json without
-   ``files`` (an older rtahs) is not intact.
+   (a run whose end line a kill lost) leaves that run not intact.
 
 These are checks against accidents (a half-copied folder, a colleague's edit), not against a
 forger who recomputes the hashes and rewrites the journal. The functions here only read; they
 return problems as one-line strings (``timeseries.parquet: sha256 differs from run.json``).
-Hashing is the cost: the 108-run free-vibration campaign (134 MB) verifies in ~0.2 s.
+Hashing is the cost: the 108-run free-vibration campaign (134 MB) verifies in ~0.15 s.
 """
 
 from __future__ import annotations
@@ -78,9 +79,13 @@ def check_run(directory: Path, hashes: Mapping[str, str] | None) -> StoredRun:
         record = None
     if not isinstance(record, dict):
         return StoredRun(run_id, None, (f"{RUN_JSON}: not a JSON object",))
-    problems = _identity_problems(run_id, record)
-    problems += _journal_problems(run_id, sha256_file(path), hashes)
-    problems += _file_problems(directory, record)
+    files, clocked = record.get("files"), (record.get("timing") or {}).get("files", {})
+    if not isinstance(files, dict) or not isinstance(clocked, dict):  # nothing else can be checked either
+        return StoredRun(run_id, record, (f"{RUN_JSON}: records no file hashes (written by an older rtahs)",))
+    identity = _identity_problems(run_id, record)
+    if identity:  # not this run's record: its hashes say nothing about this folder
+        return StoredRun(run_id, record, tuple(identity))
+    problems = _file_problems(directory, files | clocked) + _journal_problems(run_id, sha256_file(path), hashes)
     return StoredRun(run_id, record, tuple(problems))
 
 
@@ -104,12 +109,10 @@ def _journal_problems(run_id: str, sha: str, hashes: Mapping[str, str] | None) -
     return [] if recorded == sha else [f"{RUN_JSON}: sha256 differs from {JOURNAL}'s"]
 
 
-def _file_problems(directory: Path, record: dict[str, Any]) -> list[str]:
-    files, clocked = record.get("files"), (record.get("timing") or {}).get("files", {})
-    if not isinstance(files, dict) or not isinstance(clocked, dict):
-        return [f"{RUN_JSON}: records no file hashes (written by an older rtahs)"]
+def _file_problems(directory: Path, files: dict[str, Any]) -> list[str]:
+    """A problem for each file of ``files`` (name -> sha256) that is not in ``directory`` with that hash."""
     problems = []
-    for name, sha in (files | clocked).items():
+    for name, sha in files.items():
         if not isinstance(name, str) or Path(name).name != name or name in (RUN_JSON, "..", "."):
             problems.append(f"{RUN_JSON}: lists a file {name!r} that is not in the run's folder")
             continue

@@ -106,6 +106,7 @@ def test_a_tampered_run_is_named_rerun_alone_and_the_results_end_identical(proje
     for i, why in affected.items():
         assert any(line.startswith(f"runs/{runs[i].run_id}: {why}") for line in problems), (why, problems)
     assert {line.split(":")[0].removeprefix("runs/") for line in problems} == ids  # only the affected runs
+    assert len(problems) == len(affected)  # one line per problem, not its consequences
     assert before.stdout.splitlines()[-1] == f"{out}: {5 - len(ids)} of 5 runs intact"
 
     dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
