@@ -27,8 +27,8 @@ stored: float32 channels, JSON metadata; tests check it equals an analysis of th
 versions, git revision and dirtiness, host, wall-clock times, tick timing), the code fingerprints
 (``code``) and the sha256 of every other file of the folder (``files``); the journal's end line
 records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
-rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``reanalyzed_at``) and
-never touches the time series. A Python exception
+rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``timing.reanalyzed_at``)
+and never touches the time series. A Python exception
 inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
@@ -71,8 +71,8 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
 from rtahs.campaign import fingerprint
+from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
@@ -308,7 +308,7 @@ def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
 
     For a run whose analysis code alone changed (``plan_actions``: re-analyse): the per-run tables
     of the earlier analysis are removed, the new ones written, and run.json rewritten with the new
-    metrics, tables, ``files``, ``code`` and ``reanalyzed_at``; the time series is only read. A
+    metrics, tables, ``files``, ``code`` and ``timing.reanalyzed_at``; the time series is only read. A
     failing analysis leaves the run ``failed`` (its reason, its traceback in ``error``), as in
     ``execute_run``: the next session runs it again.
     """
@@ -534,8 +534,8 @@ class _Session:
                 return
             self._started(run)
             directory = run_dir(self.out_dir, run.run_id)
-            record = reanalyze_run(run, directory) if run.run_id in self.reanalyze else \
-                execute_run(run, directory, realtime=self.realtime, provenance=self.provenance, stop_requested=self.interrupt)
+            record = (reanalyze_run(run, directory) if run.run_id in self.reanalyze else
+                      execute_run(run, directory, realtime=self.realtime, provenance=self.provenance, stop_requested=self.interrupt))
             self._ended(run, record)
 
     def _run_parallel(self, pending: list[Run]) -> None:
@@ -630,8 +630,9 @@ class _Session:
                     flag = "--fail-fast" if self.max_failures == 1 else f"--max-failures {self.max_failures}"
                     self.console.print(f"stopping: {self.failures} run(s) failed or aborted ({flag}); no further run starts",
                                        markup=False, soft_wrap=True)
-        self.rate["simulated_s"] += record.get("simulated_s", 0.0)
-        self.rate["wall_s"] += record.get("timing", {}).get("run_wall_s", 0.0)
+        if run.run_id not in self.reanalyze:  # a re-analysis simulated nothing now
+            self.rate["simulated_s"] += record.get("simulated_s", 0.0)
+            self.rate["wall_s"] += record.get("timing", {}).get("run_wall_s", 0.0)
         if self.bar:
             wall = self.rate["wall_s"]
             speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
