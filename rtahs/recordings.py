@@ -41,10 +41,12 @@ CAMPAIGN_FILE = "campaign.yaml"
 README = "README.md"
 MAX_TOTAL_BYTES = 2_000_000
 VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (
-    ("started_at",), ("finished_at",), ("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",))
+    ("started_at",), ("finished_at",), ("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",),
+    ("code",), ("files",), ("timing", "files"))
 """run.json fields that may differ between two generations: wall-clock dates and times, the
-environment's package versions, and a failed analysis's traceback (absolute file paths and line
-numbers; its last line, the exception, is stable)."""
+environment's package versions, a failed analysis's traceback (absolute file paths and line
+numbers; its last line, the exception, is stable), the code fingerprints (any edit of the code
+changes them) and the files' sha256 (the files themselves are compared)."""
 
 EXPECTED_STATUS = {"free_vibration_sudden_release": "aborted", "sine_sweep_beyond_range": "aborted"}
 """Runs that are meant to end otherwise than ``finished`` (the rest must finish)."""
