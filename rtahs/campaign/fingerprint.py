@@ -63,10 +63,18 @@ class CodeFingerprint:
 def of_procedure(kind: str) -> CodeFingerprint:
     """The code fingerprints of a run of procedure ``kind`` (a registry key), once per process."""
     classes = [c for c in type(registry.PROCEDURES[kind]).__mro__ if c.__module__ not in ("builtins", "abc")]
-    files = sorted({Path(inspect.getsourcefile(c) or "") for c in classes})
+    files = sorted({_source_file(c) for c in classes})
     simulation = _closure(SIMULATION_ROOTS, [(path, (*ANALYSIS_METHODS, *STEP_METHODS)) for path in files])
     analysis = _closure((), [(path, STEP_METHODS) for path in files])
     return CodeFingerprint(simulation, analysis)
+
+
+def _source_file(cls: type) -> Path:
+    """The file that defines ``cls`` (LookupError without one: its code could not be fingerprinted)."""
+    source = inspect.getsourcefile(cls)
+    if source is None:
+        raise LookupError(f"no source file for {cls.__module__}.{cls.__qualname__}: its code cannot be fingerprinted")
+    return Path(source)
 
 
 def _closure(modules: Iterable[str], stripped: Iterable[tuple[Path, tuple[str, ...]]]) -> str:

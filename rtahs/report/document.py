@@ -195,8 +195,9 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
     """
     results_dir = Path(results_dir)
     campaign = yaml.safe_load((results_dir / "campaign.yaml").read_text())
+    missing = dict(missing or {})
     tabled = pd.read_parquet(results_dir / "runs.parquet")
-    absent = tabled["run_id"].isin(list(missing or {}))
+    absent = tabled["run_id"].isin(list(missing))
     runs = tabled[~absent].reset_index(drop=True)
     reference = campaign.get("reference") or {}
     out = results_dir / "report"
@@ -220,7 +221,7 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
         body += [f"<h2>{html.escape(DEPARTURES_TITLE)}</h2>", f"<p>{html.escape(DEPARTURES_NOTE)}</p>", _html_table(departures)]
 
     if absent.any():
-        table = tabled.loc[absent, ["step", "index", "run_id"]].assign(why=[(missing or {})[i] for i in tabled.loc[absent, "run_id"]])
+        table = tabled.loc[absent, ["step", "index", "run_id"]].assign(why=[missing[i] for i in tabled.loc[absent, "run_id"]])
         md += [f"## {MISSING_TITLE}\n", f"{MISSING_NOTE}\n", _markdown_table(table)]
         body += [f"<h2>{html.escape(MISSING_TITLE)}</h2>", f"<p>{html.escape(MISSING_NOTE)}</p>", _html_table(table)]
 
