@@ -8,6 +8,7 @@ analysis, the fake procedure's ``analyze``) with monkeypatch and check what a re
 from __future__ import annotations
 
 import importlib.util
+import shutil
 import sys
 import textwrap
 from pathlib import Path
@@ -202,3 +203,35 @@ def test_a_failing_reanalysis_marks_the_run_failed_and_keeps_its_time_series(pro
     assert record["status"] == "failed" and record["reason"] == "analysis failed: RuntimeError: new analysis bug"
     assert (out / "runs" / runs[0].run_id / "timeseries.parquet").is_file()
     assert [a.kind for a in plan_actions(out, runs)] == ["unfinished"] * 4 + ["keep"]
+
+
+@pytest.fixture
+def package_copy(tmp_path, monkeypatch):
+    """A copy of the rtahs sources the fingerprints are read from (edit it freely); caches cleared around."""
+    copy = tmp_path / "rtahs"
+    shutil.copytree(Path(fingerprint.__file__).parents[1], copy, ignore=shutil.ignore_patterns("__pycache__"))
+    caches = (fingerprint.of_procedure, fingerprint._whole, fingerprint._is_module, fingerprint._root)
+    for cache in caches:
+        cache.cache_clear()
+    monkeypatch.setattr(fingerprint, "_root", lambda: copy)
+    yield copy
+    for cache in caches:
+        cache.cache_clear()
+
+
+@pytest.mark.parametrize(("path", "simulation", "analysis"), [
+    ("control/loop.py", True, False),  # the controller
+    ("rig/simulated.py", True, False),  # the rig
+    ("analysis/sine_fit.py", False, True),  # used by free_vibration.analyze only
+    ("analysis/damping.py", True, True),  # used by analyze, and by release.py to plan
+    ("report/plots.py", False, False),  # figures: rebuilt from stored data
+    ("campaign/tables.py", False, False),  # the campaign machinery is in neither
+])
+def test_editing_a_real_module_changes_the_free_vibration_fingerprints_it_should(package_copy, path, simulation, analysis):
+    before = fingerprint.of_procedure("free_vibration")
+    with open(package_copy / path, "a") as source:
+        source.write("\n\ndef _an_edit() -> int:\n    return 1\n")
+    for cache in (fingerprint.of_procedure, fingerprint._whole):
+        cache.cache_clear()
+    after = fingerprint.of_procedure("free_vibration")
+    assert (after.simulation != before.simulation, after.analysis != before.analysis) == (simulation, analysis)
