@@ -253,6 +253,10 @@ def verify(
     One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
     """
     _results_folder(directory)
+    holder = read_lock(directory)
+    if holder is not None:
+        console.print(f"note: {directory} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}): runs being written "
+                      "may show as not intact", markup=False, soft_wrap=True)
     check = check_folder(directory)
     problems = check.problems()
     for problem in problems:

@@ -22,6 +22,7 @@ from typer.testing import CliRunner
 
 from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import JOURNAL, read_journal
+from rtahs.campaign.lock import CampaignLock
 from rtahs.campaign.plan import Run, load_campaign, plan_runs
 from rtahs.campaign.runner import plan_actions, run_campaign
 from rtahs.campaign.store import read_json, sha256_file, write_json
@@ -258,3 +259,15 @@ def test_every_tampering_at_once_through_the_command_line(project):
     assert differences(out, reference) == []
     after = _rtahs(project, "verify", str(out))
     assert after.returncode == 0 and after.stdout.splitlines() == [f"{out}: 6 of 6 runs intact"]
+
+
+def test_verify_of_a_folder_in_use_says_so_and_writes_nothing(finished):
+    _, _, out, _ = finished
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    lock = CampaignLock(out, "rtahs campaign x").acquire()
+    try:
+        result = cli.invoke(app, ["verify", str(out)])
+    finally:
+        lock.release()
+    assert result.exit_code == 0 and result.stdout.startswith(f"note: {out} is in use (lock: pid ")
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
