@@ -209,8 +209,8 @@ def report(
     """Rebuild the summary tables and the report of a results folder from its stored data.
 
     Takes the folder's lock like a campaign: a folder a live campaign is writing is refused (exit 2).
-    A run that is not intact (``rtahs verify``) is left out of the summaries and the report, which
-    lists it with why; runs.parquet is then left as it is; one line per problem, exit 1.
+
+    A run that is not intact (rtahs verify) is left out of the summaries and the report, which lists it and why; exit 1.
     """
     _results_folder(directory)
     try:
