@@ -147,7 +147,8 @@ def test_changed_simulation_code_reruns_that_procedures_runs(project, finished, 
     assert [a.kind for a in plan_actions(out, runs)] == ["keep"] * 5
 
 
-def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, finished, monkeypatch):
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, finished, monkeypatch, jobs):
     campaign, runs, out = finished
     fake = [run for run in runs if run.procedure == "fake"]
     series = {run.run_id: out / "runs" / run.run_id / "timeseries.parquet" for run in fake}
@@ -168,7 +169,7 @@ def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, f
     dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
     assert dry.stdout.splitlines()[-1] == "4 re-analyse (analysis code changed), 1 keep", dry.output
     assert f"re-analyse (analysis code changed)  free [0] {fake[0].run_id}" in dry.stdout
-    result = run_campaign(campaign, runs, out, progress=False)
+    result = run_campaign(campaign, runs, out, progress=False, jobs=jobs)  # a worker that simulated would fail its run
     assert result.exit_code == 0 and result.kept == {runs[4].run_id} and not simulated
     for run in fake:
         record = read_json(out / "runs" / run.run_id / "run.json")
