@@ -2,11 +2,13 @@
 
 Both run the same compiled functions in the same order each tick:
 ``rig.read() -> controller.tick() -> rig.command()`` (the structure switches first when a plan
-segment starts). On a simulated rig, when nobody needs the wall clock, the whole run happens in
-one compiled loop (``_free_run``): thousands of simulated seconds per wall second. Otherwise
+segment starts). On a simulated rig, when nobody needs the wall clock, the run happens in
+compiled loops of ``BLOCK_TICKS`` ticks (``_free_run``, its state carried from one to the next):
+thousands of simulated seconds per wall second. Otherwise
 (``realtime=True``, or any other rig) a Python loop steps the Rig protocol, optionally paced at
 the wall clock, and records each tick's compute time and lateness. The two give identical bytes
-on the same inputs (``tests/test_execution.py``).
+on the same inputs (``tests/test_execution.py``). Both hand the record over in chunks to a sink
+(``execute``), which the campaign streams to disk (``campaign.store.TimeseriesWriter``).
 
 An operator stop (``stop_requested``, polled once per tick by the stepped loop) lets the current
 tick finish and asks the controller for the ramp to rest (``Controller.request_stop``); the run
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numba as nb
 import numpy as np
@@ -30,9 +33,12 @@ from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import Rig
 from rtahs.rig.conventional import ConventionalRig, check_conventional
-from rtahs.rig.simulated import SimulatedRig, check_rig, send_and_advance, sense
+from rtahs.rig.simulated import BLOCK_TICKS, SimulatedRig, check_rig, send_and_advance, sense
 from rtahs.runplan import RunPlan
 
+
+RecordSink = Callable[[np.ndarray], None]  # takes a chunk of a run's record: ticks x channels.N_RECORD
+CHUNK_TICKS = BLOCK_TICKS  # ticks a stepped run records between two hand-overs to its sink (4 s at 2 ms)
 
 RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
 RIG_CHECKS: dict[str, Callable[[RigConfig, float, RunPlan], None]] = {"simulated": check_rig, "conventional": check_conventional}
@@ -82,24 +88,53 @@ def _segment_arrays(plan: RunPlan, dt_s: float) -> tuple[np.ndarray, ...]:
 
 @nb.njit(cache=True)
 def _free_run(controller_state, compensators, guard_state, rig_state, viv_state, noise, wind_load, prescribed, applied, release_tick,
-              segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, record) -> int:
-    """Every tick of a run in compiled code; returns the number of ticks done."""
+              segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, first_tick, next_segment, record):
+    """Ticks ``first_tick`` .. ``first_tick + len(record) - 1`` of a run in compiled code, into ``record``.
+
+    ``noise``, ``wind_load`` and ``applied`` hold those ticks' rows, ``prescribed`` the targets
+    from ``first_tick`` on (one row more); ``next_segment`` is the first structure segment not yet
+    applied. Returns the ticks done (fewer when the controller stopped) and the next segment, to
+    carry into the following chunk: chunks in a row are the same arithmetic as one loop.
+    """
     n_ticks = record.shape[0]
     measurement = np.empty(ch.N_MEAS)
     out = np.empty(ch.N_OUT)
-    k = 0
-    for i in range(n_ticks):
+    k = next_segment
+    for j in range(n_ticks):
+        i = first_tick + j
         while k < segment_ticks.shape[0] and segment_ticks[k] <= i:
             apply_structure(controller_state, segment_lhs[k], segment_current[k], segment_previous[k], segment_scale[k])
             k += 1
-        sense(rig_state, viv_state, noise[i], wind_load[i], measurement)
-        tick(controller_state, compensators, guard_state, measurement, prescribed[i + 1], applied[i], i + 1 >= release_tick, out)
-        record[i, : ch.N_MEAS] = measurement
-        record[i, ch.N_MEAS :] = out
+        sense(rig_state, viv_state, noise[j], wind_load[j], measurement)
+        tick(controller_state, compensators, guard_state, measurement, prescribed[j + 1], applied[j], i + 1 >= release_tick, out)
+        record[j, : ch.N_MEAS] = measurement
+        record[j, ch.N_MEAS :] = out
         send_and_advance(rig_state, controller_state[0].command)
         if controller_state[0].status == STATUS_STOPPED:
-            return i + 1
-    return n_ticks
+            return j + 1, k
+    return n_ticks, k
+
+
+class _Kept:
+    """The record sink of a run nobody streams: every chunk kept, joined into one record at the end."""
+
+    def __init__(self) -> None:
+        self._chunks: list[np.ndarray] = []
+
+    def __call__(self, chunk: np.ndarray) -> None:
+        self._chunks.append(chunk.copy())
+
+    def record(self) -> np.ndarray:
+        return np.concatenate(self._chunks) if self._chunks else np.zeros((0, ch.N_RECORD))
+
+
+def _sink_and_record(sink: RecordSink | None) -> tuple[RecordSink, Callable[[], np.ndarray]]:
+    """The sink the loop feeds, and what the outcome's ``record`` is then: every tick when the run
+    keeps its record itself (``sink`` None), none when ``sink`` takes the chunks."""
+    if sink is None:
+        kept = _Kept()
+        return kept, kept.record
+    return sink, lambda: np.zeros((0, ch.N_RECORD))
 
 
 OPERATOR_STOP = RULES[RULE_OPERATOR_STOP][0]
@@ -112,36 +147,52 @@ def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: floa
     return RunOutcome(record[:n_done], dt_s, status, reason, rule, timing, pacing, controller.trip_values(), compute_us, late_us)
 
 
-def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int) -> RunOutcome:
-    """The whole run in one compiled loop on a simulated rig (no wall clock)."""
+def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int, sink: RecordSink | None = None) -> RunOutcome:
+    """The whole run in compiled code on a simulated rig (no wall clock), ``BLOCK_TICKS`` ticks at a
+    time: each chunk goes to ``sink`` (see ``execute``) as soon as it is done."""
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
-    record = np.zeros((plan.n_ticks, ch.N_RECORD))
+    sink, record = _sink_and_record(sink)
+    segments = _segment_arrays(plan, config.dt_s)
+    applied = plan.applied_force_array()
+    chunk = np.zeros((BLOCK_TICKS, ch.N_RECORD))
+    n_done, next_segment = 0, 0
     started = time.perf_counter()
-    n_done = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, rig.noise, rig.wind_load,
-                       plan.prescribed_target, plan.applied_force_array(), plan.release_tick, *_segment_arrays(plan, config.dt_s), record)
+    while n_done < plan.n_ticks:
+        noise, wind_load = rig.inputs(n_done)
+        n = noise.shape[0]
+        done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, noise,
+                                       wind_load, plan.prescribed_target[n_done : n_done + n + 1], applied[n_done : n_done + n],
+                                       plan.release_tick, *segments, n_done, next_segment, chunk[:n])
+        sink(chunk[:done])
+        n_done += done
+        if done < n:
+            break
     wall_s = time.perf_counter() - started
-    return _outcome(controller, record, n_done, config.dt_s, {"wall_s": wall_s}, "compiled")
+    return _outcome(controller, record(), n_done, config.dt_s, {"wall_s": wall_s}, "compiled")
 
 
 def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
-                stop_requested: Callable[[], bool] | None = None) -> RunOutcome:
+                stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None) -> RunOutcome:
     """Tick by tick through the Rig protocol; paced at the wall clock when ``realtime``.
 
     Records each tick's compute time (read to command) and, when paced, its lateness against the
     2 ms schedule; ``timing`` holds their p50/p99/max (microseconds) and the missed deadlines.
     ``stop_requested`` is asked before each tick; once it says True the controller ramps to rest
-    and the run ends ``interrupted`` (if the plan ends first, the run ends with it).
+    and the run ends ``interrupted`` (if the plan ends first, the run ends with it). Every
+    ``CHUNK_TICKS`` ticks, and at the end, the ticks since the last chunk go to ``sink`` (see
+    ``execute``), between two ticks.
     """
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
+    sink, record = _sink_and_record(sink)
     ticks, lhs, current, previous, scale = _segment_arrays(plan, config.dt_s)
-    record = np.zeros((plan.n_ticks, ch.N_RECORD))
+    chunk = np.zeros((CHUNK_TICKS, ch.N_RECORD))
     applied = plan.applied_force_array()
     compute_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     late_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     dt_ns = int(round(config.dt_s * 1e9))
-    k = 0
+    k = filled = 0
     n_done = plan.n_ticks
     stopping = stop_requested is None
     start = time.perf_counter_ns()
@@ -162,13 +213,19 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
         out = controller.tick(measurement, plan.prescribed_target[i + 1], applied[i], i + 1 >= plan.release_tick)
         rig.command(controller.command)
         compute_ns[i] = time.perf_counter_ns() - began
-        record[i, : ch.N_MEAS] = measurement
-        record[i, ch.N_MEAS :] = out
+        chunk[filled, : ch.N_MEAS] = measurement
+        chunk[filled, ch.N_MEAS :] = out
+        filled += 1
+        if filled == CHUNK_TICKS:
+            sink(chunk)
+            filled = 0
         if controller.status == STATUS_STOPPED:
             n_done = i + 1
             break
+    if filled:
+        sink(chunk[:filled])
     timing = tick_statistics(compute_ns[:n_done], late_ns[:n_done] if realtime else None, dt_ns)
-    return _outcome(controller, record, n_done, config.dt_s, timing, "realtime" if realtime else "stepped",
+    return _outcome(controller, record(), n_done, config.dt_s, timing, "realtime" if realtime else "stepped",
                     compute_ns[:n_done] / 1e3, late_ns[:n_done] / 1e3 if realtime else None)
 
 
@@ -192,14 +249,23 @@ def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: i
 
 
 def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
-            stop_requested: Callable[[], bool] | None = None) -> RunOutcome:
+            stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None) -> RunOutcome:
     """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise.
 
     A rig without a loop (the conventional spring-supported model) solves the plan itself.
     ``stop_requested`` reaches only the stepped loop (see the module docstring).
+
+    ``sink`` takes the record as the run goes, in chunks of consecutive ticks (ticks x
+    ``channels.N_RECORD``, float64; the array is valid only during the call), and the outcome's
+    ``record`` is then empty: a long run's memory does not grow with its length. Without a sink
+    the outcome holds every tick's record.
     """
     if rig.kind == "conventional":
-        return rig.run(plan, seed)
+        outcome = rig.run(plan, seed)
+        if sink is None:
+            return outcome
+        sink(outcome.record)
+        return replace(outcome, record=outcome.record[:0])
     if isinstance(rig, SimulatedRig) and not realtime:
-        return run_free(plan, rig, config, seed)
-    return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested)
+        return run_free(plan, rig, config, seed, sink)
+    return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested, sink=sink)

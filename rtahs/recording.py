@@ -1,11 +1,13 @@
 """A run's time series as analysis sees it: channels by name, with the run's plan metadata.
 
-Produced from a finished run (``from_outcome``) or loaded back from Parquet by the store; the
-analysis and the report only ever see this, so ``rtahs report`` works from stored data alone.
+Produced from a finished run (``from_outcome``) or loaded back from Parquet by the store (which
+reads a channel only when it is first used); the analysis and the report only ever see this, so
+``rtahs report`` works from stored data alone.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +22,7 @@ UNITS = {c.name: c.unit for c in ch.RECORD_CHANNELS} | {"time_s": "s"}
 @dataclass
 class Recording:
     dt_s: float
-    channels: dict[str, np.ndarray]
+    channels: Mapping[str, np.ndarray]  # a dict, or the stored file's channels read when used
     metadata: dict[str, Any] = field(default_factory=dict)
     status: str = "finished"
     reason: str = ""

@@ -18,8 +18,9 @@ Each call of ``run_campaign`` is a *session*:
    the results are byte-identical whatever ``jobs`` and however many sessions it took; when every
    run was attempted, build the report.
 
-One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (the recording as
-stored: float32 channels, JSON metadata; tests check it equals an analysis of the file) -> per-run tables -> ``run.json``, written last, with the provenance (package
+One run (``execute_run``): prepare -> rig -> execute, its record streamed to ``timeseries.partial.arrows``
+chunk by chunk, then ``timeseries.parquet`` -> analyze (the stored file: float32 channels, JSON metadata,
+only the channels the analysis uses read) -> per-run tables -> ``run.json``, written last, with the provenance (package
 versions, git revision and dirtiness, host, wall-clock times, tick timing). A Python exception
 inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
@@ -68,13 +69,12 @@ from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOUR
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
+from rtahs.campaign.store import TimeseriesWriter, read_json, write_json, write_tick_timing, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.execution import build_rig, execute
 from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
 from rtahs.procedures import registry
-from rtahs.recording import Recording
 
 __all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
            "plan_actions", "provenance", "run_campaign", "stale_runs", "status_tables"]
@@ -249,12 +249,15 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
     stage = "run"
     try:
         plan = procedure.prepare(run.params, run.rig, run.controller)
-        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
-                          stop_requested=stop_requested)
-        recording = as_stored(Recording.from_outcome(outcome, plan.metadata))
-        write_timeseries(directory / TIMESERIES, recording)
+        writer = TimeseriesWriter(directory / TIMESERIES, run.controller.dt_s, plan.metadata)  # streamed as the run goes
+        try:
+            outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
+                              stop_requested=stop_requested, sink=writer)
+        finally:
+            writer.close()  # a run that raised leaves its partial time series (status partial)
+        recording = writer.finish(outcome.status, outcome.reason)  # as stored, channels read when used
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
-                      simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
+                      simulated_s=writer.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
             write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
         if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured

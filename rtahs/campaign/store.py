@@ -1,9 +1,11 @@
 """The results folder's files (DESIGN.md section 4), each written whole or not at all.
 
-Every writer renders its bytes in memory, writes them to a temporary name in the target's
-directory and ``os.replace``s it into place, so a reader (or a resumed campaign) never sees a
-half-written file. Writers are deterministic: the same content gives the same bytes (Parquet
-files carry no timestamps; CSV floats use ``%.10g``; JSON keys keep their order).
+Every writer writes to a temporary name in the target's directory and ``os.replace``s it into
+place, so a reader (or a resumed campaign) never sees a half-written file. A run's time series
+is streamed while it runs (``TimeseriesWriter``: an Arrow IPC stream, ``timeseries.partial.arrows``,
+readable up to its last complete chunk) and turned into ``timeseries.parquet`` when the run ends.
+Writers are deterministic: the same content gives the same bytes (Parquet files carry no
+timestamps; CSV floats use ``%.10g``; JSON keys keep their order).
 """
 
 from __future__ import annotations
@@ -11,8 +13,9 @@ from __future__ import annotations
 import io
 import json
 import math
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import pandas as pd
@@ -20,11 +23,17 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from rtahs.atomic import write_bytes
+from rtahs import channels as ch
+from rtahs.atomic import write_bytes, write_with
 from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
 FLOAT_FORMAT = "%.10g"
+ROW_GROUP_TICKS = 65_536  # rows per row group of a time series: ~6 MB of channels, 131 s at 2 ms
+PARTIAL_SUFFIX = ".partial.arrows"  # a time series being streamed (Arrow IPC stream)
+PARTIAL, FINISHED = "partial", "finished"
+
+
 def jsonable(value: Any) -> Any:
     """``value`` as plain JSON data: numpy scalars and arrays unwrapped, NaN and infinities as null."""
     if isinstance(value, dict):
@@ -61,44 +70,168 @@ def read_table_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _parquet_bytes(table: pa.Table) -> bytes:
+def _parquet_options(schema: pa.Schema) -> dict[str, Any]:
     """Parquet with zstd; float columns byte-stream-split (sensor noise defeats dictionaries and
     plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
-    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    floats = [f.name for f in schema if pa.types.is_floating(f.type)]
+    return {"compression": COMPRESSION, "compression_level": 3, "use_dictionary": [f.name for f in schema if f.name not in floats],
+            "column_encoding": dict.fromkeys(floats, "BYTE_STREAM_SPLIT")}
+
+
+def _parquet_bytes(table: pa.Table) -> bytes:
     sink = io.BytesIO()
-    pq.write_table(table, sink, compression=COMPRESSION, compression_level=3,
-                   use_dictionary=[f.name for f in table.schema if f.name not in floats],
-                   column_encoding=dict.fromkeys(floats, "BYTE_STREAM_SPLIT"))
+    pq.write_table(table, sink, **_parquet_options(table.schema))
     return sink.getvalue()
+
+
+def partial_path(path: Path) -> Path:
+    """Where the time series ``path`` (``timeseries.parquet``) is streamed while its run goes on:
+    ``timeseries.partial.arrows`` beside it."""
+    return path.with_name(f"{path.stem}{PARTIAL_SUFFIX}")
+
+
+def _timeseries_schema(fields: list[pa.Field], dt_s: float, metadata_json: str, status: str, reason: str) -> pa.Schema:
+    return pa.schema(fields, metadata={"dt_s": repr(float(dt_s)), "status": status, "reason": reason, "metadata": metadata_json})
+
+
+RECORD_FIELDS = [pa.field("time_s", pa.float64(), metadata={"unit": UNITS["time_s"]})] + [
+    pa.field(c.name, pa.float32(), metadata={"unit": c.unit}) for c in ch.RECORD_CHANNELS]
+
+
+def _write_row_groups(file: BinaryIO, schema: pa.Schema, tables: Iterable[pa.Table]) -> None:
+    """``tables`` (each at most ``ROW_GROUP_TICKS`` rows, contiguous) as one Parquet file, a row group each."""
+    with pq.ParquetWriter(file, schema, **_parquet_options(schema)) as writer:
+        for table in tables:
+            writer.write_table(table, row_group_size=ROW_GROUP_TICKS)
 
 
 def write_timeseries(path: Path, recording: Recording) -> None:
     """The recording as Parquet: one column per channel in its own dtype, units in the schema.
 
     Each field carries ``{"unit": ...}``; the schema carries ``dt_s``, ``status``, ``reason``
-    and ``metadata`` (JSON of the plan's metadata).
+    and ``metadata`` (JSON of the plan's metadata). Row groups of ``ROW_GROUP_TICKS`` rows: the
+    same bytes as ``TimeseriesWriter`` writes for the same channels.
     """
     fields = [pa.field(name, pa.from_numpy_dtype(np.asarray(values).dtype), metadata={"unit": UNITS.get(name, "")})
               for name, values in recording.channels.items()]
-    schema = pa.schema(fields, metadata={"dt_s": repr(float(recording.dt_s)), "status": recording.status,
-                                         "reason": recording.reason, "metadata": json.dumps(jsonable(recording.metadata))})
+    schema = _timeseries_schema(fields, recording.dt_s, json.dumps(jsonable(recording.metadata)), recording.status, recording.reason)
     table = pa.Table.from_arrays([pa.array(np.asarray(v)) for v in recording.channels.values()], schema=schema)
-    write_bytes(path, _parquet_bytes(table))
+    groups = (table.slice(start, ROW_GROUP_TICKS) for start in range(0, table.num_rows, ROW_GROUP_TICKS))
+    write_with(path, lambda file: _write_row_groups(file, schema, groups))
 
 
-def as_stored(recording: Recording) -> Recording:
-    """The recording exactly as ``read_timeseries`` would give it back (its metadata through JSON):
-    what the analysis of a run sees, without reading the file it was just written to."""
-    return Recording(recording.dt_s, recording.channels, json.loads(json.dumps(jsonable(recording.metadata))),
-                     recording.status, recording.reason)
+class TimeseriesWriter:
+    """A run's time series written while the run goes on (a record sink of ``rtahs.execution``).
+
+    Each call appends a chunk of ticks (rows of ``channels.RECORD_CHANNELS``, float64; stored as
+    float32, with ``time_s`` in float64) as one batch of an Arrow IPC stream at
+    ``partial_path(path)``, whose schema says ``status: partial``. The batch is in the file when
+    the call returns: a process killed later leaves every chunk before the one it was writing
+    readable (``read_partial_timeseries``). ``finish`` turns the stream into ``path`` (Parquet,
+    row groups of ``ROW_GROUP_TICKS``, the run's status and reason; written atomically) and removes
+    the stream. Memory: one chunk while writing, one row group while finishing.
+    """
+
+    def __init__(self, path: Path, dt_s: float, metadata: dict[str, Any]) -> None:
+        self.path, self.dt_s, self.n_ticks = path, dt_s, 0
+        self.partial = partial_path(path)
+        self._metadata_json = json.dumps(jsonable(metadata))
+        self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = pa.OSFile(str(self.partial), "wb")  # unbuffered: each batch reaches the OS when written
+        self._stream = pa.ipc.new_stream(self._file, self._schema)
+
+    def __call__(self, chunk: np.ndarray) -> None:
+        """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run."""
+        time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
+        columns = [pa.array(time_s)] + [pa.array(chunk[:, k].astype(np.float32)) for k in range(ch.N_RECORD)]
+        self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
+        self.n_ticks += chunk.shape[0]
+
+    def close(self) -> None:
+        """End the stream (its end-of-stream marker written) and leave it as the partial time series."""
+        if not self._file.closed:
+            self._stream.close()
+            self._file.close()
+
+    def finish(self, status: str, reason: str) -> Recording:
+        """The run ended ``status`` (``reason``): write ``path``, remove the stream; the recording as
+        stored (``read_timeseries(path)``)."""
+        self.close()
+        schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
+        with pa.OSFile(str(self.partial)) as source:
+            write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
+        self.partial.unlink()
+        return read_timeseries(self.path)
+
+
+def _row_groups(batches: Iterable[pa.RecordBatch]) -> Iterator[pa.Table]:
+    """``batches`` regrouped into contiguous tables of ``ROW_GROUP_TICKS`` rows (the last may be shorter)."""
+    pending: list[pa.RecordBatch] = []
+    rows = 0
+    for batch in batches:
+        pending.append(batch)
+        rows += batch.num_rows
+        while rows >= ROW_GROUP_TICKS:
+            table = pa.Table.from_batches(pending).combine_chunks()
+            yield table.slice(0, ROW_GROUP_TICKS)
+            rest = table.slice(ROW_GROUP_TICKS)
+            pending, rows = rest.to_batches(), rest.num_rows
+    if rows:
+        yield pa.Table.from_batches(pending).combine_chunks()
+
+
+class StoredChannels(Mapping[str, np.ndarray]):
+    """A time series file's channels by name, each read from the file when first asked for (and
+    kept): an analysis holds in memory only the channels it uses, in their stored dtypes."""
+
+    def __init__(self, path: Path, names: Iterable[str]) -> None:
+        self._path, self._names = path, tuple(names)
+        self._read: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._read:
+            if name not in self._names:
+                raise KeyError(name)
+            self._read[name] = pq.read_table(self._path, columns=[name]).column(name).to_numpy()
+        return self._read[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+def _recording(schema: pa.Schema, channels: Mapping[str, np.ndarray]) -> Recording:
+    meta = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
+    return Recording(float(meta["dt_s"]), channels, json.loads(meta.get("metadata", "{}")), meta.get("status", FINISHED),
+                     meta.get("reason", ""))
 
 
 def read_timeseries(path: Path) -> Recording:
-    """A recording written by ``write_timeseries``, channels in their stored dtypes."""
-    table = pq.read_table(path)
-    meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
-    channels = {name: table.column(name).to_numpy() for name in table.column_names}
-    return Recording(float(meta["dt_s"]), channels, json.loads(meta.get("metadata", "{}")), meta.get("status", "finished"), meta.get("reason", ""))
+    """A recording written by ``write_timeseries`` or ``TimeseriesWriter``, channels in their
+    stored dtypes, each read when first used (``StoredChannels``)."""
+    schema = pq.read_schema(path)
+    return _recording(schema, StoredChannels(path, schema.names))
+
+
+def read_partial_timeseries(path: Path) -> Recording:
+    """The time series a run was still streaming (``partial_path``) when it stopped: every complete
+    chunk, status ``partial``. A process killed while writing a chunk leaves that chunk torn: it
+    and anything after it are left out."""
+    batches = []
+    with pa.OSFile(str(path)) as source:
+        reader = pa.ipc.open_stream(source)
+        while True:
+            try:
+                batches.append(reader.read_next_batch())
+            except StopIteration:
+                break
+            except (pa.ArrowInvalid, OSError):  # the torn chunk of a killed writer
+                break
+        table = pa.Table.from_batches(batches, schema=reader.schema)
+    return _recording(reader.schema, {name: table.column(name).to_numpy() for name in table.column_names})
 
 
 def units_of(path: Path) -> dict[str, str]:

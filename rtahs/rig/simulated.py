@@ -15,8 +15,10 @@ Physics per tick (all of it compiled, state in one record array):
   is at least half a tick;
 * every reading is rounded to float32, as a 32-bit acquisition delivers it.
 
-Noise comes from a numpy ``Generator`` seeded per run, drawn before the run: same seed, same
-bytes, whether the run is stepped from Python or inside the compiled loop.
+Noise comes from a numpy ``Generator`` seeded per run, drawn ``BLOCK_TICKS`` ticks at a time as the
+run goes (row-major draws: the same numbers as one draw of the whole run): same seed, same bytes,
+whether the run is stepped from Python or inside the compiled loop, and a long run's memory does
+not grow with its length.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from rtahs import channels as ch
 from rtahs.config import MAX_FAULTS, ConfigError, RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
-from rtahs.rig.tunnel import Tunnel, viv_lift
+from rtahs.rig.tunnel import Tunnel, WindLoadStream, viv_lift
 from rtahs.runplan import RunPlan
 
 FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
@@ -38,6 +40,7 @@ DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
 SATURATED_SUBSTEPS = 20
 COMMAND_RING = 128
 SENSOR_RING = 64
+BLOCK_TICKS = 2048  # ticks of noise and wind drawn at a time (4 s at 2 ms); a compiled run's chunk
 N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
 TRUE_DRAG, TRUE_LIFT, TRUE_MOMENT, TRUE_ACCEL_HEAVE, TRUE_ACCEL_PITCH = range(N_TRUE)
 
@@ -291,8 +294,9 @@ class SimulatedRig:
         self.tunnel = Tunnel(config.tunnel, config.specimen)
         self.state = np.zeros(1, dtype=RIG_DTYPE)
         self.viv_state = self.tunnel.viv_state()
-        self._noise = np.zeros((1, N_TRUE))
-        self._wind_load = np.zeros((1, 3))
+        self._noise = np.zeros((0, N_TRUE))
+        self._wind_load = np.zeros((0, 3))
+        self._block_start = 0
         self._measurement = np.zeros(ch.N_MEAS)
 
     def _configure(self) -> None:
@@ -343,6 +347,10 @@ class SimulatedRig:
             s["fault_magnitude"][f] = fault.magnitude
 
     def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
+        """Start a run of ``n_ticks`` from ``initial_position`` with the random numbers of ``seed``.
+
+        Sensor noise and the tunnel's wind load are drawn block by block (``inputs``), at most
+        ``BLOCK_TICKS`` ticks in memory: row-major draws, so the same numbers whatever the blocks."""
         self.state[0] = np.zeros((), dtype=RIG_DTYPE)
         self._configure()
         self.viv_state = self.tunnel.viv_state()
@@ -351,18 +359,39 @@ class SimulatedRig:
         for d in range(ch.N_DOF):
             s["servo"][d, 0] = position[d]
         s["commands"][:] = position
-        sensor_rng, wind_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
-        self._noise = sensor_rng.standard_normal((n_ticks, N_TRUE))
-        self._wind_load = self.tunnel.motion_independent_load(n_ticks, self.dt_s, wind_rng)
+        self._sensor_rng, wind_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
+        self._wind = WindLoadStream(self.tunnel, n_ticks, self.dt_s, wind_rng)
+        self._n_ticks = n_ticks
+        self._draw_block(0)
         if n_ticks:
             s["external_now"] = self._wind_load[0]  # the wind blows before the run starts
 
+    def _draw_block(self, first_tick: int) -> None:
+        n = min(BLOCK_TICKS, self._n_ticks - first_tick)
+        self._block_start = first_tick
+        self._noise = self._sensor_rng.standard_normal((n, N_TRUE))
+        self._wind_load = self._wind.next(n)
+
+    def inputs(self, first_tick: int) -> tuple[np.ndarray, np.ndarray]:
+        """Sensor noise (rows x N_TRUE) and wind load (rows x 3) of the block of ticks from
+        ``first_tick`` (``BLOCK_TICKS`` rows, fewer at the end of the run, none after it).
+
+        Blocks come in order: ``first_tick`` is the start of the present block or of the next one
+        (the present block's end), which is then drawn."""
+        if first_tick != self._block_start:
+            if first_tick != self._block_start + len(self._noise):
+                raise ValueError(f"block at tick {first_tick} asked for; the present block starts at tick {self._block_start}")
+            self._draw_block(first_tick)
+        return self._noise, self._wind_load
+
     @property
     def noise(self) -> np.ndarray:
+        """The present block's sensor noise (see ``inputs``)."""
         return self._noise
 
     @property
     def wind_load(self) -> np.ndarray:
+        """The present block's wind load (see ``inputs``)."""
         return self._wind_load
 
     @property
@@ -371,7 +400,10 @@ class SimulatedRig:
 
     def read(self) -> np.ndarray:
         i = self.tick
-        sense(self.state, self.viv_state, self._noise[i], self._wind_load[i], self._measurement)
+        if i == self._block_start + len(self._noise):
+            self._draw_block(i)
+        k = i - self._block_start
+        sense(self.state, self.viv_state, self._noise[k], self._wind_load[k], self._measurement)
         return self._measurement.copy()
 
     def command(self, command: np.ndarray) -> None:

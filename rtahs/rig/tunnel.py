@@ -21,6 +21,7 @@ for the moment), the load on the whole span ``span_m``:
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numba as nb
@@ -43,6 +44,7 @@ VIV_DTYPE = np.dtype(
         ("mean_square_velocity", np.float64),
     ]
 )
+SKIP_BLOCK = 65_536  # normals drawn at a time to move a generator past a long run's draws
 
 
 class Tunnel:
@@ -63,22 +65,7 @@ class Tunnel:
 
     def motion_independent_load(self, n_ticks: int, dt_s: float, rng: np.random.Generator) -> np.ndarray:
         """Drag, lift and moment on the span per tick (n_ticks x 3): static + buffeting + shedding."""
-        cfg, spec = self.config, self.specimen
-        speed = cfg.wind_speed_ms
-        load = np.zeros((n_ticks, 3))
-        if speed <= 0.0:
-            return load
-        rho, b, span = cfg.air_density, spec.width_m, spec.span_m
-        cd, cl, cm = self.coefficients(cfg.attack_angle_deg)
-        q = 0.5 * rho * speed**2
-        load[:] = (q * b * cd * span, q * b * cl * span, q * b * b * cm * span)  # Eq. 3.3
-        if cfg.turbulence_intensity > 0.0:
-            gust = cfg.turbulence_intensity * speed * ornstein_uhlenbeck(n_ticks, dt_s, cfg.turbulence_length_scale_m / speed, rng)
-            load += rho * speed * gust[:, None] * np.array([b * cd, b * cl, b * b * cm]) * span
-        t = np.arange(n_ticks) * dt_s
-        phase = np.cumsum(rng.standard_normal(n_ticks)) * math.sqrt(dt_s / cfg.shedding_coherence_s)
-        load[:, 1] += q * spec.depth_m * cfg.viv.shedding_lift_coefficient * span * np.sin(2 * np.pi * self.shedding_frequency_hz(speed) * t + phase)
-        return load
+        return WindLoadStream(self, n_ticks, dt_s, rng).next(n_ticks)
 
     def viv_state(self) -> np.ndarray:
         """The compiled model's parameters and running averages (one record)."""
@@ -96,16 +83,81 @@ class Tunnel:
         return state
 
 
-def ornstein_uhlenbeck(n: int, dt_s: float, time_scale_s: float, rng: np.random.Generator) -> np.ndarray:
-    """Unit-variance, zero-mean OU process with correlation exp(-|tau|/time_scale), exact in dt."""
-    decay = math.exp(-dt_s / time_scale_s)
-    drive = rng.standard_normal(n) * math.sqrt(1.0 - decay**2)
-    out = np.empty(n)
-    value = rng.standard_normal()
-    for k in range(n):
-        value = decay * value + drive[k]
-        out[k] = value
-    return out
+class WindLoadStream:
+    """The tunnel's motion-independent load (drag, lift, moment on the span) of a run of ``n_ticks``,
+    handed out in blocks of ticks (``next``) so that a long run never holds all of it.
+
+    The numbers do not depend on the block sizes: blocks of any sizes, concatenated, are the same
+    bytes as one block of every tick (``Tunnel.motion_independent_load``). ``rng`` draws, in this
+    order, the gust's drive (one normal per tick), the gust's initial value, and the shedding
+    phase's random walk (one per tick); the gust and the phase each read from their own copy of the
+    generator, placed where that draw starts, and the cumulative phase is carried across blocks.
+    """
+
+    def __init__(self, tunnel: Tunnel, n_ticks: int, dt_s: float, rng: np.random.Generator) -> None:
+        cfg, spec = tunnel.config, tunnel.specimen
+        self._n_left, self._tick, self._dt_s = n_ticks, 0, dt_s
+        speed = cfg.wind_speed_ms
+        self._blowing = speed > 0.0
+        if not self._blowing:
+            return
+        rho, b, span = cfg.air_density, spec.width_m, spec.span_m
+        cd, cl, cm = tunnel.coefficients(cfg.attack_angle_deg)
+        q = 0.5 * rho * speed**2
+        self._static = (q * b * cd * span, q * b * cl * span, q * b * b * cm * span)  # Eq. 3.3
+        self._gust: OrnsteinUhlenbeck | None = None
+        if cfg.turbulence_intensity > 0.0:
+            self._gust = OrnsteinUhlenbeck(n_ticks, dt_s, cfg.turbulence_length_scale_m / speed, rng)
+            self._gust_scale = cfg.turbulence_intensity * speed
+            self._buffeting = rho * speed, np.array([b * cd, b * cl, b * b * cm]), span
+        self._phase_rng, self._phase_sum = rng, 0.0
+        self._phase_step = math.sqrt(dt_s / cfg.shedding_coherence_s)
+        self._shedding_amplitude = q * spec.depth_m * cfg.viv.shedding_lift_coefficient * span
+        self._shedding_omega = 2 * np.pi * tunnel.shedding_frequency_hz(speed)
+
+    def next(self, n: int) -> np.ndarray:
+        """The load of the next ``n`` ticks (n x 3); at most the ticks that are left."""
+        if not 0 <= n <= self._n_left:
+            raise ValueError(f"{n} ticks asked for, {self._n_left} left")
+        first, self._tick, self._n_left = self._tick, self._tick + n, self._n_left - n
+        load = np.zeros((n, 3))
+        if not self._blowing:
+            return load
+        load[:] = self._static
+        if self._gust is not None:
+            gust = self._gust_scale * self._gust.next(n)
+            air, arms, span = self._buffeting
+            load += air * gust[:, None] * arms * span
+        t = np.arange(first, first + n) * self._dt_s
+        walk = np.cumsum(np.concatenate(([self._phase_sum], self._phase_rng.standard_normal(n))))[1:]  # sequential, as one cumsum
+        if n:
+            self._phase_sum = float(walk[-1])
+        load[:, 1] += self._shedding_amplitude * np.sin(self._shedding_omega * t + walk * self._phase_step)
+        return load
+
+
+class OrnsteinUhlenbeck:
+    """Unit-variance, zero-mean OU process with correlation exp(-|tau|/time_scale), exact in dt, for
+    ``n`` steps, drawn block by block (``next``). Takes its draws from ``rng`` as one draw of the
+    ``n`` drives followed by the initial value would, and leaves ``rng`` after them."""
+
+    def __init__(self, n: int, dt_s: float, time_scale_s: float, rng: np.random.Generator) -> None:
+        self._decay = math.exp(-dt_s / time_scale_s)
+        self._drive_scale = math.sqrt(1.0 - self._decay**2)
+        self._drive_rng = copy.deepcopy(rng)
+        for start in range(0, n, SKIP_BLOCK):  # move rng past the drives, a block at a time
+            rng.standard_normal(min(SKIP_BLOCK, n - start))
+        self._value = rng.standard_normal()
+
+    def next(self, n: int) -> np.ndarray:
+        drive = self._drive_rng.standard_normal(n) * self._drive_scale
+        out = np.empty(n)
+        value = self._value
+        for k in range(n):
+            value = self._decay * value + drive[k]
+            out[k] = value
+        self._value = value
+        return out
 
 
 @nb.njit(cache=True)

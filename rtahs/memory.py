@@ -1,0 +1,60 @@
+"""Peak memory of one run against its length (``make bench``, ``tests/test_streaming_memory.py``).
+
+A run's peak resident memory (VmHWM) is measured in a fresh process that plans one
+free-vibration run of ``duration_s`` and executes it as a campaign does (``execute_run``: the
+run, its time series written, its analysis), so the interpreter's own baseline is in both
+numbers and the ratio of a long run to a 60 s run says how memory grows with the run's length.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+PROJECT = Path(__file__).resolve().parent.parent
+CAMPAIGN = PROJECT / "campaigns" / "free_vibration.yaml"
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak resident set (VmHWM) in MB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError("no VmHWM in /proc/self/status")
+
+
+def _child(duration_s: float, out: Path) -> None:
+    """In the measured process: one run of the 108-case campaign's first case, ``duration_s`` long."""
+    from rtahs.campaign.plan import load_campaign, plan_runs
+    from rtahs.campaign.runner import execute_run
+
+    campaign = load_campaign(CAMPAIGN, sets=[f"steps.0.params.duration_s={duration_s}"])
+    record = execute_run(plan_runs(campaign)[0], out / "run", realtime=False, provenance={})
+    print(json.dumps({"peak_mb": _peak_rss_mb(), "status": record["status"], "simulated_s": record["simulated_s"]}))
+
+
+def run_peak_mb(duration_s: float) -> dict[str, float]:
+    """Peak memory [MB] of a fresh process that runs and analyses one ``duration_s`` run."""
+    with tempfile.TemporaryDirectory(prefix="rtahs-memory-") as out:
+        done = subprocess.run([sys.executable, "-m", "rtahs.memory", str(duration_s), out], capture_output=True,
+                              text=True, check=False, cwd=PROJECT)
+    if done.returncode != 0:
+        raise RuntimeError(f"memory probe of a {duration_s:g} s run exited {done.returncode}: {done.stderr[-2000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if result["status"] != "finished":
+        raise RuntimeError(f"memory probe of a {duration_s:g} s run ended {result['status']}")
+    return result
+
+
+def growth(long_s: float = 3600.0, short_s: float = 60.0) -> dict[str, float]:
+    """Peak memory of a ``long_s`` run, of a ``short_s`` run, and their ratio."""
+    long_run, short_run = run_peak_mb(long_s), run_peak_mb(short_s)
+    return {"short_s": short_s, "long_s": long_s, "short_peak_mb": short_run["peak_mb"], "long_peak_mb": long_run["peak_mb"],
+            "ratio_long_over_short": long_run["peak_mb"] / short_run["peak_mb"]}
+
+
+if __name__ == "__main__":
+    _child(float(sys.argv[1]), Path(sys.argv[2]))
