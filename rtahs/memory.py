@@ -1,9 +1,10 @@
-"""Peak memory of one run against its length (``make bench``, ``tests/test_streaming_memory.py``).
+"""Peak memory of one run against its length (``make bench``, ``tests/test_streaming.py``).
 
 A run's peak resident memory (VmHWM) is measured in a fresh process that plans one
-free-vibration run of ``duration_s`` and executes it as a campaign does (``execute_run``: the
-run, its time series written, its analysis), so the interpreter's own baseline is in both
-numbers and the ratio of a long run to a 60 s run says how memory grows with the run's length.
+free-vibration run of ``duration_s`` and executes it as a campaign does: the run with its time
+series streamed to disk and turned into Parquet, then, with ``analyse``, its analysis
+(``execute_run``). The interpreter and its libraries (the analysis's scipy included) are in both
+numbers, so the ratio of a long run to a 60 s run says how memory grows with the run's length.
 """
 
 from __future__ import annotations
@@ -26,20 +27,26 @@ def _peak_rss_mb() -> float:
     raise RuntimeError("no VmHWM in /proc/self/status")
 
 
-def _child(duration_s: float, out: Path) -> None:
-    """In the measured process: one run of the 108-case campaign's first case, ``duration_s`` long."""
+def _child(duration_s: float, out: Path, analyse: bool) -> None:
+    """In the measured process: one run of the 108-case campaign's first case, ``duration_s`` long,
+    executed and stored as a campaign does, then analysed (``analyse``) or not."""
     from rtahs.campaign.plan import load_campaign, plan_runs
-    from rtahs.campaign.runner import execute_run
-
+    from rtahs.campaign.runner import execute_run, execute_streamed
     campaign = load_campaign(CAMPAIGN, sets=[f"steps.0.params.duration_s={duration_s}"])
-    record = execute_run(plan_runs(campaign)[0], out / "run", realtime=False, provenance={})
-    print(json.dumps({"peak_mb": _peak_rss_mb(), "status": record["status"], "simulated_s": record["simulated_s"]}))
+    run = plan_runs(campaign)[0]
+    if analyse:
+        status = execute_run(run, out / "run", realtime=False, provenance={})["status"]
+    else:
+        (out / "run").mkdir()
+        status = execute_streamed(run, out / "run" / "timeseries.parquet", realtime=False, stop_requested=None)[0].status
+    print(json.dumps({"peak_mb": _peak_rss_mb(), "status": status}))
 
 
-def run_peak_mb(duration_s: float) -> dict[str, float]:
-    """Peak memory [MB] of a fresh process that runs and analyses one ``duration_s`` run."""
+def run_peak_mb(duration_s: float, analyse: bool = True) -> dict[str, float]:
+    """Peak memory [MB] of a fresh process that runs, stores and (``analyse``) analyses one
+    ``duration_s`` run."""
     with tempfile.TemporaryDirectory(prefix="rtahs-memory-") as out:
-        done = subprocess.run([sys.executable, "-m", "rtahs.memory", str(duration_s), out], capture_output=True,
+        done = subprocess.run([sys.executable, "-m", "rtahs.memory", str(duration_s), out, str(int(analyse))], capture_output=True,
                               text=True, check=False, cwd=PROJECT)
     if done.returncode != 0:
         raise RuntimeError(f"memory probe of a {duration_s:g} s run exited {done.returncode}: {done.stderr[-2000:]}")
@@ -49,12 +56,12 @@ def run_peak_mb(duration_s: float) -> dict[str, float]:
     return result
 
 
-def growth(long_s: float = 3600.0, short_s: float = 60.0) -> dict[str, float]:
-    """Peak memory of a ``long_s`` run, of a ``short_s`` run, and their ratio."""
-    long_run, short_run = run_peak_mb(long_s), run_peak_mb(short_s)
+def growth(long_s: float = 3600.0, short_s: float = 60.0, analyse: bool = True) -> dict[str, float]:
+    """Peak memory of a ``long_s`` run, of a ``short_s`` run, and their ratio (see ``run_peak_mb``)."""
+    long_run, short_run = run_peak_mb(long_s, analyse), run_peak_mb(short_s, analyse)
     return {"short_s": short_s, "long_s": long_s, "short_peak_mb": short_run["peak_mb"], "long_peak_mb": long_run["peak_mb"],
             "ratio_long_over_short": long_run["peak_mb"] / short_run["peak_mb"]}
 
 
 if __name__ == "__main__":
-    _child(float(sys.argv[1]), Path(sys.argv[2]))
+    _child(float(sys.argv[1]), Path(sys.argv[2]), sys.argv[3] == "1")

@@ -85,8 +85,13 @@ def peak_frequency_hz(
     n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
     from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
 
-    windowed = (y - y.mean()) * signal.get_window(window, y.size, fftbins=True)
-    magnitude = np.abs(fft.rfft(windowed, n=n_fft))
+    # zero-padded in place (the same numbers as rfft(x, n=n_fft) pads): a long record's copies are its memory
+    windowed = np.zeros(n_fft)
+    np.subtract(y, y.mean(), out=windowed[: y.size])
+    if window != "boxcar":  # a boxcar is ones: multiplying by it changes no bit
+        windowed[: y.size] *= signal.get_window(window, y.size, fftbins=True)
+    magnitude = np.abs(fft.rfft(windowed))
+    del windowed
     freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
     band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_hi))
     if band.size == 0 or not np.any(magnitude[band] > 0):

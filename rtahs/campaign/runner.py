@@ -74,9 +74,11 @@ from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING
 from rtahs.execution import build_rig, execute
 from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
+from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
+from rtahs.recording import Recording
 
-__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
+__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run", "execute_streamed",
            "plan_actions", "provenance", "run_campaign", "stale_runs", "status_tables"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
@@ -233,6 +235,21 @@ def _base_record(run: Run) -> dict[str, Any]:
     }
 
 
+def execute_streamed(run: Run, path: Path, *, realtime: bool, stop_requested: Callable[[], bool] | None) -> tuple[RunOutcome, Recording]:
+    """Prepare and execute ``run``, its record streamed to the time series ``path`` as it goes; the
+    outcome (no record) and the recording as stored (channels read when used). A run that raises
+    leaves its partial time series (status partial). The plan, whose arrays grow with the run,
+    is gone when this returns: the analysis does not hold it."""
+    plan = registry.PROCEDURES[run.procedure].prepare(run.params, run.rig, run.controller)
+    writer = TimeseriesWriter(path, run.controller.dt_s, plan.metadata)
+    try:
+        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
+                          stop_requested=stop_requested, sink=writer)
+    finally:
+        writer.close()
+    return outcome, writer.finish(outcome.status, outcome.reason)
+
+
 def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[str, Any],
                 stop_requested: Callable[[], bool] | None = None) -> dict[str, Any]:
     """Run, store and analyze one run in an emptied ``directory``; returns its run.json record (written last).
@@ -248,16 +265,9 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
     record = _base_record(run)
     stage = "run"
     try:
-        plan = procedure.prepare(run.params, run.rig, run.controller)
-        writer = TimeseriesWriter(directory / TIMESERIES, run.controller.dt_s, plan.metadata)  # streamed as the run goes
-        try:
-            outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
-                              stop_requested=stop_requested, sink=writer)
-        finally:
-            writer.close()  # a run that raised leaves its partial time series (status partial)
-        recording = writer.finish(outcome.status, outcome.reason)  # as stored, channels read when used
+        outcome, recording = execute_streamed(run, directory / TIMESERIES, realtime=realtime, stop_requested=stop_requested)
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
-                      simulated_s=writer.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
+                      simulated_s=recording.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
             write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
         if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured

@@ -162,6 +162,7 @@ class TimeseriesWriter:
         with pa.OSFile(str(self.partial)) as source:
             write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
+        pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
         return read_timeseries(self.path)
 
 
@@ -193,7 +194,7 @@ class StoredChannels(Mapping[str, np.ndarray]):
         if name not in self._read:
             if name not in self._names:
                 raise KeyError(name)
-            self._read[name] = pq.read_table(self._path, columns=[name]).column(name).to_numpy()
+            self._read[name] = _read_column(self._path, name)
         return self._read[name]
 
     def __iter__(self) -> Iterator[str]:
@@ -201,6 +202,21 @@ class StoredChannels(Mapping[str, np.ndarray]):
 
     def __len__(self) -> int:
         return len(self._names)
+
+
+def _read_column(path: Path, name: str) -> np.ndarray:
+    """One column of a Parquet file, row group by row group into one array: in memory the column
+    and one row group of it, never the file (Arrow's freed buffers are given back at once)."""
+    parquet = pq.ParquetFile(path)
+    field = parquet.schema_arrow.field(name)
+    column = np.empty(parquet.metadata.num_rows, dtype=field.type.to_pandas_dtype())
+    start = 0
+    for group in range(parquet.num_row_groups):
+        values = parquet.read_row_group(group, columns=[name]).column(0).to_numpy()
+        column[start : start + values.size] = values
+        start += values.size
+    pa.default_memory_pool().release_unused()
+    return column
 
 
 def _recording(schema: pa.Schema, channels: Mapping[str, np.ndarray]) -> Recording:

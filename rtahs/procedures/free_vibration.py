@@ -110,10 +110,10 @@ class FreeVibration(Procedure):
         return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
-        t = recording.time_s - recording.metadata["release_time_s"]
-        free = t >= 0
+        release_s = recording.metadata["release_time_s"]
+        free = slice(int(np.searchsorted(recording.time_s, release_s)), None)  # t - release >= 0: a slice, not a mask copy
         measured = recording["measured_heave_m"][free].astype(float)
-        t_free = t[free]
+        t_free = recording.time_s[free] - release_s
         fs = 1.0 / recording.dt_s
         frequency = peak_frequency_hz(measured, fs, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz, window="boxcar")
         decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
