@@ -7,6 +7,8 @@ Measures, each as simulated seconds per wall second where that applies:
   Python loop through the Rig protocol (``run_stepped``, what a hardware rig needs);
 * the controller tick alone, called from Python once per tick (p50/p99/max in microseconds), and
   a whole stepped loop tick (read + tick + command);
+* peak memory (VmHWM, fresh processes: ``rtahs.memory``) of a 3600 s free-vibration run against a
+  60 s one, as a ratio: run and storage alone (the time series streamed), and with the analysis;
 * the 108-case free-vibration campaign, storage and report included, with ``--jobs 1`` and
   ``--jobs 2``, alternately ``--repeats`` times each (the median is reported, every trial listed):
   - as a user runs it, a fresh ``rtahs campaign`` process each time: wall time, simulated-time
@@ -33,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rtahs import memory
 from rtahs.campaign.compare import differences
 from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
 from rtahs.campaign.store import write_json
@@ -219,6 +222,7 @@ def main() -> None:
     report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
+    report["memory"] = {"run_and_storage": memory.growth(analyse=False), "run_storage_and_analysis": memory.growth(analyse=True)}
     if not args.skip_campaign:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:

@@ -148,22 +148,23 @@ def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: floa
 
 
 def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int, sink: RecordSink | None = None) -> RunOutcome:
-    """The whole run in compiled code on a simulated rig (no wall clock), ``BLOCK_TICKS`` ticks at a
-    time: each chunk goes to ``sink`` (see ``execute``) as soon as it is done."""
+    """The whole run in compiled code on a simulated rig (no wall clock), one block of the rig's
+    inputs (``SimulatedRig.inputs``, ``BLOCK_TICKS`` ticks) at a time: each chunk goes to ``sink``
+    (see ``execute``) as soon as it is done."""
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
     sink, record = _sink_and_record(sink)
     segments = _segment_arrays(plan, config.dt_s)
     applied = plan.applied_force_array()
-    chunk = np.zeros((BLOCK_TICKS, ch.N_RECORD))
     n_done, next_segment = 0, 0
     started = time.perf_counter()
     while n_done < plan.n_ticks:
         noise, wind_load = rig.inputs(n_done)
         n = noise.shape[0]
+        chunk = np.zeros((n, ch.N_RECORD))
         done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, noise,
                                        wind_load, plan.prescribed_target[n_done : n_done + n + 1], applied[n_done : n_done + n],
-                                       plan.release_tick, *segments, n_done, next_segment, chunk[:n])
+                                       plan.release_tick, *segments, n_done, next_segment, chunk)
         sink(chunk[:done])
         n_done += done
         if done < n:
