@@ -32,6 +32,8 @@ FLOAT_FORMAT = "%.10g"
 ROW_GROUP_TICKS = 65_536  # rows per row group of a time series: ~6 MB of channels, 131 s at 2 ms
 PARTIAL_SUFFIX = ".partial.arrows"  # a time series being streamed (Arrow IPC stream)
 PARTIAL, FINISHED = "partial", "finished"
+RECORD_FIELDS = [pa.field("time_s", pa.float64(), metadata={"unit": UNITS["time_s"]})] + [
+    pa.field(c.name, pa.float32(), metadata={"unit": c.unit}) for c in ch.RECORD_CHANNELS]  # a streamed run's columns
 
 
 def jsonable(value: Any) -> Any:
@@ -94,10 +96,6 @@ def _timeseries_schema(fields: list[pa.Field], dt_s: float, metadata_json: str, 
     return pa.schema(fields, metadata={"dt_s": repr(float(dt_s)), "status": status, "reason": reason, "metadata": metadata_json})
 
 
-RECORD_FIELDS = [pa.field("time_s", pa.float64(), metadata={"unit": UNITS["time_s"]})] + [
-    pa.field(c.name, pa.float32(), metadata={"unit": c.unit}) for c in ch.RECORD_CHANNELS]
-
-
 def _write_row_groups(file: BinaryIO, schema: pa.Schema, tables: Iterable[pa.Table]) -> None:
     """``tables`` (each at most ``ROW_GROUP_TICKS`` rows, contiguous) as one Parquet file, a row group each."""
     with pq.ParquetWriter(file, schema, **_parquet_options(schema)) as writer:
@@ -138,14 +136,18 @@ class TimeseriesWriter:
         self._metadata_json = json.dumps(jsonable(metadata))
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = pa.OSFile(str(self.partial), "wb")  # unbuffered: each batch reaches the OS when written
+        self._file = pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
         self._stream = pa.ipc.new_stream(self._file, self._schema)
+        self._file.flush()
 
     def __call__(self, chunk: np.ndarray) -> None:
-        """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run."""
+        """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run; it is in
+        the file (handed to the OS) when this returns."""
         time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
-        columns = [pa.array(time_s)] + [pa.array(chunk[:, k].astype(np.float32)) for k in range(ch.N_RECORD)]
+        channels = np.ascontiguousarray(chunk.T, dtype=np.float32)  # one pass: a contiguous row per channel
+        columns = [pa.array(time_s)] + [pa.array(row) for row in channels]
         self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
+        self._file.flush()
         self.n_ticks += chunk.shape[0]
 
     def close(self) -> None:
@@ -159,7 +161,7 @@ class TimeseriesWriter:
         stored (``read_timeseries(path)``)."""
         self.close()
         schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
-        with pa.OSFile(str(self.partial)) as source:
+        with pa.memory_map(str(self.partial)) as source:
             write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
