@@ -161,7 +161,7 @@ class TimeseriesWriter:
         stored (``read_timeseries(path)``)."""
         self.close()
         schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
-        with pa.memory_map(str(self.partial)) as source:
+        with pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
             write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
