@@ -113,9 +113,9 @@ class FreeVibration(Procedure):
         release_s = recording.metadata["release_time_s"]
         free = slice(int(np.searchsorted(recording.time_s, release_s)), None)  # t - release >= 0: a slice, not a mask copy
         measured = recording["measured_heave_m"][free].astype(float)
-        t_free = recording.time_s[free] - release_s
         fs = 1.0 / recording.dt_s
         frequency = peak_frequency_hz(measured, fs, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz, window="boxcar")
+        t_free = recording.time_s[free] - release_s  # after the FFT: one record-long array fewer at its peak
         decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
         early = (t_free >= RESIDUAL_WINDOW_S[0]) & (t_free <= RESIDUAL_WINDOW_S[1])
         residual_ms, _ = delay_and_ratio(t_free[early], recording["target_heave_m"][free][early].astype(float), measured[early], frequency)
