@@ -191,3 +191,19 @@ def test_a_3600_s_run_peaks_at_most_1_2_times_a_60_s_run():
 
     measured = growth(3600.0, 60.0, analyse=False)
     assert measured["ratio_long_over_short"] <= 1.2, measured
+
+
+def test_a_run_that_raises_keeps_its_partial_time_series(tmp_path, monkeypatch):
+    from rtahs.campaign import runner
+
+    def raising(plan, rig, controller, seed, *, sink, **_):
+        sink(np.zeros((10, ch.N_RECORD)))
+        raise RuntimeError("the rig's driver fell over")
+
+    monkeypatch.setattr(runner, "execute", raising)
+    run = plan_runs(load_campaign(PROJECT / "campaigns" / "free_vibration.yaml"))[0]
+    record = execute_run(run, tmp_path / "run", realtime=False, provenance={})
+    assert record["status"] == "failed" and "the rig's driver fell over" in record["reason"]
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["run.json", "timeseries.partial.arrows"]
+    partial = store.read_partial_timeseries(tmp_path / "run" / "timeseries.partial.arrows")
+    assert (partial.status, partial.n_ticks) == ("partial", 10)
