@@ -22,8 +22,9 @@ Each call of ``run_campaign`` is a *session*:
    whose folder was intact at the start or that this session wrote); when every run was attempted,
    build the report.
 
-One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (the recording as
-stored: float32 channels, JSON metadata; tests check it equals an analysis of the file) -> per-run tables -> ``run.json``, written last, with the provenance (package
+One run (``execute_run``): prepare -> rig -> execute, its record streamed to ``timeseries.partial.arrows``
+chunk by chunk, then ``timeseries.parquet`` -> analyze (the stored file: float32 channels, JSON metadata,
+only the channels the analysis uses read) -> per-run tables -> ``run.json``, written last, with the provenance (package
 versions, git revision and dirtiness, host, wall-clock times, tick timing), the code fingerprints
 (``code``) and the sha256 of every other file of the folder (``files``); the journal's end line
 records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
@@ -77,18 +78,19 @@ from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOUR
                                     read_journal, run_line)
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import (as_stored, read_json, read_timeseries, sha256_file, write_json, write_tick_timing, write_timeseries,
+from rtahs.campaign.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
                                   write_yaml)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.campaign.verify import check_run, file_hashes, journal_hashes
 from rtahs.execution import build_rig, execute
 from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
+from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
 from rtahs.recording import Recording
 
 __all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
-           "plan_actions", "provenance", "reanalyze_run", "run_campaign", "stale_runs", "status_tables"]
+           "execute_streamed", "plan_actions", "provenance", "reanalyze_run", "run_campaign", "stale_runs", "status_tables"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 NOT_RUN = "not run"
@@ -261,6 +263,21 @@ def _base_record(run: Run) -> dict[str, Any]:
     }
 
 
+def execute_streamed(run: Run, path: Path, *, realtime: bool, stop_requested: Callable[[], bool] | None) -> tuple[RunOutcome, Recording]:
+    """Prepare and execute ``run``, its record streamed to the time series ``path`` as it goes; the
+    outcome (no record) and the recording as stored (channels read when used). A run that raises
+    leaves its partial time series (status partial). The plan, whose arrays grow with the run,
+    is gone when this returns: the analysis does not hold it."""
+    plan = registry.PROCEDURES[run.procedure].prepare(run.params, run.rig, run.controller)
+    writer = TimeseriesWriter(path, run.controller.dt_s, plan.metadata)
+    try:
+        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
+                          stop_requested=stop_requested, sink=writer)
+    finally:
+        writer.close()
+    return outcome, writer.finish(outcome.status, outcome.reason)
+
+
 def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[str, Any],
                 stop_requested: Callable[[], bool] | None = None) -> dict[str, Any]:
     """Run, store and analyze one run in an emptied ``directory``; returns its run.json record (written last).
@@ -276,14 +293,10 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
     record = _base_record(run)
     stage = "run"
     try:
-        plan = procedure.prepare(run.params, run.rig, run.controller)
-        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
-                          stop_requested=stop_requested)
-        recording = as_stored(Recording.from_outcome(outcome, plan.metadata))
-        write_timeseries(directory / TIMESERIES, recording)
+        outcome, recording = execute_streamed(run, directory / TIMESERIES, realtime=realtime, stop_requested=stop_requested)
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
                       safety_events=outcome.safety_events, safety_events_dropped=outcome.safety_events_dropped,
-                      simulated_s=outcome.record.shape[0] * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
+                      simulated_s=recording.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
             write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
         if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured
