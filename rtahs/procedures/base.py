@@ -22,10 +22,24 @@ from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
 
 COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
+MAX_RUN_TICKS = 2**24
+"""The longest run a plan may hold: 16,777,216 ticks (9.3 h at 2 ms, 68 min at 4096 Hz). A plan
+holds about 32 bytes a tick (target and holding force per DOF), so this bounds one run's plan
+near 0.5 GB, and a typo (a 1e-5 s tick for an hour: 3.6e8 ticks, 11 GB) is refused before
+anything is allocated."""
 
 
 class PlanError(ConfigError):
     """A parameter set that cannot run: names the field, its value and what is allowed."""
+
+
+def check_run_ticks(field: str, value: float, n_ticks: int, dt_s: float) -> int:
+    """``n_ticks``, or PlanError (on ``field`` = ``value``, what makes the run that long) when the run
+    would be longer than ``MAX_RUN_TICKS``: called before any array of the plan exists."""
+    if n_ticks > MAX_RUN_TICKS:
+        raise PlanError(field, value, f"makes a run of {n_ticks} ticks at dt_s = {dt_s:g} s; "
+                                      f"allowed: at most {MAX_RUN_TICKS} ticks ({MAX_RUN_TICKS * dt_s:.6g} s at this dt_s)")
+    return n_ticks
 
 
 def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> None:

@@ -29,6 +29,7 @@ from rtahs.procedures.base import (
     StepResults,
     check_below,
     check_inside_stroke,
+    check_run_ticks,
     finished_runs,
     run_tables,
 )
@@ -71,7 +72,7 @@ class DelayIdentification(Procedure):
             raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
         check_below(params, "f_min_hz", "f_max_hz")
         check_inside_stroke("params.peak_amplitude_mm", params.peak_amplitude_mm, rig)
-        n_ticks = int(round(params.duration_s / dt))
+        n_ticks = check_run_ticks("params.duration_s", params.duration_s, int(round(params.duration_s / dt)), dt)
         if n_ticks < 2 * params.segment_ticks:
             raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt:g} s)")
         dof = ch.DOF_NAMES.index(params.dof)

@@ -26,6 +26,7 @@ from rtahs.procedures.base import (
     RunAnalysis,
     StepResults,
     check_below,
+    check_run_ticks,
     finished_runs,
     in_the_wind,
     with_compensation,
@@ -83,7 +84,7 @@ class ForceBalance(Procedure):
     def prepare(self, params: ForceBalanceParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
         check_below(params, "settle_s", "duration_s")
-        n_ticks = int(round(params.duration_s / dt))
+        n_ticks = check_run_ticks("params.duration_s", params.duration_s, int(round(params.duration_s / dt)), dt)
         return RunPlan(n_ticks=n_ticks, dt_s=dt, prescribed_target=np.zeros((n_ticks + 1, ch.N_DOF)), release_tick=n_ticks + 1,
                        integrate_dof=(False, False), segments=(), force_feedback=False,
                        metadata={"width_m": rig.specimen.width_m, "span_m": rig.specimen.span_m, "air_density": rig.tunnel.air_density,

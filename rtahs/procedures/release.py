@@ -17,7 +17,7 @@ from rtahs import channels as ch
 from rtahs.analysis.damping import equivalent_damping_ratio
 from rtahs.config import RigConfig
 from rtahs.control.integrator import cdm_stability_ratio
-from rtahs.procedures.base import PlanError
+from rtahs.procedures.base import PlanError, check_run_ticks
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
 
@@ -54,7 +54,7 @@ def released_heave_plan(mass_kg: float, frequency_hz: float, damping_pct: float,
     mass, damping, stiffness = sdof_structure(mass_kg, frequency_hz, damping_pct / 100)
     ramp = max(2, int(round(lead_in_s / dt_s)))
     release = ramp + int(round(hold_s / dt_s))
-    n_ticks = release + int(round(duration_s / dt_s))
+    n_ticks = check_run_ticks("params.duration_s", duration_s, release + int(round(duration_s / dt_s)), dt_s)
     x0 = initial_displacement_mm * 1e-3
     target = np.zeros((n_ticks + 1, ch.N_DOF))
     target[:ramp, ch.HEAVE] = smooth_ramp(ramp, 0.0, x0)

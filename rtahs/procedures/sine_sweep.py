@@ -31,13 +31,14 @@ from rtahs.procedures.base import (
     Figure,
     Procedure,
     ProcedureParams,
-    RunAnalysis,
     RecordS,
+    RunAnalysis,
     SpanS,
     StepResults,
     TargetMassKg,
     check_below,
     check_inside_stroke,
+    check_run_ticks,
     finished_runs,
     run_tables,
 )
@@ -100,7 +101,7 @@ class SineSweep(Procedure):
             mass, damping, stiffness = sdof_structure(params.mass_kg, frequency, params.damping_pct / 100)
             scale = frequency / params.frequencies_hz[k - 1] if k else 1.0
             segments.append(StructureSegment(lead_in - 1 + k * ticks_per_segment, mass, damping, stiffness, scale))
-        n_ticks = lead_in + ticks_per_segment * len(params.frequencies_hz)
+        n_ticks = check_run_ticks("params.segment_s", params.segment_s, lead_in + ticks_per_segment * len(params.frequencies_hz), dt)
         target = np.zeros((n_ticks + 1, ch.N_DOF))
         target[:lead_in, ch.HEAVE] = smooth_ramp(lead_in, 0.0, params.amplitude_mm * 1e-3)
         return RunPlan(
