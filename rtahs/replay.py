@@ -39,14 +39,14 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import typer
-import yaml
 from pydantic import BaseModel, ValidationError
 from rich.console import Console
 from rich.table import Table
 
 from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
-from rtahs.campaign.errors import describe, fields_at, format_value, loc_path
+from rtahs.campaign.errors import CampaignError, describe, fields_at, format_value, loc_path
+from rtahs.campaign.loader import parse_document
 from rtahs.campaign.store import read_json, read_timeseries, write_bytes, write_json
 from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.execution import run_stepped
@@ -479,10 +479,10 @@ def parse_sets(sets: list[str]) -> dict[str, Any]:
         if parts[0] != "controller":
             raise ReplayError(f"--set {entry}: {parts[0]}: only controller.* can change in a replay "
                               "(the rig's measurements and the plan are the recording's)")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ReplayError(f"--set {entry}: invalid YAML value: {getattr(exc, 'problem', None) or exc}") from None
+        try:  # the campaign's own reader: YAML 1.2 numbers (1e9), its size and alias limits
+            value = parse_document(text, "--set").data
+        except CampaignError as exc:
+            raise ReplayError(f"--set {entry}: invalid YAML value: {exc.allowed.removeprefix('invalid YAML: ')}") from None
         node = overrides
         for part in parts[1:-1]:
             node = node.setdefault(part, {})

@@ -85,6 +85,9 @@ def test_overrides_that_cannot_apply_are_refused_in_one_line(overrides, expected
 def test_set_entries_become_nested_controller_overrides():
     assert parse_sets(["controller.compensation.kp=0.5", "controller.feedback=measured"]) == {
         "compensation": {"kp": 0.5}, "feedback": "measured"}
+    assert parse_sets(["controller.compensation.kp=4e-1"]) == {"compensation": {"kp": 0.4}}  # YAML 1.2: a number
+    with pytest.raises(ReplayError, match="invalid YAML value"):
+        parse_sets(["controller.compensation.kp=[1, 2"])
     with pytest.raises(ReplayError, match="only controller"):
         parse_sets(["rig.motor.transport_delay_ms=12"])
     with pytest.raises(ReplayError, match="expected controller.FIELD=VALUE"):
