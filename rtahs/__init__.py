@@ -1,8 +1,24 @@
-"""rtahs: real-time aeroelastic hybrid simulation of bridge-deck section models."""
+"""rtahs: real-time aeroelastic hybrid simulation of bridge-deck section models.
+
+Importing the package sets up two things before anything else of rtahs is imported:
+
+* numba's compile cache: a directory keyed by the source of every module that compiles code, and
+  every cache file sealed with the sha256 of its contents (``_SealedCacheFile``), so that a
+  corrupted file (truncated, edited, bit rot) is detected, compiled again and rewritten instead
+  of crashing the process or running wrong machine code;
+* for the ``rtahs`` command line only: a Ctrl-C while it is still importing and compiling exits
+  130 without a traceback (``rtahs.cli.main`` takes over from there).
+"""
 
 import hashlib
 import os
+import pickle
+import sys
 from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+EXIT_INTERRUPTED = 130
 
 
 def _numba_cache_dir() -> Path:
@@ -10,8 +26,8 @@ def _numba_cache_dir() -> Path:
 
     numba's ``cache=True`` invalidates a function's cache only when its own file changes, not
     when a compiled function it calls (in another module) does: a stale kernel would run silently.
-    Keying the cache directory by a hash of every module that compiles code makes any change to
-    them recompile everything.
+    Keying the cache directory by a hash of every module that compiles code (this one included:
+    it defines the cache's file format) makes any change to them recompile everything.
     """
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parent
@@ -24,4 +40,86 @@ def _numba_cache_dir() -> Path:
     return base / "rtahs" / "numba" / digest.hexdigest()[:16]
 
 
+def _is_command_line() -> bool:
+    """Whether this process is the ``rtahs`` command (the console script or ``python -m rtahs.cli``)."""
+    if Path(sys.argv[0]).name == "rtahs":
+        return True
+    argv = getattr(sys, "orig_argv", [])
+    return any(flag == "-m" and module == "rtahs.cli" for flag, module in zip(argv, argv[1:]))
+
+
+def _quiet_interrupt(kind: type[BaseException], value: BaseException, traceback: TracebackType | None) -> None:
+    """``sys.excepthook`` of the command line: an uncaught Ctrl-C exits 130 without a traceback."""
+    if issubclass(kind, KeyboardInterrupt):
+        os._exit(EXIT_INTERRUPTED)
+    sys.__excepthook__(kind, value, traceback)
+
+
+if _is_command_line():
+    sys.excepthook = _quiet_interrupt
+
 os.environ.setdefault("NUMBA_CACHE_DIR", str(_numba_cache_dir()))
+
+import numba.core.caching  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
+
+SEAL = b"rtahs-sha256\n"
+_SEAL_LENGTH = len(SEAL) + hashlib.sha256().digest_size
+_CORRUPT: set[str] = set()  # the cache files found corrupt in this process
+
+
+def _unseal(data: bytes, path: str) -> bytes | None:
+    """The payload of a sealed cache file, or None (and one line on stderr) when it does not match its seal."""
+    payload = data[_SEAL_LENGTH:]
+    if data[:len(SEAL)] == SEAL and data[len(SEAL):_SEAL_LENGTH] == hashlib.sha256(payload).digest():
+        return payload
+    if path in _CORRUPT:  # numba reads an index twice (to load, then to save): one line is enough
+        return None
+    _CORRUPT.add(path)
+    try:
+        os.write(2, f"rtahs: compiled-code cache file {path} is corrupt: compiling it again\n".encode(errors="replace"))
+    except OSError:
+        pass
+    return None
+
+
+class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
+    """numba's index and data files with a seal (``SEAL`` and the payload's sha256) before the payload.
+
+    A file whose seal does not match is a cache miss: numba compiles the function again and
+    overwrites the file (numba itself would raise from ``pickle``, abort in LLVM or run damaged
+    code). The index is numba's format (its version, pickled, then the payload) with the payload
+    sealed; the loaders repeat numba's own checks (version, source stamp).
+    """
+
+    def _dump(self, obj: Any) -> bytes:
+        payload = super()._dump(obj)
+        return SEAL + hashlib.sha256(payload).digest() + payload
+
+    def _load_index(self) -> dict[Any, str]:
+        try:
+            with open(self._index_path, "rb") as file:
+                version = pickle.load(file)
+                data = file.read()
+        except FileNotFoundError:
+            return {}
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError, TypeError, AttributeError, ImportError, IndexError):
+            _unseal(b"", self._index_path)  # the version that precedes the seal is damaged: say so
+            return {}
+        if version != self._version:
+            return {}
+        payload = _unseal(data, self._index_path)
+        if payload is None:
+            return {}
+        stamp, overloads = pickle.loads(payload)
+        return overloads if stamp == self._source_stamp else {}
+
+    def _load_data(self, name: str) -> Any:
+        path = self._data_path(name)
+        with open(path, "rb") as file:
+            payload = _unseal(file.read(), path)
+        if payload is None:
+            raise FileNotFoundError(path)  # what numba's ``load`` takes for a miss
+        return pickle.loads(payload)
+
+
+numba.core.caching.IndexDataCacheFile = _SealedCacheFile  # type: ignore[misc]  (read when a function's cache is made)

@@ -4,22 +4,88 @@ A temporary file in the same directory, renamed over the target: a crash, SIGKIL
 the old file or the new one, never half of either (at most a ``.<name>.*.tmp`` leftover, which the
 campaign runner removes). Kept apart from the campaign store so that figures and the benchmark,
 which are not campaign code, use the same guarantee.
+
+Before a file is created it is *claimed*: its path is appended to the manifest
+(``manifest.jsonl``) of the results folder it lies in, the nearest folder above it that holds one.
+The manifest is what ``--fresh`` may delete (``rtahs.campaign.manifest``); a file nobody claimed is
+not rtahs's. Outside a results folder (the benchmark, the golden recordings) nothing is claimed.
+
+``open_regular`` and ``read_regular`` open the files rtahs appends to or reads back as its own
+state (the journal, the lock, the manifest) without ever following a symbolic link, and only if
+they are regular files: a fifo there would block a reader, a link would lead elsewhere.
 """
 
 from __future__ import annotations
 
+import errno
+import json
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 FILE_MODE = 0o666 & ~_UMASK  # what open() would have given (mkstemp makes 0600)
+MANIFEST = "manifest.jsonl"
+
+
+class NotRegularFile(OSError):
+    """A path rtahs keeps its own state in is a symbolic link, a folder, a fifo or a device."""
+
+    def __init__(self, path: Path | str) -> None:
+        super().__init__(errno.EINVAL, "not a regular file (a symbolic link, folder or device); rtahs never follows a link "
+                                       "for its journal, lock or manifest: move it away", str(path))
+
+
+def open_regular(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open(path, flags)`` that refuses a symbolic link at ``path`` (``O_NOFOLLOW``) and anything
+    but a regular file (``NotRegularFile``); the descriptor is close-on-exec."""
+    try:
+        fd = os.open(path, flags | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, mode)
+    except OSError as error:
+        if error.errno in (errno.ELOOP, errno.ENXIO):  # a link (O_NOFOLLOW), a fifo without reader (O_NONBLOCK)
+            raise NotRegularFile(path) from None
+        raise
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise NotRegularFile(path)
+    return fd
+
+
+def read_regular(path: Path) -> bytes:
+    """The bytes of the regular file ``path``, never through a symbolic link (``FileNotFoundError`` if absent)."""
+    fd = open_regular(path, os.O_RDONLY)
+    with open(fd, "rb") as file:
+        return file.read()
+
+
+def claim(path: Path) -> None:
+    """Record ``path`` in the manifest of the results folder it lies in, before it is created.
+
+    One ``write(2)`` on an ``O_APPEND`` descriptor, so forked workers may claim at the same time.
+    Each record is a newline and the path relative to the folder as a JSON string: a record torn
+    by a full disk is followed by the next record's newline and never spoils it. Not fsync'd: a
+    power cut may lose a claim, and ``--fresh`` then refuses to delete the unclaimed file.
+    """
+    for folder in path.parents:
+        manifest = folder / MANIFEST
+        try:
+            fd = open_regular(manifest, os.O_WRONLY | os.O_APPEND)
+        except (FileNotFoundError, NotRegularFile):  # not a results folder (a session refuses a manifest that is no file)
+            continue
+        try:
+            os.write(fd, ("\n" + json.dumps(path.relative_to(folder).as_posix())).encode())
+        finally:
+            os.close(fd)
+        return
 
 
 def write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same directory, then rename)."""
+    """Write ``data`` to ``path`` atomically (temporary file in the same directory, then rename);
+    the path is claimed first (``claim``)."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    claim(path)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as file:

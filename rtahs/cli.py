@@ -7,11 +7,16 @@
     rtahs procedures
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
 
-Exit codes: 0 all runs finished; 1 some run failed or aborted (or did not run: the failure limit
-stopped the campaign); 2 invalid input (one line on stderr, nothing written: every run is
-validated and prepared before any folder is created) or the results folder is in use by another
-process; 130 interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in
-flight end safely, a second stops at once).
+Exit codes (the README lists them too): 0 all runs finished; 1 some run failed or aborted (or
+did not run: the failure limit stopped the campaign); 2 invalid input (one line on stderr, nothing
+written: every run is validated and prepared before any folder is created), the results folder is
+in use by another process, or ``--fresh`` found a file rtahs did not write (nothing deleted);
+3 a file-system error (full, read-only, a file where a folder should be, a name too long, a
+symbolic link where the journal or lock should be: one line naming the path; what finished is
+kept, the journal holds whole lines, the same command resumes once the cause is gone); 130
+interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in flight end
+safely, a second stops at once; Ctrl-C while starting up exits quietly); 141 standard output was
+closed (``| head``: one line on stderr, the session stopped as if interrupted at once).
 
 ``campaign`` resumes by default: finished runs are kept, the others run (``--dry-run`` says which
 and why, and lists stored runs the campaign no longer has as ``stale``). It ends with a status
@@ -20,18 +25,22 @@ table and, unless everything finished, the command that resumes it.
 
 from __future__ import annotations
 
+import errno
 import os
 import shlex
 import sys
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, NoReturn
 
 import typer
-from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
+from rtahs.campaign import manifest
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
+from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
 from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
@@ -42,11 +51,24 @@ from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
 from rtahs.replay import replay_command
 from rtahs.report import build_report
 
-EXIT_INVALID = 2
+EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
+OUTPUT_CLOSED = "rtahs: standard output is closed (a pipe whose reader left, e.g. | head): stopped; what finished is kept"
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+
+class _Commands(TyperGroup):
+    """The command group: a command writing into a closed pipe stops with ``OutputClosed`` (exit
+    141), not with click's silent exit 1."""
+
+    def invoke(self, ctx: typer.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise OutputClosed from None
+
+
+app = typer.Typer(cls=_Commands, add_completion=False, no_args_is_help=True,
                   help="Real-time aeroelastic hybrid simulation: run and report test campaigns.")
-console = Console(highlight=False)
+console = OutputConsole(highlight=False)
 
 Sets = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
                                                    help="Override a campaign field by dotted path (repeatable), e.g. rig.motor.stroke_mm=30.")]
@@ -107,6 +129,20 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
     kinds = Counter("keep" if a.kind == "keep" else "run (new inputs)" if a.kind == "new" else
                     "run (unfinished)" if a.kind == "unfinished" else "run (fresh start)" for a in actions)
     say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(stale)} stale" if stale else ""))
+    if not resume:
+        _print_deletion(out_dir, say)
+
+
+def _print_deletion(out_dir: Path, say: Callable[[str], None]) -> None:
+    """What ``--fresh`` would delete in ``out_dir``, one path a line; a foreign file exits 2 as ``--fresh`` would."""
+    try:
+        deletion = manifest.fresh_deletion(out_dir)
+    except manifest.ForeignFile as error:
+        _invalid(str(error))
+    paths = deletion.listing()
+    say(f"--fresh deletes {_count(len(paths), 'path')} in {out_dir} (what rtahs wrote there; the lock stays while held)")
+    for path in paths:
+        say(f"  delete  {path}")
 
 
 def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: bool, procedures: Path | None,
@@ -174,7 +210,7 @@ def campaign_command(
     try:
         result = run_campaign(campaign, runs, out_dir, resume=resume, realtime=realtime, jobs=jobs, max_failures=limit,
                               command=command + ("" if resume else " --fresh"))
-    except LockHeld as error:
+    except (LockHeld, manifest.ForeignFile) as error:
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
         typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
@@ -253,6 +289,38 @@ def campaign_argv(campaign: Path, out: Path, jobs: int, *extra: str) -> list[str
     return [sys.executable, "-m", "rtahs.cli", "campaign", str(campaign), "--out", str(out), "--jobs", str(jobs), *extra]
 
 
+def _open_standard_streams() -> bool:
+    """Put ``/dev/null`` on any of file descriptors 0-2 that is closed (else the next file opened,
+    the journal say, would become the process's stdout); returns whether stdout was open."""
+    stdout_open = True
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            stdout_open = stdout_open and fd != 1
+            if os.open(os.devnull, os.O_RDWR) != fd:  # the lowest free descriptor: this one
+                raise
+    return stdout_open
+
+
+def _say(line: str) -> None:
+    """One line on stderr, if stderr can take it."""
+    try:
+        os.write(2, (line + "\n").encode(errors="replace"))
+    except OSError:
+        pass
+
+
+def file_system_error(error: OSError) -> str:
+    """The one line an ``OSError`` that ended a command is told with: the path(s), what went wrong, what to do."""
+    paths = " -> ".join(str(p) for p in (error.filename, error.filename2) if p is not None)
+    hint = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "choose a writable --out",
+            errno.EACCES: "choose a writable --out", errno.ENAMETOOLONG: "choose a shorter path or name"}.get(error.errno or 0,
+                                                                                                      "fix the cause")
+    return (f"rtahs: file system error: {paths + ': ' if paths else ''}{error.strerror or error}; what finished is kept: "
+            f"{hint} and run the same command again")
+
+
 def main() -> NoReturn:
     """The ``rtahs`` console script: run ``app``, then leave without the interpreter's teardown.
 
@@ -260,19 +328,37 @@ def main() -> NoReturn:
     (``rtahs.atomic``), the journal is closed, the lock released and worker pools shut down. What
     teardown would still do is free every module and object one by one, 0.3-0.5 s after a
     campaign on the bench machine, which nobody waits for gladly. So the console streams are
-    flushed and the process exits with the command's code. A command that ends in an uncaught
-    exception, or a non-integer ``SystemExit``, leaves the normal way (traceback and all).
+    flushed and the process exits with the command's code.
+
+    No traceback reaches the user from the file system: an ``OSError`` that ends a command is one
+    line and exit 3 (``EXIT_FILESYSTEM``); a closed standard output one line and exit 141 (also
+    when it was closed from the start: then nothing runs). Ctrl-C exits 130 quietly (typer; the
+    campaign command says what it kept). Any other exception is a bug and keeps its traceback, as
+    does a non-integer ``SystemExit``.
     """
+    if not _open_standard_streams():
+        _say(OUTPUT_CLOSED)
+        os._exit(EXIT_OUTPUT_CLOSED)
     try:
         app()
     except SystemExit as exit_:
         code = 0 if exit_.code is None else exit_.code
         if not isinstance(code, int):
             raise
+    except BrokenPipeError:  # outside a command (typer turns one inside into OutputClosed)
+        code = EXIT_OUTPUT_CLOSED
+    except OSError as error:
+        code = EXIT_FILESYSTEM
+        _say(file_system_error(error))
     else:
         code = 0
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:
+        code = EXIT_OUTPUT_CLOSED
+    if code == EXIT_OUTPUT_CLOSED:
+        _say(OUTPUT_CLOSED)
     os._exit(code)
 
 

@@ -2,6 +2,7 @@
 
 ``differences``: the files that differ between two results folders of the same campaign, byte for
 byte, apart from what the wall clock writes: the journal (transition times, sessions), the lock,
+the manifest (the order in which files were claimed),
 a paced run's ``tick_timing.parquet``, and in ``run.json`` its timing and time stamps. Used by
 ``make bench`` (``--jobs 2`` against ``--jobs 1``) and ``make crash-test`` (a killed and resumed
 campaign against one nobody interrupted).
@@ -22,6 +23,7 @@ import pyarrow.csv
 import pyarrow.parquet
 import yaml
 
+from rtahs.atomic import MANIFEST
 from rtahs.campaign.journal import JOURNAL
 from rtahs.campaign.lock import LOCK
 from rtahs.campaign.tables import RUN_JSON, TICK_TIMING
@@ -32,7 +34,7 @@ PNG_SIGNATURE, PNG_END = b"\x89PNG\r\n\x1a\n", b"IEND\xaeB`\x82"
 
 def _compared(directory: Path) -> dict[str, Path]:
     return {str(p.relative_to(directory)): p for p in directory.rglob("*")
-            if p.is_file() and p.name not in (JOURNAL, LOCK, TICK_TIMING)}
+            if p.is_file() and p.name not in (JOURNAL, LOCK, MANIFEST, TICK_TIMING)}
 
 
 def without_clock(record: dict[str, Any]) -> dict[str, Any]:

@@ -12,6 +12,11 @@ terminal's Ctrl-C, or a SIGTERM to the process group, reaches every process, and
 decides what stops. It stops them at once with ``kill_pool`` (SIGKILL). A worker also dies with
 its parent (Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``), so a parent killed alone (the OOM
 killer) leaves no worker blocked forever on its queue; elsewhere such workers need a SIGKILL.
+
+A closed standard output (``rtahs campaign ... | head``) stops a session too: ``OutputConsole``
+raises ``OutputClosed``, a ``SystemExit`` with ``EXIT_OUTPUT_CLOSED`` (141, what a shell reports for
+a process a closed pipe killed), which passes every ``except Exception`` on its way out: the
+journal is closed with whole lines, workers are shut down, the lock is released.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from types import FrameType
 from typing import Any, Self
+
+from rich.console import Console
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FIRST_NOTICE = ("\n{signal}: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
@@ -112,3 +119,28 @@ def kill_pool(pool: ProcessPoolExecutor) -> None:
         process.join(timeout=max(0.0, deadline - time.monotonic()))
         while process.exitcode is None and time.monotonic() < deadline:  # reaped: no zombie outlives the pool
             time.sleep(REAP_POLL_S)
+
+
+EXIT_OUTPUT_CLOSED = 141  # 128 + SIGPIPE
+
+
+class OutputClosed(SystemExit):
+    """Standard output went away (a closed pipe); leaves with ``EXIT_OUTPUT_CLOSED``."""
+
+    def __init__(self) -> None:
+        super().__init__(EXIT_OUTPUT_CLOSED)
+
+
+class OutputConsole(Console):
+    """A rich ``Console`` that stops the command with ``OutputClosed`` when its stream is a closed pipe.
+
+    rich's own reaction (``SystemExit(1)``) would read as "some run failed". Further output,
+    rich's and the interpreter's, goes to ``/dev/null``, as in rich.
+    """
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self.file.fileno())
+        os.close(devnull)
+        raise OutputClosed

@@ -13,21 +13,27 @@ with ``"reason"`` when a run fails, aborts or is interrupted. States move
 ``planned`` in a later session. Each invocation of the runner is a session, opened and closed by a
 line with ``"event": "begin"`` (pid, host, command, counts) and ``"event": "end"`` (outcome).
 
-Each append is one ``write(2)`` of whole lines on an ``O_APPEND`` descriptor, then ``fsync``: a crash
-or SIGKILL leaves at most a torn last line, which ``read_journal`` skips and the next writer closes
-with a newline before appending. The journal records what happened and why; what *finished* is
+Each append is one ``write(2)`` of whole lines on an ``O_APPEND`` descriptor, then ``fsync``; an
+append that fails (a full disk, an I/O error, a second Ctrl-C in the middle) is cut off again
+(``ftruncate`` to the length before it), so the file holds whole lines only. A crash or SIGKILL
+leaves at most a torn last line, which ``read_journal`` skips and the next writer closes with a
+newline before appending. The journal is never opened through a symbolic link, and only if it is
+a regular file (``rtahs.atomic.open_regular``). The journal records what happened and why; what *finished* is
 decided by the runs' ``run.json`` (written last, atomically), never by the journal alone. Only
 ``time`` (wall clock) and the session lines differ between two sessions that do the same work.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Iterable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, Self
+
+from rtahs.atomic import open_regular, read_regular
 
 JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
@@ -49,7 +55,7 @@ def now_iso() -> str:
 def read_journal(path: Path) -> list[dict[str, Any]]:
     """Every complete line of the journal at ``path`` (none if it does not exist); torn lines are skipped."""
     try:
-        data = path.read_bytes()
+        data = read_regular(path)
     except FileNotFoundError:
         return []
     return _parse(data)
@@ -81,7 +87,7 @@ class Journal:
 
     def __init__(self, out_dir: Path) -> None:
         self.path = out_dir / JOURNAL
-        self._fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+        self._fd = open_regular(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT)
         with open(self._fd, "rb", closefd=False) as existing:
             data = existing.read()
         self.entries = _parse(data)
@@ -90,10 +96,17 @@ class Journal:
             self._write_raw(b"\n")  # close a line torn by a crash: it stays unreadable, the next one is whole
 
     def _write_raw(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            view = view[os.write(self._fd, view):]
-        os.fsync(self._fd)
+        """Append ``data`` and fsync, or leave the file as it was (and raise)."""
+        length = os.fstat(self._fd).st_size  # only this session's process appends (it holds the lock)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self._fd, view):]
+            os.fsync(self._fd)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, length)
+            raise
 
     def write(self, entries: Sequence[dict[str, Any]]) -> None:
         """Append ``entries`` (one line each, stamped with time and session) in one write, then fsync."""

@@ -8,7 +8,8 @@ pid now belongs to a process that started after the lock was written (a reused p
 is unreadable and older than ``UNREADABLE_STALE_S`` (a crash between create and write). A lock
 from another host is never judged stale: its pid means nothing here. The take-over renames the
 stale file aside (atomic) and checks it moved the file it judged, so two processes taking over
-the same stale lock cannot both win.
+the same stale lock cannot both win. The lock is never read through a symbolic link, nor if it is
+not a regular file (``rtahs.atomic.NotRegularFile``: the CLI's file-system error, exit 3).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Any, Self
 
+from rtahs.atomic import open_regular, read_regular
 from rtahs.campaign.journal import now_iso
 
 LOCK = "lock"
@@ -82,13 +84,16 @@ class CampaignLock:
         text = json.dumps(info) + "\n"
         for _ in range(5):
             try:
-                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+                fd = open_regular(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
             except FileExistsError:
                 self._take_over_if_stale()
                 continue
             try:
                 os.write(fd, text.encode())
                 os.fsync(fd)
+            except BaseException:  # a full disk: no empty lock may stay behind to block the next process
+                self.path.unlink(missing_ok=True)
+                raise
             finally:
                 os.close(fd)
             self._text = text
@@ -99,8 +104,8 @@ class CampaignLock:
     def _take_over_if_stale(self) -> None:
         """Remove the lock if stale (setting ``warning``); raise ``LockHeld`` if it is held."""
         try:
-            text = self.path.read_text(encoding="utf-8")
-            age_s = time.time() - self.path.stat().st_mtime
+            text = read_regular(self.path).decode("utf-8", "replace")
+            age_s = time.time() - os.lstat(self.path).st_mtime
         except FileNotFoundError:
             return  # released meanwhile: try again
         holder = _parse(text)
@@ -122,7 +127,7 @@ class CampaignLock:
             os.replace(self.path, aside)
         except FileNotFoundError:
             return
-        if aside.read_text(encoding="utf-8") != text:  # another process replaced it meanwhile: put it back
+        if read_regular(aside).decode("utf-8", "replace") != text:  # another process replaced it meanwhile: put it back
             try:
                 os.link(aside, self.path)
             except FileExistsError:
@@ -138,9 +143,9 @@ class CampaignLock:
             return
         _HELD.discard(self.path.resolve())
         try:
-            if self.path.read_text(encoding="utf-8") == self._text:
+            if read_regular(self.path).decode("utf-8", "replace") == self._text:
                 self.path.unlink()
-        except FileNotFoundError:
+        except OSError:  # gone, or the folder became unwritable: a lock left behind is stale, taken over next time
             pass
         self._text = ""
 
@@ -166,6 +171,6 @@ def _parse(text: str) -> dict[str, Any] | None:
 def read_lock(out_dir: Path) -> dict[str, Any] | None:
     """The holder recorded in ``out_dir``'s lock, or None when there is no readable lock."""
     try:
-        return _parse((out_dir / LOCK).read_text(encoding="utf-8"))
+        return _parse(read_regular(out_dir / LOCK).decode("utf-8", "replace"))
     except FileNotFoundError:
         return None

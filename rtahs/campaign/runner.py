@@ -3,8 +3,9 @@
 Each call of ``run_campaign`` is a *session*:
 
 1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
-   over with a warning); ``resume=False`` (``--fresh``) then empties it; temporaries a killed
-   process left behind (``.*.tmp``) are removed;
+   over with a warning); ``resume=False`` (``--fresh``) then deletes what rtahs wrote there, and
+   refuses to delete anything if it holds a file rtahs did not write (``rtahs.campaign.manifest``);
+   temporaries a killed process left behind (``.*.tmp``) are removed;
 2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished (its folder is
    named by the run id, a hash of its inputs: same id, same inputs), otherwise run it (new inputs,
    or unfinished, with the journal's last state). Stored runs no longer in the campaign are
@@ -63,10 +64,11 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
+from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
-from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
+from rtahs.campaign import manifest
+from rtahs.campaign.lock import CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import as_stored, read_json, write_json, write_tick_timing, write_timeseries, write_yaml
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
@@ -262,6 +264,8 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
             analysis = procedure.analyze(recording, run.params)  # as stored: float32 channels, JSON metadata
             record["tables"] = write_run_tables(directory, analysis.tables)
             record["metrics"] = analysis.metrics
+    except OSError:  # the folder's failure (full, read-only, ...), not the run's: no run could be stored, the session ends
+        raise
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
         record["error"] = traceback.format_exc()
         if record["status"] not in (ABORTED, INTERRUPTED):
@@ -317,20 +321,22 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                  progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "") -> CampaignResult:
     """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder); see the module docstring.
 
-    ``resume=False`` empties the folder first. ``jobs`` > 1 runs a step's runs in that many forked
+    ``resume=False`` first deletes what rtahs wrote in the folder (``manifest.fresh_deletion``:
+    ``ForeignFile``, and nothing deleted, if it holds anything else). ``jobs`` > 1 runs a step's runs in that many forked
     processes (forced to 1 in real time or on a rig a process cannot own). ``max_failures`` stops
     the session after that many failed or aborted runs (None: keep going). ``command`` is stored
     in the lock and the journal. Raises ``LockHeld`` if another live process holds the folder,
     ``KeyboardInterrupt`` on a second Ctrl-C or SIGTERM.
     """
-    console = Console(highlight=False)
+    console = OutputConsole(highlight=False)
     with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C or SIGTERM only stops the session cleanly
         lock = CampaignLock(out_dir, command).acquire()
         try:
             if lock.warning:
                 Console(stderr=True, highlight=False).print(lock.warning, markup=False, soft_wrap=True)
             if not resume:
-                _empty(out_dir, keep=(LOCK,))
+                manifest.delete(out_dir, manifest.fresh_deletion(out_dir))
+            manifest.start(out_dir)
             _remove_temporaries(out_dir)
             write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
             if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
@@ -341,16 +347,6 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                 return session.run()
         finally:
             lock.release()
-
-
-def _empty(out_dir: Path, keep: Sequence[str]) -> None:
-    for entry in out_dir.iterdir():
-        if entry.name in keep:
-            continue
-        if entry.is_dir() and not entry.is_symlink():
-            shutil.rmtree(entry)
-        else:
-            entry.unlink()
 
 
 def _remove_temporaries(out_dir: Path) -> None:

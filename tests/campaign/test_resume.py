@@ -31,11 +31,11 @@ WALL_CLOCK = ("timing", "started_at", "finished_at")
 
 
 def results(out: Path) -> dict[str, bytes]:
-    """Every stored file but journal and lock; run.json without its wall-clock fields."""
+    """Every stored file but journal, lock and manifest; run.json without its wall-clock fields."""
     files = {}
     for path in sorted(p for p in out.rglob("*") if p.is_file()):
         name = str(path.relative_to(out))
-        if name in (JOURNAL, "lock"):
+        if name in (JOURNAL, "lock", "manifest.jsonl"):
             continue
         if path.name == "run.json":
             record = {k: v for k, v in json.loads(path.read_text()).items() if k not in WALL_CLOCK}
