@@ -572,6 +572,8 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
     """Build the report (figures drawn in ``jobs`` processes); its failure as one line."""
     try:
         build_report(out_dir, jobs)
+    except OSError:  # the folder's failure (full, read-only), not a report bug: the session ends (exit 3)
+        raise
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
         return [f"report failed: {type(exc).__name__}: {' '.join(str(exc).split())}"]
     return []

@@ -80,6 +80,8 @@ def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any]) ->
     for step in runs["step"].drop_duplicates():
         try:
             _summarize(out_dir, step_results(out_dir, str(step), runs, reference))
+        except OSError:  # the folder's failure (full, read-only), not the procedure's: the session ends (exit 3)
+            raise
         except Exception as exc:  # a procedure's summary bug must not lose the runs: report it, go on
             problems.append(f"summary of step {step!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
     return problems
