@@ -38,6 +38,11 @@ class NotRegularFile(OSError):
                                        "for its journal, lock or manifest: move it away", str(path))
 
 
+def with_path(error: OSError, path: Path) -> OSError:
+    """``error``, or when it names no file (``os.write``'s do not) the same error naming ``path``."""
+    return error if error.filename is not None else OSError(error.errno, error.strerror, str(path))
+
+
 def open_regular(path: Path, flags: int, mode: int = 0o644) -> int:
     """``os.open(path, flags)`` that refuses a symbolic link at ``path`` (``O_NOFOLLOW``) and anything
     but a regular file (``NotRegularFile``); the descriptor is close-on-exec."""
@@ -76,6 +81,8 @@ def claim(path: Path) -> None:
             continue
         try:
             os.write(fd, ("\n" + json.dumps(path.relative_to(folder).as_posix())).encode())
+        except OSError as error:
+            raise with_path(error, manifest) from error
         finally:
             os.close(fd)
         return
@@ -92,6 +99,9 @@ def write_bytes(path: Path, data: bytes) -> None:
             file.write(data)
             os.fchmod(file.fileno(), FILE_MODE)
         os.replace(temporary, path)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise with_path(error, path) from error
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise

@@ -298,8 +298,10 @@ def _open_standard_streams() -> bool:
             os.fstat(fd)
         except OSError:
             stdout_open = stdout_open and fd != 1
-            if os.open(os.devnull, os.O_RDWR) != fd:  # the lowest free descriptor: this one
-                raise
+            devnull = os.open(os.devnull, os.O_RDWR)  # the lowest free descriptor: ``fd`` itself
+            if devnull != fd:
+                os.dup2(devnull, fd)
+                os.close(devnull)
     return stdout_open
 
 
@@ -311,12 +313,14 @@ def _say(line: str) -> None:
         pass
 
 
+FILE_SYSTEM_HINTS = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "choose a writable --out",
+                     errno.EACCES: "choose a writable --out", errno.ENAMETOOLONG: "choose a shorter path or name"}
+
+
 def file_system_error(error: OSError) -> str:
     """The one line an ``OSError`` that ended a command is told with: the path(s), what went wrong, what to do."""
     paths = " -> ".join(str(p) for p in (error.filename, error.filename2) if p is not None)
-    hint = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "choose a writable --out",
-            errno.EACCES: "choose a writable --out", errno.ENAMETOOLONG: "choose a shorter path or name"}.get(error.errno or 0,
-                                                                                                      "fix the cause")
+    hint = FILE_SYSTEM_HINTS.get(error.errno or 0, "fix the cause")
     return (f"rtahs: file system error: {paths + ': ' if paths else ''}{error.strerror or error}; what finished is kept: "
             f"{hint} and run the same command again")
 

@@ -33,7 +33,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, Self
 
-from rtahs.atomic import open_regular, read_regular
+from rtahs.atomic import open_regular, read_regular, with_path
 
 JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
@@ -103,9 +103,11 @@ class Journal:
             while view:
                 view = view[os.write(self._fd, view):]
             os.fsync(self._fd)
-        except BaseException:
+        except BaseException as error:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, length)
+            if isinstance(error, OSError):
+                raise with_path(error, self.path) from error
             raise
 
     def write(self, entries: Sequence[dict[str, Any]]) -> None:

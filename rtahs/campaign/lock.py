@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any, Self
 
-from rtahs.atomic import open_regular, read_regular
+from rtahs.atomic import open_regular, read_regular, with_path
 from rtahs.campaign.journal import now_iso
 
 LOCK = "lock"
@@ -91,8 +91,10 @@ class CampaignLock:
             try:
                 os.write(fd, text.encode())
                 os.fsync(fd)
-            except BaseException:  # a full disk: no empty lock may stay behind to block the next process
+            except BaseException as error:  # a full disk: no empty lock may stay behind to block the next process
                 self.path.unlink(missing_ok=True)
+                if isinstance(error, OSError):
+                    raise with_path(error, self.path) from error
                 raise
             finally:
                 os.close(fd)

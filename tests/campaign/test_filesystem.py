@@ -13,7 +13,6 @@ where the tests cannot mount (not root).
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
@@ -150,14 +149,15 @@ def tmpfs(tmp_path: Path) -> Iterator[Path]:
 
 # --- a full disk, a read-only folder -------------------------------------------------------------
 
-@pytest.mark.parametrize("size_k", [8, 64, 128, 256, 400])
+@pytest.mark.parametrize("size_k", [4, 8, 64, 128, 256, 400])
 def test_a_full_disk_at_any_moment_is_one_line_and_resumes_to_the_same_bytes(lab, reference, tmpfs, size_k):
-    """The results (~0.5 MB: lock, journal, runs, tables, figures, report) fill the tmpfs at a
-    different moment for each size: from the lock to the last figure of the report."""
+    """The results (~0.5 MB) fill the tmpfs at a different moment for each size; on the machine
+    this was written on: the first claim in the manifest, campaign.yaml, the first time series,
+    runs.parquet, a figure, the report's index.html. The line names the file."""
     mount(tmpfs, f"size={size_k}k")
     full = campaign(lab, tmpfs)
-    one_line(full, EXIT_FILESYSTEM, FILESYSTEM_ERROR, "No space left on device", "run the same command again")
     out = tmpfs / "tiny"
+    one_line(full, EXIT_FILESYSTEM, f"{FILESYSTEM_ERROR}{out}/", ": No space left on device", "run the same command again")
     consistent(out)
     mount(tmpfs, "remount,size=64m")  # the cause is gone
     resumed = campaign(lab, tmpfs)
