@@ -65,6 +65,7 @@ import numba.core.caching  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is
 SEAL = b"rtahs-sha256\n"
 _SEAL_LENGTH = len(SEAL) + hashlib.sha256().digest_size
 _CORRUPT: set[str] = set()  # the cache files found corrupt in this process
+_UNWRITABLE: set[str] = set()  # the cache folders this process could not write to
 
 
 def _unseal(data: bytes, path: str) -> bytes | None:
@@ -72,14 +73,18 @@ def _unseal(data: bytes, path: str) -> bytes | None:
     payload = data[_SEAL_LENGTH:]
     if data[:len(SEAL)] == SEAL and data[len(SEAL):_SEAL_LENGTH] == hashlib.sha256(payload).digest():
         return payload
-    if path in _CORRUPT:  # numba reads an index twice (to load, then to save): one line is enough
-        return None
-    _CORRUPT.add(path)
+    if path not in _CORRUPT:  # numba reads an index twice (to load, then to save): one line is enough
+        _CORRUPT.add(path)
+        _warn(f"rtahs: compiled-code cache file {path} is corrupt: compiling it again")
+    return None
+
+
+def _warn(line: str) -> None:
+    """One line on stderr (unbuffered: numba may be called from a forked worker)."""
     try:
-        os.write(2, f"rtahs: compiled-code cache file {path} is corrupt: compiling it again\n".encode(errors="replace"))
+        os.write(2, (line + "\n").encode(errors="replace"))
     except OSError:
         pass
-    return None
 
 
 class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
@@ -90,6 +95,17 @@ class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
     code). The index is numba's format (its version, pickled, then the payload) with the payload
     sealed; the loaders repeat numba's own checks (version, source stamp).
     """
+
+    def save(self, key: Any, data: Any) -> None:
+        """numba's ``save``; a cache that cannot be written (a full or read-only disk) costs a
+        compilation next time, not this process: one line on stderr, and on."""
+        try:
+            super().save(key, data)
+        except OSError as error:
+            if self._cache_path not in _UNWRITABLE:
+                _UNWRITABLE.add(self._cache_path)
+                _warn(f"rtahs: cannot write the compiled-code cache in {self._cache_path} ({error.strerror or error}): "
+                      "it is compiled again next time")
 
     def _dump(self, obj: Any) -> bytes:
         payload = super()._dump(obj)

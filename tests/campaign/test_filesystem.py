@@ -362,3 +362,14 @@ def test_a_lock_whose_write_fails_is_removed(tmp_path, monkeypatch):
     assert not (tmp_path / "lock").exists()  # else the next process would wait for an empty lock to age
     with lock_module.CampaignLock(tmp_path):
         assert (tmp_path / "lock").is_file()
+
+
+def test_a_compile_cache_on_a_full_disk_costs_a_compilation_not_the_run(tmpfs):
+    mount(tmpfs, "size=4k")
+    env = {key: value for key, value in os.environ.items() if key != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(tmpfs)}
+    expected = subprocess.run([sys.executable, "-c", STEP], capture_output=True, text=True, timeout=300).stdout  # the usual cache
+    assert expected.startswith("[")
+    for _ in range(2):  # nothing cached: each process compiles, says so once, and computes
+        done = subprocess.run([sys.executable, "-c", STEP], capture_output=True, text=True, env=env, timeout=300)
+        assert done.stdout == expected
+        one_line(done, 0, f"rtahs: cannot write the compiled-code cache in {tmpfs}/", "(No space left on device)")
