@@ -489,6 +489,8 @@ class _Session:
                 run = futures.pop(future)
                 try:
                     record = future.result()
+                except OSError:  # the folder's failure in a worker (full, read-only), not the run's: the session ends
+                    raise
                 except Exception as exc:  # the worker died (BrokenProcessPool) or its result was lost
                     if isinstance(exc, BrokenProcessPool):
                         self._close_pool(at_once=True)

@@ -149,13 +149,14 @@ def tmpfs(tmp_path: Path) -> Iterator[Path]:
 
 # --- a full disk, a read-only folder -------------------------------------------------------------
 
-@pytest.mark.parametrize("size_k", [4, 8, 64, 128, 256, 400])
-def test_a_full_disk_at_any_moment_is_one_line_and_resumes_to_the_same_bytes(lab, reference, tmpfs, size_k):
+@pytest.mark.parametrize("size_k, jobs", [(4, 1), (8, 1), (64, 1), (64, 2), (128, 1), (256, 1), (256, 2), (400, 1)])
+def test_a_full_disk_at_any_moment_is_one_line_and_resumes_to_the_same_bytes(lab, reference, tmpfs, size_k, jobs):
     """The results (~0.5 MB) fill the tmpfs at a different moment for each size; on the machine
     this was written on: the first claim in the manifest, campaign.yaml, the first time series,
-    runs.parquet, a figure, the report's index.html. The line names the file."""
+    runs.parquet, a figure, the report's index.html. With ``--jobs 2`` the time series and the
+    figures fail in worker processes. The line names the file."""
     mount(tmpfs, f"size={size_k}k")
-    full = campaign(lab, tmpfs)
+    full = campaign(lab, tmpfs, "tiny", "--jobs", str(jobs))
     out = tmpfs / "tiny"
     one_line(full, EXIT_FILESYSTEM, f"{FILESYSTEM_ERROR}{out}/", ": No space left on device", "run the same command again")
     consistent(out)
