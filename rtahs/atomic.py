@@ -38,6 +38,15 @@ class NotRegularFile(OSError):
                                        "for its journal, lock or manifest: move it away", str(path))
 
 
+def storage_failure(error: BaseException | None) -> bool:
+    """Whether ``error`` is the file system's failure (full, read-only, no permission, I/O, a file
+    where a folder should be, a name too long, a link where rtahs keeps its state): every
+    ``OSError`` but a missing file, which is a bug of whoever said it would be there (a procedure
+    naming a figure it never drew). Handlers that keep a campaign going past a procedure's bug
+    let a storage failure through: it ends the session (exit 3)."""
+    return isinstance(error, OSError) and not isinstance(error, FileNotFoundError)
+
+
 def with_path(error: OSError, path: Path) -> OSError:
     """``error``, or when it names no file (``os.write``'s do not) the same error naming ``path``."""
     return error if error.filename is not None else OSError(error.errno, error.strerror, str(path))
@@ -99,9 +108,8 @@ def write_bytes(path: Path, data: bytes) -> None:
             file.write(data)
             os.fchmod(file.fileno(), FILE_MODE)
         os.replace(temporary, path)
-    except OSError as error:
+    except BaseException as error:
         Path(temporary).unlink(missing_ok=True)
-        raise with_path(error, path) from error
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise with_path(error, path) from error
         raise

@@ -16,7 +16,7 @@ symbolic link where the journal or lock should be: one line naming the path; wha
 kept, the journal holds whole lines, the same command resumes once the cause is gone); 130
 interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in flight end
 safely, a second stops at once; Ctrl-C while starting up exits quietly); 141 standard output was
-closed (``| head``: one line on stderr, the session stopped as if interrupted at once).
+closed (``| head``: one line on stderr; a campaign stops where it was, and resumes).
 
 ``campaign`` resumes by default: finished runs are kept, the others run (``--dry-run`` says which
 and why, and lists stored runs the campaign no longer has as ``stale``). It ends with a status

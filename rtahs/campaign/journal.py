@@ -18,8 +18,8 @@ append that fails (a full disk, an I/O error, a second Ctrl-C in the middle) is 
 (``ftruncate`` to the length before it), so the file holds whole lines only. A crash or SIGKILL
 leaves at most a torn last line, which ``read_journal`` skips and the next writer closes with a
 newline before appending. The journal is never opened through a symbolic link, and only if it is
-a regular file (``rtahs.atomic.open_regular``). The journal records what happened and why; what *finished* is
-decided by the runs' ``run.json`` (written last, atomically), never by the journal alone. Only
+a regular file (``rtahs.atomic.open_regular``). The journal records what happened and why; what
+*finished* is decided by the runs' ``run.json`` (written last, atomically), never by the journal alone. Only
 ``time`` (wall clock) and the session lines differ between two sessions that do the same work.
 """
 

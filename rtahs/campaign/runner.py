@@ -22,7 +22,8 @@ Each call of ``run_campaign`` is a *session*:
 One run (``execute_run``): prepare -> rig -> execute -> ``timeseries.parquet`` -> analyze (the recording as
 stored: float32 channels, JSON metadata; tests check it equals an analysis of the file) -> per-run tables -> ``run.json``, written last, with the provenance (package
 versions, git revision and dirtiness, host, wall-clock times, tick timing). A Python exception
-inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
+inside a run marks it ``failed`` (an ``OSError`` is the storage's, not the run's: it ends the
+session), a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
 Ctrl-C or SIGTERM (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
@@ -64,6 +65,7 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
+from rtahs.atomic import storage_failure
 from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
@@ -264,9 +266,9 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
             analysis = procedure.analyze(recording, run.params)  # as stored: float32 channels, JSON metadata
             record["tables"] = write_run_tables(directory, analysis.tables)
             record["metrics"] = analysis.metrics
-    except OSError:  # the folder's failure (full, read-only, ...), not the run's: no run could be stored, the session ends
-        raise
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
+        if storage_failure(exc):  # the folder's failure (full, read-only), not the run's: the session ends
+            raise
         record["error"] = traceback.format_exc()
         if record["status"] not in (ABORTED, INTERRUPTED):
             record.update(status=FAILED, reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
@@ -321,12 +323,13 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                  progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "") -> CampaignResult:
     """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder); see the module docstring.
 
-    ``resume=False`` first deletes what rtahs wrote in the folder (``manifest.fresh_deletion``:
-    ``ForeignFile``, and nothing deleted, if it holds anything else). ``jobs`` > 1 runs a step's runs in that many forked
-    processes (forced to 1 in real time or on a rig a process cannot own). ``max_failures`` stops
-    the session after that many failed or aborted runs (None: keep going). ``command`` is stored
-    in the lock and the journal. Raises ``LockHeld`` if another live process holds the folder,
-    ``KeyboardInterrupt`` on a second Ctrl-C or SIGTERM.
+    ``resume=False`` first deletes what rtahs wrote in the folder (``manifest.fresh_deletion``).
+    ``jobs`` > 1 runs a step's runs in that many forked processes (forced to 1 in real time or on
+    a rig a process cannot own). ``max_failures`` stops the session after that many failed or
+    aborted runs (None: keep going). ``command`` is stored in the lock and the journal. Raises
+    ``LockHeld`` if another live process holds the folder, ``manifest.ForeignFile`` (nothing
+    deleted) if ``--fresh`` finds a file rtahs did not write, ``KeyboardInterrupt`` on a second
+    Ctrl-C or SIGTERM, and the ``OSError`` of a storage failure (the journal holds whole lines).
     """
     console = OutputConsole(highlight=False)
     with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C or SIGTERM only stops the session cleanly
@@ -489,9 +492,9 @@ class _Session:
                 run = futures.pop(future)
                 try:
                     record = future.result()
-                except OSError:  # the folder's failure in a worker (full, read-only), not the run's: the session ends
-                    raise
                 except Exception as exc:  # the worker died (BrokenProcessPool) or its result was lost
+                    if storage_failure(exc):  # the folder's failure in a worker (full, read-only): the session ends
+                        raise
                     if isinstance(exc, BrokenProcessPool):
                         self._close_pool(at_once=True)
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
@@ -574,9 +577,9 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
     """Build the report (figures drawn in ``jobs`` processes); its failure as one line."""
     try:
         build_report(out_dir, jobs)
-    except OSError:  # the folder's failure (full, read-only), not a report bug: the session ends (exit 3)
-        raise
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
+        if storage_failure(exc):  # the folder's failure (full, read-only), not a report bug: the session ends
+            raise
         return [f"report failed: {type(exc).__name__}: {' '.join(str(exc).split())}"]
     return []
 

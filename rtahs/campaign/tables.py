@@ -18,6 +18,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from rtahs.atomic import storage_failure
 from rtahs.campaign.plan import canonical_json
 from rtahs.campaign.store import read_json, read_table_csv, read_timeseries, write_runs_parquet, write_table_csv
 from rtahs.procedures import registry
@@ -80,9 +81,9 @@ def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any]) ->
     for step in runs["step"].drop_duplicates():
         try:
             _summarize(out_dir, step_results(out_dir, str(step), runs, reference))
-        except OSError:  # the folder's failure (full, read-only), not the procedure's: the session ends (exit 3)
-            raise
         except Exception as exc:  # a procedure's summary bug must not lose the runs: report it, go on
+            if storage_failure(exc):  # the folder's failure (full, read-only), not the procedure's: the session ends
+                raise
             problems.append(f"summary of step {step!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
     return problems
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from rtahs.atomic import storage_failure
 from rtahs.campaign.interrupt import kill_pool, worker_pool
 from rtahs.campaign.schema import SETTINGS
 from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
@@ -229,9 +230,9 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
             with plots.drawn_by(executor) if executor else nullcontext() as drawing:  # every figure the step queues
                 try:
                     sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, out), drawing))
-                except OSError:  # the folder's failure (full, read-only), not the procedure's: no report
-                    raise
                 except Exception as exc:  # one procedure's bug must not cost the other steps their report
+                    if storage_failure(exc):  # the folder's failure (full, read-only), not the procedure's: no report
+                        raise
                     sections.append((name, *_failed_step(name, exc), [], None))
         for name, step_md, step_body, figures, drawing in sections:
             # a figure the step had drawn in a worker that failed (returned or not) counts as if the step's figures had raised here
@@ -240,7 +241,7 @@ def build_report(results_dir: Path, jobs: int = 1) -> Path:
                 parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
             except Exception as exc:  # e.g. a PNG that never reached the disk
                 error = exc
-            if isinstance(error, OSError):  # the folder's failure (full, read-only), not the step's: no report
+            if storage_failure(error):  # the folder's failure (full, read-only), not the step's: no report
                 raise error
             if error is not None:  # one step's figures must not cost the other steps their report
                 step_md, step_body, parts = *_failed_step(name, error), []
