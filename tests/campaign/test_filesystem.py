@@ -223,7 +223,21 @@ def test_a_link_or_fifo_for_the_journal_lock_or_manifest_is_never_followed(lab, 
         (out / name).symlink_to(target)
     one_line(campaign(lab, tmp_path / "out"), EXIT_FILESYSTEM, FILESYSTEM_ERROR, str(out / name), "not a regular file")
     assert target.read_text() == "someone else's file\n" if kind == "link" else not target.exists()
+    assert [problem for problem in unreadable(out) if not problem.startswith(f"{name}:")] == []  # (the planted one aside)
     assert "Traceback" not in campaign(lab, tmp_path / "out", "tiny", "--dry-run").stderr
+
+
+def test_a_link_where_a_result_file_should_be_is_replaced_not_followed(lab, reference, tmp_path):
+    out = tmp_path / "out" / "tiny"
+    shutil.copytree(reference, out)
+    target = tmp_path / "someone_elses.csv"
+    target.write_text("a,b\n1,2\n")
+    (out / "summary" / "free.csv").unlink()
+    (out / "summary" / "free.csv").symlink_to(target)
+    done = campaign(lab, tmp_path / "out")
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert target.read_text() == "a,b\n1,2\n" and not (out / "summary" / "free.csv").is_symlink()
+    assert differences(reference, out) == []
 
 
 def test_after_a_linked_journal_is_removed_the_campaign_resumes(lab, reference, tmp_path):
@@ -235,6 +249,27 @@ def test_after_a_linked_journal_is_removed_the_campaign_resumes(lab, reference, 
     (out / "journal.jsonl").unlink()
     assert campaign(lab, tmp_path / "out").returncode == 0
     assert differences(reference, out) == [] and not (tmp_path / "elsewhere.jsonl").exists()
+
+
+# --- SIGKILL, then --fresh -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.3])
+def test_what_a_killed_session_leaves_is_all_rtahs_s(lab, reference, tmp_path, delay_s):
+    """SIGKILL (no cleanup at all) once a run has started, or a little later: everything left in
+    the folder is claimed, so ``--fresh`` deletes it and gives the bytes of an untouched run."""
+    out = tmp_path / "killed"
+    process = subprocess.Popen(command("campaign", "tiny.yaml", "--out", str(out)), cwd=lab, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    journal, deadline = out / "tiny" / "journal.jsonl", time.monotonic() + 120
+    while not (journal.is_file() and b'"started"' in journal.read_bytes()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(delay_s)
+    process.kill()
+    process.wait(timeout=60)
+    listed = campaign(lab, out, "tiny", "--dry-run", "--fresh")
+    assert listed.returncode == 0 and "--fresh deletes " in listed.stdout, listed.stderr
+    assert campaign(lab, out, "tiny", "--fresh").returncode == 0
+    assert differences(reference, out / "tiny") == []
 
 
 # --- standard output ---------------------------------------------------------------------------

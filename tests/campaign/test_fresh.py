@@ -132,3 +132,4 @@ def test_fresh_deletes_what_rtahs_wrote_and_gives_the_bytes_of_a_first_run(finis
     assert not leftover.exists() and not (finished / "runs" / "0000000000000000").exists()
     assert differences(first, finished) == []
     assert (finished / MANIFEST).read_bytes().count(b"\n") == records  # a new manifest: one session's claims
+
