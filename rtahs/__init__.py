@@ -73,10 +73,15 @@ def _unseal(data: bytes, path: str) -> bytes | None:
     payload = data[_SEAL_LENGTH:]
     if data[:len(SEAL)] == SEAL and data[len(SEAL):_SEAL_LENGTH] == hashlib.sha256(payload).digest():
         return payload
-    if path not in _CORRUPT:  # numba reads an index twice (to load, then to save): one line is enough
+    _corrupt(path)
+    return None
+
+
+def _corrupt(path: str) -> None:
+    """Say once per process that the cache file ``path`` is corrupt (numba reads an index twice: to load, then to save)."""
+    if path not in _CORRUPT:
         _CORRUPT.add(path)
         _warn(f"rtahs: compiled-code cache file {path} is corrupt: compiling it again")
-    return None
 
 
 def _warn(line: str) -> None:
@@ -118,8 +123,8 @@ class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
                 data = file.read()
         except FileNotFoundError:
             return {}
-        except (OSError, pickle.UnpicklingError, EOFError, ValueError, TypeError, AttributeError, ImportError, IndexError):
-            _unseal(b"", self._index_path)  # the version that precedes the seal is damaged: say so
+        except Exception:  # noqa: BLE001 -- whatever pickle raises on damaged bytes: the version before the seal is corrupt
+            _corrupt(self._index_path)
             return {}
         if version != self._version:
             return {}
