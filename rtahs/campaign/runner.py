@@ -3,8 +3,9 @@
 Each call of ``run_campaign`` is a *session*:
 
 1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
-   over with a warning); ``resume=False`` (``--fresh``) then empties it; temporaries a killed
-   process left behind (``.*.tmp``) are removed;
+   over with a warning); ``resume=False`` (``--fresh``) then deletes what rtahs wrote there, and
+   refuses to delete anything if it holds a file rtahs did not write (``rtahs.campaign.manifest``);
+   temporaries a killed process left behind (``.*.tmp``) are removed;
 2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished, the folder is
    intact (``rtahs.campaign.verify``: run id, inputs, the journal's hash of run.json, every file's
    hash) and the code that made it is this code (``rtahs.campaign.fingerprint``); ``re-analyse``
@@ -30,7 +31,8 @@ versions, git revision and dirtiness, host, wall-clock times, tick timing), the 
 records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
 rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``timing.reanalyzed_at``)
 and never touches the time series. A Python exception
-inside a run marks it ``failed``, a safety trip ``aborted``; the campaign goes on unless
+inside a run marks it ``failed`` (an ``OSError`` is the storage's, not the run's: it ends the
+session), a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
 Ctrl-C or SIGTERM (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
@@ -72,11 +74,13 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
+from rtahs.atomic import storage_failure
 from rtahs.campaign import fingerprint
-from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, kill_pool, worker_pool
+from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
 from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
                                     read_journal, run_line)
-from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld
+from rtahs.campaign import manifest
+from rtahs.campaign.lock import CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
 from rtahs.campaign.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
                                   write_yaml)
@@ -305,6 +309,8 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
             record["tables"] = write_run_tables(directory, analysis.tables)
             record["metrics"] = analysis.metrics
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
+        if storage_failure(exc):  # the folder's failure (full, read-only), not the run's: the session ends
+            raise
         record["error"] = traceback.format_exc()
         if record["status"] not in (ABORTED, INTERRUPTED):
             record.update(status=FAILED, reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
@@ -388,20 +394,23 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                  progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "") -> CampaignResult:
     """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder); see the module docstring.
 
-    ``resume=False`` empties the folder first. ``jobs`` > 1 runs a step's runs in that many forked
-    processes (forced to 1 in real time or on a rig a process cannot own). ``max_failures`` stops
-    the session after that many failed or aborted runs (None: keep going). ``command`` is stored
-    in the lock and the journal. Raises ``LockHeld`` if another live process holds the folder,
-    ``KeyboardInterrupt`` on a second Ctrl-C or SIGTERM.
+    ``resume=False`` first deletes what rtahs wrote in the folder (``manifest.fresh_deletion``).
+    ``jobs`` > 1 runs a step's runs in that many forked processes (forced to 1 in real time or on
+    a rig a process cannot own). ``max_failures`` stops the session after that many failed or
+    aborted runs (None: keep going). ``command`` is stored in the lock and the journal. Raises
+    ``LockHeld`` if another live process holds the folder, ``manifest.ForeignFile`` (nothing
+    deleted) if ``--fresh`` finds a file rtahs did not write, ``KeyboardInterrupt`` on a second
+    Ctrl-C or SIGTERM, and the ``OSError`` of a storage failure (the journal holds whole lines).
     """
-    console = Console(highlight=False)
+    console = OutputConsole(highlight=False)
     with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C or SIGTERM only stops the session cleanly
         lock = CampaignLock(out_dir, command).acquire()
         try:
             if lock.warning:
                 Console(stderr=True, highlight=False).print(lock.warning, markup=False, soft_wrap=True)
             if not resume:
-                _empty(out_dir, keep=(LOCK,))
+                manifest.delete(out_dir, manifest.fresh_deletion(out_dir))
+            manifest.start(out_dir)
             _remove_temporaries(out_dir)
             write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
             if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
@@ -412,16 +421,6 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                 return session.run()
         finally:
             lock.release()
-
-
-def _empty(out_dir: Path, keep: Sequence[str]) -> None:
-    for entry in out_dir.iterdir():
-        if entry.name in keep:
-            continue
-        if entry.is_dir() and not entry.is_symlink():
-            shutil.rmtree(entry)
-        else:
-            entry.unlink()
 
 
 def _remove_temporaries(out_dir: Path) -> None:
@@ -572,6 +571,8 @@ class _Session:
                 try:
                     record = future.result()
                 except Exception as exc:  # the worker died (BrokenProcessPool) or its result was lost
+                    if storage_failure(exc):  # the folder's failure in a worker (full, read-only): the session ends
+                        raise
                     if isinstance(exc, BrokenProcessPool):
                         self._close_pool(at_once=True)
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
@@ -668,6 +669,8 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
     try:
         build_report(out_dir, jobs)
     except Exception as exc:  # the runs are stored; a report bug is reported, not fatal
+        if storage_failure(exc):  # the folder's failure (full, read-only), not a report bug: the session ends
+            raise
         return [f"report failed: {type(exc).__name__}: {' '.join(str(exc).split())}"]
     return []
 

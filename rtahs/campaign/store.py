@@ -25,7 +25,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from rtahs import channels as ch
-from rtahs.atomic import write_bytes, write_with
+from rtahs.atomic import claim, write_bytes, write_with
 from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
@@ -143,6 +143,7 @@ class TimeseriesWriter:
         self._metadata_json = json.dumps(jsonable(metadata))
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
         path.parent.mkdir(parents=True, exist_ok=True)
+        claim(self.partial)  # in the results folder's manifest before it exists (--fresh may delete it)
         self._file = pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
         self._stream = pa.ipc.new_stream(self._file, self._schema)
         self._file.flush()
