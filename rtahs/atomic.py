@@ -22,7 +22,8 @@ import json
 import os
 import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
@@ -50,8 +51,20 @@ def storage_failure(error: BaseException | None) -> bool:
 
 
 def with_path(error: OSError, path: Path) -> OSError:
-    """``error``, or when it names no file (``os.write``'s do not) the same error naming ``path``."""
-    return error if error.filename is not None else OSError(error.errno, error.strerror, str(path))
+    """``error``, or when it names no file (``os.write``'s and Arrow's do not) the same error naming
+    ``path``, its text the system's for its errno (Arrow's own text where it has none)."""
+    if error.filename is not None:
+        return error
+    return OSError(error.errno, os.strerror(error.errno) if error.errno else (error.strerror or str(error)), str(path))
+
+
+@contextmanager
+def naming(path: Path) -> Iterator[None]:
+    """Any ``OSError`` raised inside names ``path`` (``with_path``)."""
+    try:
+        yield
+    except OSError as error:
+        raise with_path(error, path) from error
 
 
 def open_regular(path: Path, flags: int, mode: int = 0o644) -> int:

@@ -25,7 +25,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from rtahs import channels as ch
-from rtahs.atomic import claim, write_bytes, write_with
+from rtahs.atomic import claim, naming, write_bytes, write_with
 from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"
@@ -144,9 +144,10 @@ class TimeseriesWriter:
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
         path.parent.mkdir(parents=True, exist_ok=True)
         claim(self.partial)  # in the results folder's manifest before it exists (--fresh may delete it)
-        self._file = pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
-        self._stream = pa.ipc.new_stream(self._file, self._schema)
-        self._file.flush()
+        with naming(self.partial):  # Arrow's errors name no file
+            self._file = pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
+            self._stream = pa.ipc.new_stream(self._file, self._schema)
+            self._file.flush()
 
     def __call__(self, chunk: np.ndarray) -> None:
         """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run; it is in
@@ -154,22 +155,24 @@ class TimeseriesWriter:
         time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
         channels = np.ascontiguousarray(chunk.T, dtype=np.float32)  # one pass: a contiguous row per channel
         columns = [pa.array(time_s)] + [pa.array(row) for row in channels]
-        self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
-        self._file.flush()
+        with naming(self.partial):
+            self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
+            self._file.flush()
         self.n_ticks += chunk.shape[0]
 
     def close(self) -> None:
         """End the stream (its end-of-stream marker written) and leave it as the partial time series."""
         if not self._file.closed:
-            self._stream.close()
-            self._file.close()
+            with naming(self.partial):
+                self._stream.close()
+                self._file.close()
 
     def finish(self, status: str, reason: str) -> Recording:
         """The run ended ``status`` (``reason``): write ``path``, remove the stream; the recording as
         stored (``read_timeseries(path)``)."""
         self.close()
         schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
-        with pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
+        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
             write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them

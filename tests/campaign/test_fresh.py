@@ -23,6 +23,7 @@ from rtahs.campaign import manifest
 from rtahs.campaign.compare import differences
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.store import PARTIAL_SUFFIX
 from rtahs.cli import app
 
 cli = CliRunner()
@@ -63,7 +64,10 @@ def test_every_file_a_session_writes_is_claimed(project, write_campaign, basic, 
     assert run_campaign(campaign, plan_runs(campaign), out, progress=False, jobs=jobs).exit_code == 0
     files = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
     assert len(files) > 20 and {"journal.jsonl", MANIFEST} <= files
-    assert files - {"journal.jsonl", MANIFEST} == manifest.claimed(out)
+    claimed = manifest.claimed(out)
+    assert files - {"journal.jsonl", MANIFEST} <= claimed
+    gone = claimed - files  # claimed, then removed by rtahs itself: each run's streamed partial time series
+    assert gone and all(name.endswith(PARTIAL_SUFFIX) for name in gone), gone
 
 
 @pytest.mark.parametrize("foreign", ["notes.txt", "runs/notes.txt", "summary/free_extra.csv", "runs/RUN/notes.txt", "link",
