@@ -5,6 +5,13 @@ free-vibration run of ``duration_s`` and executes it as a campaign does: the run
 series streamed to disk and turned into Parquet, then, with ``analyse``, its analysis
 (``execute_run``). The interpreter and its libraries (the analysis's scipy included) are in both
 numbers, so the ratio of a long run to a 60 s run says how memory grows with the run's length.
+
+Bound (issue 10, ``tests/test_streaming.py``): a 3600 s run peaks at most 1.2x a 60 s run, with
+the analysis and without. With it, what grows is the analysis of the whole free record: the
+measured channel (float32), its float64 copy and the FFT of 2^21 points (spectrum and pocketfft's
+work arrays), ~60 MB at 3600 s, when nothing else of the record is held (see
+``FreeVibration.analyze``); ~1.19x on the machine it was tuned on, so a few MB more held during
+that FFT breaks the bound.
 """
 
 from __future__ import annotations

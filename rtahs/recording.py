@@ -36,7 +36,9 @@ class Recording:
 
     @property
     def n_ticks(self) -> int:
-        return len(self.channels["time_s"])
+        """Ticks recorded; a stored recording's (``StoredChannels.n_rows``) without reading a channel."""
+        rows = getattr(self.channels, "n_rows", None)
+        return len(self.channels["time_s"]) if rows is None else rows
 
     @classmethod
     def from_outcome(cls, outcome: RunOutcome, metadata: dict[str, Any]) -> "Recording":

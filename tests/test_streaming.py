@@ -27,6 +27,7 @@ from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import execute_run
 from rtahs.config import FaultConfig
 from rtahs.execution import CHUNK_TICKS, run_free, run_stepped
+from rtahs.procedures import registry
 from rtahs.recording import Recording
 from rtahs.rig import simulated
 from rtahs.rig.simulated import SimulatedRig
@@ -178,19 +179,36 @@ def test_stored_channels_are_read_only_when_used(tmp_path):
     recording = store.read_timeseries(path)
     assert list(recording.channels) == list(channels) and len(recording.channels) == len(channels)
     os.replace(path, tmp_path / "moved.parquet")  # nothing was read yet: a channel now cannot be
+    assert recording.n_ticks == 10  # from the footer read at opening
     with pytest.raises(FileNotFoundError):
         recording["force_lift_n"]
     assert "no_such_channel" not in recording.channels
 
 
+def test_the_free_vibration_analysis_reads_only_the_two_heave_channels(tmp_path):
+    # its times come from the tick index: the stored time axis must be tick x dt_s to the bit
+    run = plan_runs(load_campaign(PROJECT / "campaigns" / "free_vibration.yaml"))[0]
+    record = execute_run(run, tmp_path / "run", realtime=False, provenance={})
+    path = tmp_path / "run" / "timeseries.parquet"
+    recording = store.read_timeseries(path)
+    assert registry.PROCEDURES[run.procedure].analyze(recording, run.params).metrics == record["metrics"]
+    os.replace(path, tmp_path / "moved.parquet")
+    with pytest.raises(FileNotFoundError):
+        recording.time_s  # never read
+    assert recording["measured_heave_m"].size == recording["target_heave_m"].size == recording.n_ticks  # read and kept
+    stored_time_s = store.read_timeseries(tmp_path / "moved.parquet").time_s
+    assert stored_time_s.tobytes() == (np.arange(recording.n_ticks) * recording.dt_s).tobytes()
+
+
 @pytest.mark.slow
 def test_a_3600_s_run_peaks_at_most_1_2_times_a_60_s_run():
-    """Run, stream and store (VmHWM of fresh processes, ``rtahs.memory``); the free-vibration
-    analysis of the 3600 s record is not in this bound (its FFT of 2^21 points: see the docs)."""
+    """Run, stream, store and analyse (VmHWM of fresh processes, ``rtahs.memory``), and without
+    the analysis."""
     from rtahs.memory import growth
 
-    measured = growth(3600.0, 60.0, analyse=False)
-    assert measured["ratio_long_over_short"] <= 1.2, measured
+    for analyse in (True, False):
+        measured = growth(3600.0, 60.0, analyse=analyse)
+        assert measured["ratio_long_over_short"] <= 1.2, (analyse, measured)
 
 
 def test_a_run_that_raises_keeps_its_partial_time_series(tmp_path, monkeypatch):

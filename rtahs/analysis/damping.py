@@ -7,13 +7,14 @@ decrement using measured displacement data from 90% to 20% of the initial displa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import fft
 
-__all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio"]
+__all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio", "searchsorted_multiples"]
 
 _MIN_FFT_POINTS = 2**17
 _PEAK_TOP_FRACTION = 0.9  # bins within 10 % of the spectral peak refine its frequency
@@ -56,13 +57,16 @@ def peak_frequency_hz(
 ) -> float:
     """Frequency [Hz] of the largest spectral peak of ``x`` in ``[f_min_hz, f_max_hz]``.
 
-    Inputs: 1-D record ``x`` (any unit) sampled at ``fs_hz`` [Hz]; band limits [Hz]
-    (``f_max_hz`` defaults to Nyquist); ``window``: a ``scipy.signal.get_window`` name.
+    Inputs: 1-D real record ``x`` (any unit; computed in float64, a float32 record widened
+    exactly) sampled at ``fs_hz`` [Hz]; band limits [Hz] (``f_max_hz`` defaults to Nyquist);
+    ``window``: a ``scipy.signal.get_window`` name.
     Method: remove the mean, apply the window, ``rfft`` zero-padded to at least 2^17 points
     (0.0038 Hz bins at 500 Hz), then refine the largest bin by a least-squares parabola through
     the log-magnitudes of the bins around it that stay within 10 % of the peak (at least the bin
     and its two neighbours; a 3-bin parabola on the broad peak of a well-damped decay is at the
     mercy of the noise). A steady sine in a 60 s record at 500 Hz comes out within ~1e-5 Hz.
+    Memory: one float64 copy of the record and its spectrum with the FFT's work arrays (~60 MB
+    at 2^21 points), then the magnitudes of the band's bins only.
 
     Window: Hann (default) suits steady responses. A free decay that dies out within the record
     is self-windowing, and a Hann window over the whole record multiplies its first seconds --
@@ -73,8 +77,8 @@ def peak_frequency_hz(
     and 2 %.
     Raises ValueError for fewer than 4 samples, a bad band or a record with no power in the band.
     """
-    y = np.asarray(x, dtype=float)
-    if y.ndim != 1 or y.size < 4:
+    record = np.asarray(x)
+    if record.ndim != 1 or record.size < 4:
         raise ValueError("x must be a 1-D record of at least 4 samples")
     if not fs_hz > 0:
         raise ValueError(f"fs_hz must be positive, got {fs_hz}")
@@ -82,39 +86,77 @@ def peak_frequency_hz(
     f_hi = nyquist if f_max_hz is None else f_max_hz
     if not 0 <= f_min_hz < f_hi <= nyquist:
         raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
-    n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(y.size))))
-    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
-
-    # zero-padded in place (the same numbers as rfft(x, n=n_fft) pads): a long record's copies are its memory
-    windowed = np.zeros(n_fft)
-    np.subtract(y, y.mean(), out=windowed[: y.size])
-    if window != "boxcar":  # a boxcar is ones: multiplying by it changes no bit
-        windowed[: y.size] *= signal.get_window(window, y.size, fftbins=True)
-    magnitude = np.abs(fft.rfft(windowed))
-    del windowed
-    freqs = fft.rfftfreq(n_fft, d=1.0 / fs_hz)
-    band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_hi))
-    if band.size == 0 or not np.any(magnitude[band] > 0):
+    n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(record.size))))
+    spectrum = np.fft.rfft(_centred(record, window), n=n_fft)  # zero-padded by rfft: numpy's, see _centred
+    bin_hz = 1.0 / (n_fft * (1.0 / fs_hz))  # rfftfreq's spacing: bin k is at k * bin_hz, to the bit
+    lo = searchsorted_multiples(bin_hz, f_min_hz, "left")
+    hi = min(n_fft // 2, searchsorted_multiples(bin_hz, f_hi, "right") - 1)
+    magnitude = np.abs(spectrum[lo : hi + 1])  # the band alone: nothing outside it is looked at
+    del spectrum
+    if magnitude.size == 0 or not np.any(magnitude > 0):
         raise ValueError(f"x has no spectral power in [{f_min_hz}, {f_hi}] Hz")
-    k = int(band[np.argmax(magnitude[band])])
-    lo, hi = int(band[0]), int(band[-1])
-    if not lo < k < hi:
-        return float(freqs[k])  # peak on the band edge: nothing to interpolate
-    top = magnitude >= _PEAK_TOP_FRACTION * magnitude[k]
-    left = k - 1
-    while left > lo and top[left - 1]:
+    return _refined_peak_hz(magnitude, lo, bin_hz, fs_hz, n_fft)
+
+
+def searchsorted_multiples(step: float, value: float, side: Literal["left", "right"] = "left") -> int:
+    """``np.searchsorted(np.arange(n) * step, value, side)`` for any long enough ``n``, without
+    the array: the least k >= 0 with ``k * step >= value`` ("left") or ``> value`` ("right"), in
+    the same float64 products (``step`` > 0). A tick's time (``time_s = tick * dt_s``) and an
+    ``rfftfreq`` bin are such products."""
+    if side == "left":
+        def before(k: int) -> bool:
+            return k * step < value
+    else:
+        def before(k: int) -> bool:
+            return k * step <= value
+    k = max(0, math.ceil(value / step))  # within a step or two of the answer: rounding
+    while k > 0 and not before(k - 1):
+        k -= 1
+    while before(k):
+        k += 1
+    return k
+
+
+def _centred(record: NDArray, window: str) -> NDArray[np.float64]:
+    """``record`` as a float64 copy less its mean, times ``window`` (a float32 record is widened
+    exactly, with no other copy: a long record's copies are its memory).
+
+    Its spectrum is numpy's ``rfft``: the same pocketfft and the same numbers as ``scipy.fft.rfft``
+    (``tests/analysis``), but it pads inside its output and keeps no plan, where scipy's takes a
+    padded input, one more work array of that size during the call and keeps the plan's twiddles
+    after it (~16 MB each at 2^21 points)."""
+    centred = np.array(record, dtype=np.float64)
+    centred -= centred.mean()
+    if window != "boxcar":  # a boxcar is ones: multiplying by it changes no bit
+        from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
+        centred *= signal.get_window(window, record.size, fftbins=True)
+    return centred
+
+
+def _refined_peak_hz(magnitude: NDArray[np.float64], lo: int, bin_hz: float, fs_hz: float, n_fft: int) -> float:
+    """Frequency [Hz] of the largest of the band's bin magnitudes ``magnitude`` (bins ``lo``,
+    ``lo + 1``, ... of an ``n_fft``-point spectrum at ``fs_hz``, ``bin_hz`` apart), refined by the
+    parabola of ``peak_frequency_hz``."""
+    peak = int(np.argmax(magnitude))
+    k, last = lo + peak, magnitude.size - 1
+    if not 0 < peak < last:
+        return float(k * bin_hz)  # peak on the band edge: nothing to interpolate
+    top = magnitude >= _PEAK_TOP_FRACTION * magnitude[peak]
+    left = peak - 1
+    while left > 0 and top[left - 1]:
         left -= 1
-    right = k + 1
-    while right < hi and top[right + 1]:
+    right = peak + 1
+    while right < last and top[right + 1]:
         right += 1
-    half = min(k - left, right - k)  # symmetric about the peak bin
+    half = min(peak - left, right - peak)  # symmetric about the peak bin
     offsets = np.arange(-half, half + 1)
-    values = magnitude[k + offsets]
+    values = magnitude[peak + offsets]
     if np.any(values <= 0):
-        return float(freqs[k])
+        return float(k * bin_hz)
     c2, c1, _ = np.polyfit(offsets, np.log(values), 2)
     if not c2 < 0:
-        return float(freqs[k])
+        return float(k * bin_hz)
     shift = float(np.clip(-c1 / (2.0 * c2), -half, half))  # vertex of the parabola, in bins
     return float((k + shift) * fs_hz / n_fft)
 
@@ -145,7 +187,7 @@ def log_decrement(
     """Damping ratio of a free decay by the logarithmic decrement between two amplitude fractions.
 
     Inputs: uniformly sampled times ``t_s`` [s] and displacement ``x`` (any unit, decaying about
-    zero: remove any sensor offset first); ``frequency_hz`` [Hz] sets the peak spacing (default:
+    zero: remove any sensor offset first; computed in float64, a float32 record widened exactly); ``frequency_hz`` [Hz] sets the peak spacing (default:
     :func:`peak_frequency_hz` of ``x`` with a boxcar window; only the peak spacing
     depends on it); ``0 < end_fraction < start_fraction <= 1``.
 
@@ -176,7 +218,7 @@ def log_decrement(
         )
     if y.size < 8:
         raise ValueError(f"x is too short for a decay analysis ({y.size} samples)")
-    dt = float(np.median(np.diff(t)))
+    dt = float(np.median(np.diff(t), overwrite_input=True))  # the differences are ours to reorder: no copy
     if not dt > 0:
         raise ValueError("t_s must be increasing")
     fs_hz = 1.0 / dt

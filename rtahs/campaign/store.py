@@ -195,8 +195,9 @@ class StoredChannels(Mapping[str, np.ndarray]):
     """A time series file's channels by name, each read from the file when first asked for (and
     kept): an analysis holds in memory only the channels it uses, in their stored dtypes."""
 
-    def __init__(self, path: Path, names: Iterable[str]) -> None:
+    def __init__(self, path: Path, names: Iterable[str], n_rows: int) -> None:
         self._path, self._names = path, tuple(names)
+        self.n_rows = n_rows  # each channel's length, from the file's footer: no channel read for it
         self._read: dict[str, np.ndarray] = {}
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -238,7 +239,7 @@ def read_timeseries(path: Path) -> Recording:
     """A recording written by ``write_timeseries`` or ``TimeseriesWriter``, channels in their
     stored dtypes, each read when first used (``StoredChannels``)."""
     schema = pq.read_schema(path)
-    return _recording(schema, StoredChannels(path, schema.names))
+    return _recording(schema, StoredChannels(path, schema.names, pq.read_metadata(path).num_rows))
 
 
 def read_partial_timeseries(path: Path) -> Recording:

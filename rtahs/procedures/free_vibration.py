@@ -29,6 +29,7 @@ from rtahs.analysis.damping import (
     equivalent_damping_ratio,
     log_decrement,
     peak_frequency_hz,
+    searchsorted_multiples,
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
@@ -125,15 +126,26 @@ class FreeVibration(Procedure):
         return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:
-        release_s = recording.metadata["release_time_s"]
-        free = slice(int(np.searchsorted(recording.time_s, release_s)), None)  # t - release >= 0: a slice, not a mask copy
-        measured = recording["measured_heave_m"][free].astype(float)
-        fs = 1.0 / recording.dt_s
-        frequency = peak_frequency_hz(measured, fs, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz, window="boxcar")
-        t_free = recording.time_s[free] - release_s  # after the FFT: one record-long array fewer at its peak
+        """Frequency (FFT peak) and damping (log decrement) of the free record, from the release on,
+        and the motors' residual lag over ``RESIDUAL_WINDOW_S`` after it.
+
+        Times come from the tick index (``time_s`` is tick x dt_s, as the store writes it), so the
+        time channel is never read; the float32 channels are widened only inside each step, and
+        the FFT runs first, when the least else is held: the memory of a long record.
+        """
+        release_s, dt_s = recording.metadata["release_time_s"], recording.dt_s
+        measured_all = recording["measured_heave_m"]  # float32, as stored
+        first = min(searchsorted_multiples(dt_s, release_s), measured_all.size)  # searchsorted(time_s, release_s)
+        measured = measured_all[first:]  # t - release >= 0: a view, not a copy
+        frequency = peak_frequency_hz(measured, 1.0 / dt_s, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz,
+                                      window="boxcar")
+        t_free = np.arange(first, measured_all.size, dtype=float)  # whole numbers: exact, as the ticks are
+        t_free *= dt_s
+        t_free -= release_s  # time_s[first:] - release_s, to the bit
         decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
-        early = (t_free >= RESIDUAL_WINDOW_S[0]) & (t_free <= RESIDUAL_WINDOW_S[1])
-        residual_ms, _ = delay_and_ratio(t_free[early], recording["target_heave_m"][free][early].astype(float), measured[early], frequency)
+        early = slice(int(np.searchsorted(t_free, RESIDUAL_WINDOW_S[0], "left")), int(np.searchsorted(t_free, RESIDUAL_WINDOW_S[1], "right")))
+        target = recording["target_heave_m"][first:]
+        residual_ms, _ = delay_and_ratio(t_free[early], target[early].astype(float), measured[early].astype(float), frequency)
         metrics = {
             "mass_kg": params.mass_kg, "frequency_target_hz": params.frequency_hz, "damping_target_pct": params.damping_pct,
             "replicate": float(params.replicate), "frequency_measured_hz": frequency, "damping_measured_pct": decay.damping_pct,

@@ -2,8 +2,12 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import fft, signal
 
 from rtahs.analysis import equivalent_damping_ratio, log_decrement, peak_frequency_hz
+from rtahs.analysis.damping import searchsorted_multiples
 
 FS_HZ = 500.0
 T_S = np.arange(0.0, 60.0, 1.0 / FS_HZ)  # the thesis's records: 60 s at 500 Hz
@@ -117,3 +121,66 @@ def test_equivalent_damping_hand_calculation():
     assert equivalent_damping_ratio(3.0, 0.002, 0.001, 2.974, 15.0) == pytest.approx(zeta, rel=1e-3)
     assert equivalent_damping_ratio(3.0, 0.0, 0.001, 2.974, 15.0) == pytest.approx(-zeta)
     assert equivalent_damping_ratio(5.0, 0.001, 0.001, 2.974, 15.0) == 0.0
+
+
+def whole_spectrum_peak_hz(x, fs_hz, f_min_hz, f_max_hz, window):
+    """The peak as computed on whole arrays (scipy's rfft of the padded record, every bin's
+    magnitude and rfftfreq, a band mask): what peak_frequency_hz must give, bit for bit."""
+    y = np.asarray(x, dtype=float)
+    n_fft = max(2**17, 1 << int(np.ceil(np.log2(y.size))))
+    centred = (y - y.mean()) * (1.0 if window == "boxcar" else signal.get_window(window, y.size, fftbins=True))
+    magnitude, freqs = np.abs(fft.rfft(centred, n=n_fft)), fft.rfftfreq(n_fft, d=1.0 / fs_hz)
+    band = np.flatnonzero((freqs >= f_min_hz) & (freqs <= f_max_hz))
+    k = int(band[np.argmax(magnitude[band])])
+    if not band[0] < k < band[-1]:
+        return float(freqs[k])
+    top = magnitude >= 0.9 * magnitude[k]
+    left, right = k - 1, k + 1
+    while left > band[0] and top[left - 1]:
+        left -= 1
+    while right < band[-1] and top[right + 1]:
+        right += 1
+    half = min(k - left, right - k)
+    offsets = np.arange(-half, half + 1)
+    c2, c1, _ = np.polyfit(offsets, np.log(magnitude[k + offsets]), 2)
+    return float((k + np.clip(-c1 / (2.0 * c2), -half, half)) * fs_hz / n_fft) if c2 < 0 else float(freqs[k])
+
+
+RECORDS = {
+    "decay, 60 s": free_decay(3.0, 0.005)[0],
+    "noisy sine, 3 min": np.sin(2 * np.pi * 3.0007 * np.arange(0.0, 180.0, 1 / FS_HZ) + 0.3)
+    + 1e-3 * np.random.default_rng(7).standard_normal(90_000),
+}
+
+
+BIN_HZ = fft.rfftfreq(2**17, d=1.0 / FS_HZ)  # the 60 s records' bins; 3 Hz is between bins 786 and 787
+BANDS = [(1.5, 6.0), (0.2, 250.0), (3.0008, 6.0), (1.0, 2.999), (BIN_HZ[786], BIN_HZ[787]), (BIN_HZ[785], BIN_HZ[788])]
+
+
+@pytest.mark.parametrize("name", RECORDS)
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("window", ["boxcar", "hann"])
+@pytest.mark.parametrize(("f_min_hz", "f_max_hz"), BANDS)
+def test_peak_frequency_is_the_whole_spectrum_computation_to_the_bit(name, dtype, window, f_min_hz, f_max_hz):
+    # the band alone, numpy's rfft, a float32 record widened inside: the same numbers, also with
+    # the peak on a band edge (bands 3 and 4 cut the 3 Hz peak off) and band edges on bins (5, 6)
+    x = RECORDS[name].astype(dtype)
+    expected = whole_spectrum_peak_hz(x, FS_HZ, f_min_hz, f_max_hz, window)
+    assert peak_frequency_hz(x, FS_HZ, f_min_hz, f_max_hz, window) == expected
+
+
+def test_peak_frequency_does_not_change_its_input():
+    x = RECORDS["decay, 60 s"].copy()
+    peak_frequency_hz(x, FS_HZ, window="hann")
+    assert np.array_equal(x, RECORDS["decay, 60 s"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(step=st.floats(1e-4, 10.0), k=st.integers(0, 10**6), ulps=st.integers(-3, 3), side=st.sampled_from(["left", "right"]))
+def test_searchsorted_multiples_is_searchsorted_on_the_products(step, k, ulps, side):
+    # values on, and a few ulps either side of, a product k * step: where rounding decides
+    value = float(k * step)
+    for _ in range(abs(ulps)):
+        value = float(np.nextafter(value, np.inf if ulps > 0 else -np.inf))
+    products = np.arange(k + 8) * step
+    assert searchsorted_multiples(step, value, side) == int(np.searchsorted(products, value, side))
