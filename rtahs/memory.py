@@ -64,7 +64,10 @@ def run_peak_mb(duration_s: float, analyse: bool = True) -> dict[str, float]:
 
 
 def growth(long_s: float = 3600.0, short_s: float = 60.0, analyse: bool = True) -> dict[str, float]:
-    """Peak memory of a ``long_s`` run, of a ``short_s`` run, and their ratio (see ``run_peak_mb``)."""
+    """Peak memory of a ``long_s`` run, of a ``short_s`` run, and their ratio (see ``run_peak_mb``).
+    A first, unmeasured ``short_s`` run fills numba's compile cache: a process that compiles
+    peaks ~100 MB higher, and neither measured process must be the one that does."""
+    run_peak_mb(short_s, analyse)
     long_run, short_run = run_peak_mb(long_s, analyse), run_peak_mb(short_s, analyse)
     return {"short_s": short_s, "long_s": long_s, "short_peak_mb": short_run["peak_mb"], "long_peak_mb": long_run["peak_mb"],
             "ratio_long_over_short": long_run["peak_mb"] / short_run["peak_mb"]}
