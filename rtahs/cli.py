@@ -36,7 +36,7 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.table import Table
@@ -61,9 +61,27 @@ MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far f
 OUTPUT_CLOSED = "rtahs: standard output is closed (a pipe whose reader left, e.g. | head): stopped; what finished is kept"
 
 
+CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+"""click's base of usage errors (typer vendors click; ``typer.BadParameter`` is its public subclass)."""
+
+
 class _Commands(TyperGroup):
     """The command group: a command writing into a closed pipe stops with ``OutputClosed`` (exit
-    141), not with click's silent exit 1."""
+    141), not with click's silent exit 1; a usage error (an unknown option, ``--jobs abc``) is one
+    line on stderr naming the command, exit 2, like every other bad input, not click's box."""
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        try:
+            result = super().main(*args, standalone_mode=False, **kwargs)
+        except CLICK_ERROR as error:
+            if not standalone_mode:
+                raise
+            command = error.ctx.command_path if getattr(error, "ctx", None) else "rtahs"
+            typer.echo(f"{command}: {' '.join(error.format_message().split())} (see {command} --help)", err=True)
+            sys.exit(error.exit_code)
+        if not standalone_mode:
+            return result
+        sys.exit(result if type(result) is int else 0)  # a command's typer.Exit(code) comes back as its code
 
     def invoke(self, ctx: typer.Context) -> object:
         try:
