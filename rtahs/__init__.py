@@ -6,13 +6,18 @@ Importing the package sets up two things before anything else of rtahs is import
   every cache file sealed with the sha256 of its contents (``_SealedCacheFile``), so that a
   corrupted file (truncated, edited, bit rot) is detected, compiled again and rewritten instead
   of crashing the process or running wrong machine code;
-* for the ``rtahs`` command line only: a Ctrl-C while it is still importing and compiling exits
-  130 without a traceback (``rtahs.cli.main`` takes over from there).
+* for the ``rtahs`` command line only: a Ctrl-C while it is still importing exits 130 without a
+  traceback and without running anything (``rtahs.cli.main`` restores Python's own handler when
+  the command starts). The handler leaves at once rather than raise ``KeyboardInterrupt``: a
+  library's bare ``except:`` during its import could swallow the exception, and the command
+  would then run to its end as if nobody had pressed Ctrl-C (seen: exit 0 after a Ctrl-C 0.2 s
+  into start-up).
 """
 
 import hashlib
 import os
 import pickle
+import signal
 import sys
 from pathlib import Path
 from types import TracebackType
@@ -55,8 +60,15 @@ def _quiet_interrupt(kind: type[BaseException], value: BaseException, traceback:
     sys.__excepthook__(kind, value, traceback)
 
 
+def _leave_at_start_up(signum: int, frame: object) -> None:
+    """SIGINT handler while the command line imports (``rtahs.cli.main`` replaces it): exit 130 now."""
+    os._exit(EXIT_INTERRUPTED)
+
+
 if _is_command_line():
     sys.excepthook = _quiet_interrupt
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where the shell made it ignored
+        signal.signal(signal.SIGINT, _leave_at_start_up)
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(_numba_cache_dir()))
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import errno
 import os
 import shlex
+import signal
 import sys
 from collections import Counter
 from collections.abc import Callable
@@ -40,6 +41,8 @@ from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.table import Table
+
+import rtahs
 from typer.core import TyperGroup
 
 from rtahs.campaign import manifest
@@ -411,6 +414,8 @@ def main() -> NoReturn:
     campaign command says what it kept). Any other exception is a bug and keeps its traceback, as
     does a non-integer ``SystemExit``.
     """
+    if signal.getsignal(signal.SIGINT) is rtahs._leave_at_start_up:  # start-up is over: Ctrl-C is the commands' again
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if not _open_standard_streams():
         _say(OUTPUT_CLOSED)
         os._exit(EXIT_OUTPUT_CLOSED)
