@@ -74,20 +74,23 @@ def stored_records(out_dir: Path, run_ids: Sequence[str]) -> list[dict[str, Any]
 
 def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any], *, write_runs: bool = True) -> list[str]:
     """Write runs.parquet (unless not ``write_runs``) and the summary tables of every step of
-    ``run_ids`` (intact runs only: the caller checked them); returns the summaries that failed
-    (one line each)."""
+    ``run_ids`` (intact runs only: the caller checked them), and remove every other summary (of a
+    step none of whose runs is tabled, or whose summary failed): the summaries are those of
+    ``run_ids``, never left over from other runs. Returns the summaries that failed (one line each)."""
     records = stored_records(out_dir, run_ids)
     runs = pd.DataFrame([row_of(r) for r in records], columns=None if records else list(_BASE_COLUMNS))
     if write_runs:
         write_runs_parquet(out_dir / RUNS_TABLE, runs)
-    problems = []
+    problems, written = [], set()
     for step in runs["step"].drop_duplicates():
         try:
-            _summarize(out_dir, step_results(out_dir, str(step), runs, reference))
+            written |= _summarize(out_dir, step_results(out_dir, str(step), runs, reference))
         except Exception as exc:  # a procedure's summary bug must not lose the runs: report it, go on
             if storage_failure(exc):  # the folder's failure (full, read-only), not the procedure's: the session ends
                 raise
             problems.append(f"summary of step {step!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
+    for stale in set((out_dir / SUMMARY_DIR).glob("*.csv")) - written:  # a step without a tabled run has no summary
+        stale.unlink()
     return problems
 
 
@@ -104,10 +107,15 @@ def step_results(out_dir: Path, step: str, runs: pd.DataFrame, reference: dict[s
     return StepResults(step, group, tables, lambda run_id: load_recording(out_dir, run_id), reference.get(step, {}), campaign_runs=runs)
 
 
-def _summarize(out_dir: Path, results: StepResults) -> None:
+def _summarize(out_dir: Path, results: StepResults) -> set[Path]:
+    """Write the step's summary tables; the paths written."""
     procedure = registry.PROCEDURES[str(results.runs["procedure"].iloc[0])]
+    written = set()
     for key, table in procedure.summarize(results).items():
-        write_table_csv(out_dir / SUMMARY_DIR / (f"{results.name}_{key}.csv" if key else f"{results.name}.csv"), table)
+        path = out_dir / SUMMARY_DIR / (f"{results.name}_{key}.csv" if key else f"{results.name}.csv")
+        write_table_csv(path, table)
+        written.add(path)
+    return written
 
 
 def load_recording(out_dir: Path, run_id: str) -> Recording:

@@ -182,6 +182,18 @@ def test_report_leaves_out_a_run_that_is_not_intact_and_never_shrinks_runs_parqu
     assert len(pd.read_csv(out / "summary" / "free.csv")) == 4 and "missing from this report" not in (out / "report" / "report.md").read_text()
 
 
+def test_report_leaves_no_summary_of_a_step_none_of_whose_runs_is_intact(project, finished):
+    _, runs, out, _ = finished
+    assert (out / "summary" / "free.csv").exists()
+    for run in runs:
+        (out / "runs" / run.run_id / "timeseries.parquet").unlink()
+    report = cli.invoke(app, ["report", str(out)])
+    assert report.exit_code == 1 and isinstance(report.exception, SystemExit), report.exception
+    assert not list((out / "summary").glob("*.csv"))  # nothing left over from the runs the report excluded
+    markdown = (out / "report" / "report.md").read_text()
+    assert all(f"| {run.run_id} | timeseries.parquet: missing |" in markdown for run in runs), markdown
+
+
 def test_verify_refuses_a_folder_that_holds_no_results(project):
     result = cli.invoke(app, ["verify", str(project)])
     assert result.exit_code == 2 and "not a campaign results folder (no runs.parquet)" in result.stderr
