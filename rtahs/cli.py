@@ -320,7 +320,8 @@ def verify(
 
     One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
     """
-    _results_folder(directory)
+    if not (directory / CAMPAIGN_YAML).is_file():  # runs.parquet may be gone: that is one of the problems verify names
+        _invalid(f"{directory}: not a campaign results folder (no {CAMPAIGN_YAML})")
     holder = read_lock(directory)
     if holder is not None:
         console.print(f"note: {directory} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}): runs being written "

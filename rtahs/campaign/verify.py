@@ -33,7 +33,7 @@ from typing import Any
 
 import pandas as pd
 
-from rtahs.campaign.journal import JOURNAL, read_journal, recorded_run_json
+from rtahs.campaign.journal import JOURNAL, PLANNED, read_journal, recorded_run_json
 from rtahs.campaign.plan import RUN_INPUTS, run_id_of
 from rtahs.campaign.store import sha256_file
 from rtahs.campaign.tables import RUN_JSON, RUNS_DIR, RUNS_TABLE, TICK_TIMING, run_dir
@@ -61,6 +61,22 @@ def journal_hashes(out_dir: Path) -> dict[str, str] | None:
     if not path.is_file():
         return None
     return recorded_run_json(read_journal(path))
+
+
+def journal_stored(out_dir: Path) -> list[str]:
+    """The runs the journal says are stored, in its order: planned by its last session that planned
+    runs (the campaign as it was then; a run it no longer plans is stale, its folder optional) and
+    ended with the hash of the run.json they wrote."""
+    path = out_dir / JOURNAL
+    if not path.is_file():
+        return []
+    entries = read_journal(path)
+    sessions = [e.get("session") for e in entries if e.get("state") == PLANNED]
+    if not sessions:
+        return []
+    planned = dict.fromkeys(e["run_id"] for e in entries if e.get("state") == PLANNED and e.get("session") == sessions[-1])
+    recorded = recorded_run_json(entries)
+    return [run_id for run_id in planned if run_id in recorded]
 
 
 def check_run(directory: Path, hashes: Mapping[str, str] | None) -> StoredRun:
@@ -162,15 +178,21 @@ class FolderCheck:
 
 
 def check_folder(out_dir: Path, run_ids: Sequence[str] | None = None) -> FolderCheck:
-    """Check ``run_ids`` (default: those of runs.parquet, then every other folder under runs/, by name)."""
+    """Check ``run_ids`` (default: those of runs.parquet, then every other folder under runs/, by
+    name, then every run the journal says is stored (``journal_stored``) that neither lists: a run
+    whose folder and runs.parquet row are both gone is still missed)."""
     hashes = journal_hashes(out_dir)
     check = FolderCheck(no_journal=hashes is None)
     if run_ids is None:
         try:
             run_ids = stored_run_ids(out_dir)
+        except FileNotFoundError:
+            check.table_problem = f"{RUNS_TABLE}: missing"
+            run_ids = stored_run_ids(out_dir, tabled=False)
         except (OSError, ValueError, KeyError) as exc:
             check.table_problem = f"{RUNS_TABLE}: unreadable ({type(exc).__name__})"
             run_ids = stored_run_ids(out_dir, tabled=False)
+        run_ids += [run_id for run_id in journal_stored(out_dir) if run_id not in run_ids]
     for run_id in run_ids:
         directory = run_dir(out_dir, run_id)
         if not directory.is_dir():

@@ -10,6 +10,7 @@ touched; ``rtahs verify`` exits 1 naming each affected run before, 0 after.
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -196,7 +197,21 @@ def test_report_leaves_no_summary_of_a_step_none_of_whose_runs_is_intact(project
 
 def test_verify_refuses_a_folder_that_holds_no_results(project):
     result = cli.invoke(app, ["verify", str(project)])
-    assert result.exit_code == 2 and "not a campaign results folder (no runs.parquet)" in result.stderr
+    assert result.exit_code == 2 and "not a campaign results folder (no campaign.yaml)" in result.stderr
+
+
+def test_verify_names_a_run_whose_folder_and_table_row_are_both_gone(finished):
+    """The journal says which runs were stored: runs.parquet is not the only list verify trusts."""
+    _, runs, out, _ = finished
+    shutil.rmtree(out / "runs" / runs[2].run_id)
+    table = pd.read_parquet(out / "runs.parquet")
+    table[table["run_id"] != runs[2].run_id].to_parquet(out / "runs.parquet")
+    result = cli.invoke(app, ["verify", str(out)])
+    assert result.exit_code == 1
+    assert f"runs/{runs[2].run_id}: folder missing" in result.stdout.splitlines()
+    (out / "runs.parquet").unlink()
+    result = cli.invoke(app, ["verify", str(out)])
+    assert result.exit_code == 1 and "runs.parquet: missing" in result.stdout.splitlines()
 
 
 def test_verify_names_a_tabled_run_whose_folder_is_gone_and_an_unlisted_file(finished):
