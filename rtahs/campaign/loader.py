@@ -74,6 +74,7 @@ MAX_KEY_CHARS = 128  # a mapping key (field names, grid keys, reference keys)
 
 FLOAT_TAG = "tag:yaml.org,2002:float"
 MERGE_TAG = "tag:yaml.org,2002:merge"
+COLLECTION_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")  # what a mapping or list resolves to untagged
 # YAML 1.2 core schema floats: an exponent needs no dot (1e9, 1.0e-9); PyYAML's YAML 1.1
 # resolver reads 1e9 as a string. Underscores (1_000.5) as YAML 1.1 allows; .inf and .nan.
 FLOAT_1_2 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
@@ -158,6 +159,8 @@ class _Builder:
             raise self.error(node, path, f"nested more than {MAX_DEPTH} levels deep once aliases are expanded")
         if id(node) in active:
             raise self.error(node, path, "recursive alias")
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.tag not in COLLECTION_TAGS:
+            raise self.error(node, path, f"the tag {node.tag!r} is not allowed: a campaign holds plain mappings and lists")
         if isinstance(node, yaml.MappingNode):
             return self._mapping(node, path, active | {id(node)}, depth + 1)
         if isinstance(node, yaml.SequenceNode):
