@@ -133,6 +133,9 @@ def _file_problems(directory: Path, files: dict[str, Any]) -> list[str]:
             problems.append(f"{RUN_JSON}: lists a file {name!r} that is not in the run's folder")
             continue
         path = directory / name
+        if path.is_symlink():  # rtahs writes regular files only: a link's target is not the run's data
+            problems.append(f"{name}: a symbolic link, not the file the run wrote")
+            continue
         try:
             actual = sha256_file(path)
         except FileNotFoundError:

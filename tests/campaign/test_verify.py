@@ -195,6 +195,16 @@ def test_report_leaves_no_summary_of_a_step_none_of_whose_runs_is_intact(project
     assert all(f"| {run.run_id} | timeseries.parquet: missing |" in markdown for run in runs), markdown
 
 
+def test_a_time_series_replaced_by_a_link_to_an_identical_copy_is_not_intact(finished):
+    _, runs, out, _ = finished
+    folder = out / "runs" / runs[0].run_id
+    (folder / "timeseries.parquet").rename(out / "copy.parquet")
+    (folder / "timeseries.parquet").symlink_to(out / "copy.parquet")
+    result = cli.invoke(app, ["verify", str(out)])
+    assert result.exit_code == 1
+    assert f"runs/{runs[0].run_id}: timeseries.parquet: a symbolic link, not the file the run wrote" in result.stdout.splitlines()
+
+
 def test_verify_refuses_a_folder_that_holds_no_results(project):
     result = cli.invoke(app, ["verify", str(project)])
     assert result.exit_code == 2 and "not a campaign results folder (no campaign.yaml)" in result.stderr
