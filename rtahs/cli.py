@@ -388,8 +388,8 @@ def _say(line: str) -> None:
         pass
 
 
-FILE_SYSTEM_HINTS = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "choose a writable --out",
-                     errno.EACCES: "choose a writable --out", errno.ENAMETOOLONG: "choose a shorter path or name"}
+FILE_SYSTEM_HINTS = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "make the folder writable (or choose another --out)",
+                     errno.EACCES: "make the folder writable (or choose another --out)", errno.ENAMETOOLONG: "choose a shorter path or name"}
 
 
 def file_system_error(error: OSError) -> str:

@@ -194,7 +194,7 @@ class FaultConfig(Model):
 
 
 # Allowed magnitudes per fault kind (low, high, what the magnitude is): a delay spike cannot be
-# negative, a saturated motor still has a positive force limit.
+# negative, a saturated motor has a force limit of 0 N (it exerts no force) or more.
 FAULT_MAGNITUDES: dict[str, tuple[float, float, str]] = {
     "delay_spike": (0.0, 1000.0, "a delay_spike adds this many ms to the motors' transport delay"),
     "motor_saturation": (0.0, 100_000.0, "a motor_saturation limits each motor's force to this many N"),

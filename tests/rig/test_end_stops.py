@@ -19,7 +19,7 @@ from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 from rtahs import channels as ch
-from rtahs.config import ConfigError, RigConfig
+from rtahs.config import FAULT_MAGNITUDE_DEFAULT, FAULT_MAGNITUDES, ConfigError, RigConfig
 from rtahs.rig.simulated import END_STOP_BUMPER_M, END_STOP_FREQUENCY_HZ, EndStops, SimulatedRig, check_rig
 
 from rtahs.runplan import RunPlan
@@ -105,12 +105,13 @@ FAULT = st.fixed_dictionaries({
 
 
 def _fault(fault: dict) -> dict:
-    """A drawn fault with a magnitude the kind can take: a delay spike the rig's buffers hold, a force limit >= 0."""
+    """A drawn fault with its magnitude clipped into what a campaign may ask for of its kind
+    (``config.FAULT_MAGNITUDES``: extremes land on the bounds, 1e5 N, 1e6), a delay spike also to
+    what the rig's buffers hold."""
+    low, high, _ = FAULT_MAGNITUDES.get(fault["kind"], FAULT_MAGNITUDE_DEFAULT)
     if fault["kind"] == "delay_spike":
-        return {**fault, "magnitude": min(abs(fault["magnitude"]), 200.0)}
-    if fault["kind"] == "motor_saturation":
-        return {**fault, "magnitude": abs(fault["magnitude"])}
-    return fault
+        high = 200.0
+    return {**fault, "magnitude": min(max(fault["magnitude"], low), high)}
 
 
 STOP_PLAN = RunPlan(n_ticks=1000, dt_s=DT, prescribed_target=np.stack([tapered_sine(2.0, 0.030, 2.0, 0.5), tapered_sine(1.5, 0.05, 2.0, 0.5)], axis=1),
