@@ -51,7 +51,7 @@ from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputCon
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
 from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
-from rtahs.campaign.lock import CampaignLock, LockHeld, read_lock
+from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld, holder_may_run, read_lock
 from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
                                    stale_runs, status_tables)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
@@ -152,7 +152,9 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
     say(f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')} -> {out_dir}")
     holder = read_lock(out_dir)
     if holder is not None:
-        say(f"note: {out_dir} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')})")
+        held = f"pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')}"
+        say(f"note: {out_dir} is in use (lock: {held})" if holder_may_run(holder, out_dir / LOCK)
+            else f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over")
     width = max([len(str(a)) for a in actions] + [len("stale")])
     for action in actions:
         run = action.run

@@ -120,7 +120,7 @@ class CampaignLock:
             pid, host = holder.get("pid"), holder.get("host")
             held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
             command = " ".join(str(holder["command"]).split()) + ": " if holder.get("command") else ""  # one line
-            if host != _host() or (isinstance(pid, int) and _alive(pid, holder.get("started_unix"), self.path)) or not isinstance(pid, int):
+            if holder_may_run(holder, self.path):
                 raise LockHeld(f"{self.out_dir}: in use by another rtahs process ({command}{held}); wait for it to finish, "
                                f"or delete {self.path} if that process is gone")
             why = f"{held}, is not running"
@@ -168,6 +168,15 @@ def _parse(text: str) -> dict[str, Any] | None:
     except ValueError:
         return None
     return value if isinstance(value, dict) else None
+
+
+def holder_may_run(holder: dict[str, Any], path: Path) -> bool:
+    """Whether the process the lock ``path`` names (``holder``) may still be running: one on another
+    host or without a pid cannot be judged, so it may; one on this host must be alive as that pid."""
+    pid = holder.get("pid")
+    if holder.get("host") != _host() or not isinstance(pid, int):
+        return True
+    return _alive(pid, holder.get("started_unix"), path)
 
 
 def read_lock(out_dir: Path) -> dict[str, Any] | None:

@@ -255,6 +255,17 @@ def test_stale_locks_are_taken_over_with_a_warning(project, fields, stale):
     assert not (out / "lock").exists()
 
 
+def test_dry_run_tells_a_stale_lock_from_a_live_one(project, write_campaign, basic):
+    path = write_campaign(basic)
+    out = project / "results" / "basic"
+    write_lock(out, pid=dead_pid())
+    dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
+    assert dry.exit_code == 0 and "has a stale lock" in dry.stdout and "not running): the campaign takes it over" in dry.stdout
+    write_lock(out)  # the test runner's parent, alive
+    dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
+    assert dry.exit_code == 0 and f"note: {out} is in use (lock: pid {os.getppid()}" in dry.stdout
+
+
 def test_unreadable_lock(project):
     out = project / "out"
     out.mkdir()
