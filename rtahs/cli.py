@@ -142,7 +142,9 @@ def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
 
 
 def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: bool) -> None:
-    """What a run of the command would do, one plain line per run (greppable, never wrapped)."""
+    """What a run of the command would do, one plain line per run (greppable, never wrapped); with
+    ``--fresh`` first whether it may delete at all (a foreign file exits 2 before anything is listed)."""
+    deletion = None if resume else _fresh_deletion(out_dir)
     actions = plan_actions(out_dir, runs, resume=resume)
     stale = stale_runs(out_dir, runs)
 
@@ -164,16 +166,20 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
         say(f"  {'stale':<{width}}  {run}  {note}")
     kinds = Counter(action.tally for action in actions)
     say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(stale)} stale" if stale else ""))
-    if not resume:
-        _print_deletion(out_dir, say)
+    if deletion is not None:
+        _print_deletion(out_dir, deletion, say)
 
 
-def _print_deletion(out_dir: Path, say: Callable[[str], None]) -> None:
-    """What ``--fresh`` would delete in ``out_dir``, one path a line; a foreign file exits 2 as ``--fresh`` would."""
+def _fresh_deletion(out_dir: Path) -> manifest.Deletion:
+    """What ``--fresh`` would delete in ``out_dir``; a foreign file exits 2, as ``--fresh`` would."""
     try:
-        deletion = manifest.fresh_deletion(out_dir)
+        return manifest.fresh_deletion(out_dir)
     except manifest.ForeignFile as error:
         _invalid(str(error))
+
+
+def _print_deletion(out_dir: Path, deletion: manifest.Deletion, say: Callable[[str], None]) -> None:
+    """What ``--fresh`` would delete in ``out_dir``, one path a line."""
     paths = deletion.listing()
     say(f"--fresh deletes {_count(len(paths), 'path')} in {out_dir} (what rtahs wrote there; the lock stays while held)")
     for path in paths:

@@ -93,6 +93,7 @@ def test_fresh_refuses_a_folder_holding_a_file_rtahs_did_not_write(finished, for
             f"{OUT}: --fresh deletes only what rtahs wrote, and {OUT / relative} is not (not in its {MANIFEST}); "
             "nothing was deleted: move it away, or delete the folder yourself"]
         assert "Traceback" not in result.output
+        assert result.stdout == ""  # refused before any run is listed as deleted by --fresh
         assert snapshot(finished.parent) == before  # the file, and everything else, still there
 
 
