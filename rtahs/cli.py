@@ -207,7 +207,8 @@ def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: 
 
 def _summary(name: str, result: CampaignResult) -> str:
     """One line: the counts, why it stopped early (if it did), where the results are."""
-    line = (f"{name}: {result.count(FINISHED)} finished ({result.skipped} kept from before), {result.count(ABORTED)} aborted, "
+    again = f", {len(result.reanalysed)} re-analysed" if result.reanalysed else ""
+    line = (f"{name}: {result.count(FINISHED)} finished ({result.skipped} kept from before{again}), {result.count(ABORTED)} aborted, "
             f"{result.count(FAILED)} failed")
     for status in (INTERRUPTED, NOT_RUN):
         if result.count(status):

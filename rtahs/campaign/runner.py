@@ -361,6 +361,7 @@ class CampaignResult:
     statuses: dict[str, str] = field(default_factory=dict)  # run_id -> finished | aborted | failed | interrupted | not run
     reasons: dict[str, str] = field(default_factory=dict)  # run_id -> reason (non-finished runs of this session)
     kept: set[str] = field(default_factory=set)  # finished runs found and kept (resume)
+    reanalysed: set[str] = field(default_factory=set)  # stored runs analysed again, nothing simulated (analysis code changed)
     problems: list[str] = field(default_factory=list)  # summary or report failures, one line each
     stale: list[StaleRun] = field(default_factory=list)
     stopped: str = ""  # "" (every run attempted), "interrupted" (Ctrl-C, SIGTERM) or "failures" (max_failures reached)
@@ -467,6 +468,7 @@ class _Session:
         actions = plan_actions(self.out_dir, self.runs)
         todo = {a.run.run_id for a in actions if a.kind != KEEP}
         self.reanalyze = {a.run.run_id for a in actions if a.kind == REANALYZE}
+        result.reanalysed = set(self.reanalyze)
         self.intact = {a.run.run_id for a in actions if a.intact}
         for action in actions:
             result.statuses[action.run.run_id] = NOT_RUN if action.run.run_id in todo else FINISHED

@@ -171,6 +171,7 @@ def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, f
     assert f"re-analyse (analysis code changed)  free [0] {fake[0].run_id}" in dry.stdout
     result = run_campaign(campaign, runs, out, progress=False, jobs=jobs)  # a worker that simulated would fail its run
     assert result.exit_code == 0 and result.kept == {runs[4].run_id} and not simulated
+    assert result.reanalysed == {run.run_id for run in fake}
     for run in fake:
         record = read_json(out / "runs" / run.run_id / "run.json")
         assert record["metrics"]["peak_mm"] == 2 * peaks[run.run_id]  # recomputed by the new analysis
@@ -235,3 +236,13 @@ def test_editing_a_real_module_changes_the_free_vibration_fingerprints_it_should
         cache.cache_clear()
     after = fingerprint.of_procedure("free_vibration")
     assert (after.simulation != before.simulation, after.analysis != before.analysis) == (simulation, analysis)
+
+
+def test_the_closing_line_counts_the_re_analysed_runs(tmp_path):
+    from rtahs.campaign.runner import CampaignResult
+    from rtahs.cli import _summary
+
+    result = CampaignResult(out_dir=tmp_path, statuses={"a": "finished", "b": "finished", "c": "finished"}, kept={"c"},
+                            reanalysed={"a", "b"})
+    assert _summary("basic", result).startswith("basic: 3 finished (1 kept from before, 2 re-analysed), 0 aborted, 0 failed")
+    assert "re-analysed" not in _summary("basic", CampaignResult(out_dir=tmp_path, statuses={"a": "finished"}))
