@@ -26,6 +26,7 @@ Hashing is the cost: the 108-run free-vibration campaign (134 MB) verifies in ~0
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,9 +57,11 @@ class StoredRun:
 
 
 def journal_hashes(out_dir: Path) -> dict[str, str] | None:
-    """run_id -> the run.json sha256 the journal records; None when the folder has no journal."""
+    """run_id -> the run.json sha256 the journal records; None when the folder has no journal. A
+    journal that is not a regular file (a link, a fifo) raises ``NotRegularFile``, as it does for a
+    campaign: rtahs never reads its journal through one."""
     path = out_dir / JOURNAL
-    if not path.is_file():
+    if not os.path.lexists(path):
         return None
     return recorded_run_json(read_journal(path))
 

@@ -10,6 +10,7 @@ touched; ``rtahs verify`` exits 1 naming each affected run before, 0 after.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -308,3 +309,16 @@ def test_verify_of_a_folder_in_use_says_so_and_writes_nothing(finished):
         lock.release()
     assert result.exit_code == 0 and result.stdout.startswith(f"note: {out} is in use (lock: pid ")
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+
+
+def test_a_journal_that_is_a_link_or_a_fifo_is_refused_as_a_campaign_refuses_it(finished):
+    """verify reads the journal as a campaign does: never through a link, never a fifo (exit 3, one line)."""
+    _, _, out, _ = finished
+    (out / "journal.jsonl").rename(out / "kept.jsonl")
+    for make in (lambda p: p.symlink_to(out / "kept.jsonl"), lambda p: os.mkfifo(p)):
+        make(out / "journal.jsonl")
+        result = subprocess.run([sys.executable, "-m", "rtahs.cli", "verify", str(out)], capture_output=True, text=True, timeout=120)
+        assert result.returncode == 3 and "Traceback" not in result.stderr, result.stderr
+        lines = result.stderr.splitlines()
+        assert len(lines) == 1 and "journal.jsonl: not a regular file" in lines[0], lines
+        (out / "journal.jsonl").unlink()
