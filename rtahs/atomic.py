@@ -25,7 +25,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
@@ -87,6 +87,16 @@ def read_regular(path: Path) -> bytes:
     fd = open_regular(path, os.O_RDONLY)
     with open(fd, "rb") as file:
         return file.read()
+
+
+def json_lines(data: bytes) -> Iterator[Any]:
+    """The JSON value of every line of ``data`` that holds one: a line torn by a crash or a full disk
+    holds none and is skipped (the journal and the manifest are appended a line at a time)."""
+    for line in data.split(b"\n"):
+        try:
+            yield json.loads(line)
+        except ValueError:
+            continue
 
 
 def claim(path: Path) -> None:

@@ -38,7 +38,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, Self
 
-from rtahs.atomic import open_regular, read_regular, with_path
+from rtahs.atomic import json_lines, open_regular, read_regular, with_path
 
 JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
@@ -67,15 +67,7 @@ def read_journal(path: Path) -> list[dict[str, Any]]:
 
 
 def _parse(data: bytes) -> list[dict[str, Any]]:
-    entries = []
-    for line in data.split(b"\n"):
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(entry, dict):
-            entries.append(entry)
-    return entries
+    return [entry for entry in json_lines(data) if isinstance(entry, dict)]
 
 
 def recorded_run_json(entries: Iterable[dict[str, Any]]) -> dict[str, str]:

@@ -22,13 +22,12 @@ manifest, which ``start`` begins anew.
 from __future__ import annotations
 
 import errno
-import json
 import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtahs.atomic import MANIFEST, open_regular, read_regular
+from rtahs.atomic import MANIFEST, json_lines, open_regular, read_regular
 from rtahs.campaign.journal import JOURNAL
 from rtahs.campaign.lock import LOCK
 
@@ -71,15 +70,7 @@ def claimed(out_dir: Path) -> set[str] | None:
         data = read_regular(out_dir / MANIFEST)
     except FileNotFoundError:
         return None
-    paths = set()
-    for line in data.split(b"\n"):
-        try:
-            path = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(path, str):
-            paths.add(path)
-    return paths
+    return {path for path in json_lines(data) if isinstance(path, str)}
 
 
 def _ours(relative: str, claims: set[str]) -> bool:
