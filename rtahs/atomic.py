@@ -114,9 +114,8 @@ def claim(path: Path) -> None:
         except (FileNotFoundError, NotRegularFile):  # not a results folder (a session refuses a manifest that is no file)
             continue
         try:
-            os.write(fd, ("\n" + json.dumps(path.relative_to(folder).as_posix())).encode())
-        except OSError as error:
-            raise with_path(error, manifest) from error
+            with naming(manifest):
+                os.write(fd, ("\n" + json.dumps(path.relative_to(folder).as_posix())).encode())
         finally:
             os.close(fd)
         return
@@ -130,14 +129,13 @@ def write_with(path: Path, write: Callable[[BinaryIO], None]) -> None:
     claim(path)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(handle, "wb") as file:
-            write(file)
-            os.fchmod(file.fileno(), FILE_MODE)
-        os.replace(temporary, path)
-    except BaseException as error:
+        with naming(path):
+            with os.fdopen(handle, "wb") as file:
+                write(file)
+                os.fchmod(file.fileno(), FILE_MODE)
+            os.replace(temporary, path)
+    except BaseException:
         Path(temporary).unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            raise with_path(error, path) from error
         raise
 
 

@@ -38,7 +38,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, Self
 
-from rtahs.atomic import json_lines, open_regular, read_regular, with_path
+from rtahs.atomic import json_lines, naming, open_regular, read_regular
 
 JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
@@ -110,15 +110,14 @@ class Journal:
         """Append ``data`` and fsync, or leave the file as it was (and raise)."""
         length = os.fstat(self._fd).st_size  # only this session's process appends (it holds the lock)
         try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(self._fd, view):]
-            os.fsync(self._fd)
-        except BaseException as error:
+            with naming(self.path):
+                view = memoryview(data)
+                while view:
+                    view = view[os.write(self._fd, view):]
+                os.fsync(self._fd)
+        except BaseException:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, length)
-            if isinstance(error, OSError):
-                raise with_path(error, self.path) from error
             raise
 
     def write(self, entries: Sequence[dict[str, Any]]) -> None:

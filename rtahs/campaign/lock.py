@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any, Self
 
-from rtahs.atomic import open_regular, read_regular, with_path
+from rtahs.atomic import naming, open_regular, read_regular
 from rtahs.campaign.journal import now_iso
 
 LOCK = "lock"
@@ -89,12 +89,11 @@ class CampaignLock:
                 self._take_over_if_stale()
                 continue
             try:
-                os.write(fd, text.encode())
-                os.fsync(fd)
-            except BaseException as error:  # a full disk: no empty lock may stay behind to block the next process
+                with naming(self.path):
+                    os.write(fd, text.encode())
+                    os.fsync(fd)
+            except BaseException:  # a full disk: no empty lock may stay behind to block the next process
                 self.path.unlink(missing_ok=True)
-                if isinstance(error, OSError):
-                    raise with_path(error, self.path) from error
                 raise
             finally:
                 os.close(fd)
