@@ -25,6 +25,7 @@ Hashing is the cost: the 108-run free-vibration campaign (134 MB) verifies in ~0
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -104,7 +105,7 @@ def check_run(directory: Path, hashes: Mapping[str, str] | None) -> StoredRun:
     identity = _identity_problems(run_id, record)
     if identity:  # not this run's record: its hashes say nothing about this folder
         return StoredRun(run_id, record, tuple(identity))
-    problems = _file_problems(directory, files | clocked) + _journal_problems(run_id, sha256_file(path), hashes)
+    problems = _file_problems(directory, files | clocked) + _journal_problems(run_id, hashlib.sha256(data).hexdigest(), hashes)
     return StoredRun(run_id, record, tuple(problems))
 
 
