@@ -342,6 +342,8 @@ def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
         record["tables"] = write_run_tables(directory, analysis.tables)
         record["metrics"] = analysis.metrics
     except Exception as exc:  # as in execute_run: recorded, the campaign goes on
+        if storage_failure(exc):  # the folder's failure (full, read-only), not the analysis's: the session ends
+            raise
         record.update(status=FAILED, reason=f"analysis failed: {type(exc).__name__}: {' '.join(str(exc).split())}",
                       error=traceback.format_exc())
     record["timing"] = dict(record.get("timing") or {}, reanalyzed_at=now_iso())  # wall clock, like the run's own times
