@@ -193,8 +193,7 @@ class _Builder:
                     raise CampaignError(self.file, line, child, NO_VALUE, "duplicate key")
                 seen_own.add(key)
             if key in out:  # a merged value the mapping's own (or a later merged one) replaces
-                for known in [p for p in self.lines if p == child or p.startswith(child + ".")]:
-                    del self.lines[known]
+                _drop_lines(self.lines, child, out[key])
             self.lines[child] = line
             out[key] = self.build(value_node, child, active, depth)
         return out
@@ -206,6 +205,15 @@ class _Builder:
             self.lines[child] = item.start_mark.line + 1
             items.append(self.build(item, child, active, depth))
         return items
+
+
+def _drop_lines(lines: dict[str, int], path: str, value: Any) -> None:
+    """Forget the lines of ``path`` and of every path inside ``value``, the data built there: the
+    cost of the value, not of the document (a scan of every line per merged key was quadratic)."""
+    lines.pop(path, None)
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        _drop_lines(lines, join(path, key), item)
 
 
 INCLUDE = "include"

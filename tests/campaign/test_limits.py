@@ -92,6 +92,19 @@ def test_an_alias_bomb_is_refused_quickly_and_small():
     assert peak_bytes < 100e6
 
 
+def test_many_merge_keys_overriding_what_they_merge_parse_in_linear_time():
+    """500 mappings, each merging a 40-key anchor and overriding all 40 (220 kB, within the limits):
+    each override forgets only the lines of the value it replaces (32 s when it scanned every line)."""
+    keys = "".join(f"  k{i}: {i}\n" for i in range(40))
+    over = "".join(f"    k{i}: {i + 1}\n" for i in range(40))
+    text = "base: &b\n" + keys + "items:\n" + "".join(f"  m{j}:\n    <<: *b\n{over}" for j in range(500))
+    start = time.perf_counter()
+    document = parse_document(text, "merges.yaml")
+    assert time.perf_counter() - start < 10.0  # a safety guard, not a benchmark (about 1.5 s here)
+    assert document.data["items"]["m499"]["k39"] == 40
+    assert document.lines["items.m0.k0"] == 45  # the override's own line, not the anchor's
+
+
 def test_nesting_deeper_than_python_s_stack_is_refused_not_a_crash():
     with pytest.raises(CampaignError, match="nested more than 20 levels deep"):
         parse_document("a: " + "[" * 5000 + "]" * 5000 + "\n", "deep.yaml")
