@@ -93,11 +93,11 @@ def _corrupt(path: str) -> None:
     """Say once per process that the cache file ``path`` is corrupt (numba reads an index twice: to load, then to save)."""
     if path not in _CORRUPT:
         _CORRUPT.add(path)
-        _warn(f"rtahs: compiled-code cache file {path} is corrupt: compiling it again")
+        stderr_line(f"rtahs: compiled-code cache file {path} is corrupt: compiling it again")
 
 
-def _warn(line: str) -> None:
-    """One line on stderr (unbuffered: numba may be called from a forked worker)."""
+def stderr_line(line: str) -> None:
+    """One line on stderr, unbuffered (numba may be called from a forked worker), if stderr can take it."""
     try:
         os.write(2, (line + "\n").encode(errors="replace"))
     except OSError:
@@ -121,7 +121,7 @@ class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
         except OSError as error:
             if self._cache_path not in _UNWRITABLE:
                 _UNWRITABLE.add(self._cache_path)
-                _warn(f"rtahs: cannot write the compiled-code cache in {self._cache_path} ({error.strerror or error}): "
+                stderr_line(f"rtahs: cannot write the compiled-code cache in {self._cache_path} ({error.strerror or error}): "
                       "it is compiled again next time")
 
     def _dump(self, obj: Any) -> bytes:

@@ -389,14 +389,6 @@ def _open_standard_streams() -> bool:
     return stdout_open
 
 
-def _say(line: str) -> None:
-    """One line on stderr, if stderr can take it."""
-    try:
-        os.write(2, (line + "\n").encode(errors="replace"))
-    except OSError:
-        pass
-
-
 FILE_SYSTEM_HINTS = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "make the folder writable (or choose another --out)",
                      errno.EACCES: "make the folder writable (or choose another --out)", errno.ENAMETOOLONG: "choose a shorter path or name"}
 
@@ -427,7 +419,7 @@ def main() -> NoReturn:
     if signal.getsignal(signal.SIGINT) is rtahs._leave_at_start_up:  # start-up is over: Ctrl-C is the commands' again
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if not _open_standard_streams():
-        _say(OUTPUT_CLOSED)
+        rtahs.stderr_line(OUTPUT_CLOSED)
         os._exit(EXIT_OUTPUT_CLOSED)
     try:
         app()
@@ -439,7 +431,7 @@ def main() -> NoReturn:
         code = EXIT_OUTPUT_CLOSED
     except OSError as error:
         code = EXIT_FILESYSTEM
-        _say(file_system_error(error))
+        rtahs.stderr_line(file_system_error(error))
     else:
         code = 0
     try:
@@ -448,7 +440,7 @@ def main() -> NoReturn:
     except BrokenPipeError:
         code = EXIT_OUTPUT_CLOSED
     if code == EXIT_OUTPUT_CLOSED:
-        _say(OUTPUT_CLOSED)
+        rtahs.stderr_line(OUTPUT_CLOSED)
     os._exit(code)
 
 
