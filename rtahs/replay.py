@@ -45,8 +45,8 @@ from rich.table import Table
 
 from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
-from rtahs.campaign.errors import CampaignError, describe, fields_at, format_value, loc_path
-from rtahs.campaign.loader import parse_document
+from rtahs.campaign.errors import describe, fields_at, format_value, loc_path
+from rtahs.campaign.loader import parse_value
 from rtahs.campaign.store import read_json, read_timeseries, write_bytes, write_json
 from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.execution import run_stepped
@@ -479,10 +479,10 @@ def parse_sets(sets: list[str]) -> dict[str, Any]:
         if parts[0] != "controller":
             raise ReplayError(f"--set {entry}: {parts[0]}: only controller.* can change in a replay "
                               "(the rig's measurements and the plan are the recording's)")
-        try:  # the campaign's own reader: YAML 1.2 numbers (1e9), its size and alias limits
-            value = parse_document(text, "--set").data
-        except CampaignError as exc:
-            raise ReplayError(f"--set {entry}: invalid YAML value: {exc.allowed.removeprefix('invalid YAML: ')}") from None
+        try:
+            value = parse_value(text)
+        except ValueError as exc:
+            raise ReplayError(f"--set {entry}: invalid YAML value: {exc}") from None
         node = overrides
         for part in parts[1:-1]:
             node = node.setdefault(part, {})

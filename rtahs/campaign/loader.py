@@ -222,6 +222,15 @@ MAX_INCLUDES = 20
 CAMPAIGN_SUFFIXES = (".yaml", ".yml")
 
 
+def parse_value(text: str) -> Any:
+    """A ``--set`` value read as a campaign file is read (YAML 1.2 numbers, the same limits);
+    ``ValueError`` saying what is wrong with it when it cannot be read."""
+    try:
+        return parse_document(text, SET_FILE).data
+    except CampaignError as exc:
+        raise ValueError(exc.allowed.removeprefix("invalid YAML: ")) from None
+
+
 def compose(document: Document, directory: Path) -> Document:
     """Splice the campaigns an ``include:`` list names (relative to ``directory``) into ``document``.
 

@@ -5,7 +5,7 @@ KEY is a dotted path; list items are addressed by index (``steps.0``) or by thei
 path parts that names an existing key is taken as one key, so dotted grid keys can be replaced
 (``steps.0.grid.product.rig.tunnel.wind_speed_ms=[1, 2]``). VALUE is parsed as YAML (``12``,
 ``1.5``, ``1e9``, ``true``, ``[1, 2]``, ``none`` is the string 'none') with the campaign files'
-reader and its limits (``loader.parse_document``). A path that cannot be set raises
+reader and its limits (``loader.parse_value``). A path that cannot be set raises
 ``CampaignError`` naming the ``--set`` entry; unknown field names are left to schema validation,
 which reports them at the ``--set`` through ``Document.overrides``.
 """
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from rtahs.campaign.errors import NO_VALUE, CampaignError, type_name
-from rtahs.campaign.loader import SET_FILE, Document, join, parse_document
+from rtahs.campaign.loader import SET_FILE, Document, join, parse_value
 
 
 def apply_overrides(document: Document, entries: Sequence[str]) -> Document:
@@ -44,9 +44,9 @@ def _parse(entry: str) -> tuple[list[str], Any]:
     if not sep or not all(parts):
         raise _error(entry, "", "expected KEY=VALUE with a dotted KEY (e.g. rig.motor.stroke_mm=30)")
     try:
-        value = parse_document(text, SET_FILE).data
-    except CampaignError as exc:
-        raise _error(entry, key.strip(), f"invalid YAML value: {exc.allowed.removeprefix('invalid YAML: ')}") from None
+        value = parse_value(text)
+    except ValueError as exc:
+        raise _error(entry, key.strip(), f"invalid YAML value: {exc}") from None
     return parts, value
 
 
