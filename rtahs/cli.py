@@ -152,11 +152,9 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
         console.print(text, markup=False, soft_wrap=True)
 
     say(f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')} -> {out_dir}")
-    holder = read_lock(out_dir)
-    if holder is not None:
-        held = f"pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')}"
-        say(f"note: {out_dir} is in use (lock: {held})" if holder_may_run(holder, out_dir / LOCK)
-            else f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over")
+    note = _lock_note(out_dir)
+    if note:
+        say(note)
     width = max([len(str(a)) for a in actions] + [len("stale")])
     for action in actions:
         run = action.run
@@ -306,9 +304,21 @@ def report(
         raise typer.Exit(EXIT_FAILED)
 
 
-def _results_folder(directory: Path) -> None:
-    """Exit 2 unless ``directory`` holds a campaign's results (runs.parquet and campaign.yaml)."""
-    for name in (RUNS_TABLE, CAMPAIGN_YAML):
+def _lock_note(out_dir: Path, in_use: str = "") -> str:
+    """A note on ``out_dir``'s lock: in use by a process that may be running (then ``in_use`` added:
+    what that means for the command), or stale; "" without one."""
+    holder = read_lock(out_dir)
+    if holder is None:
+        return ""
+    held = f"pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')}"
+    if holder_may_run(holder, out_dir / LOCK):
+        return f"note: {out_dir} is in use (lock: {held}){in_use}"
+    return f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over"
+
+
+def _results_folder(directory: Path, names: tuple[str, ...] = (RUNS_TABLE, CAMPAIGN_YAML)) -> None:
+    """Exit 2 unless ``directory`` holds a campaign's results (``names``: runs.parquet and campaign.yaml)."""
+    for name in names:
         if not (directory / name).is_file():
             _invalid(f"{directory}: not a campaign results folder (no {name})")
 
@@ -329,12 +339,10 @@ def verify(
 
     One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
     """
-    if not (directory / CAMPAIGN_YAML).is_file():  # runs.parquet may be gone: that is one of the problems verify names
-        _invalid(f"{directory}: not a campaign results folder (no {CAMPAIGN_YAML})")
-    holder = read_lock(directory)
-    if holder is not None:
-        console.print(f"note: {directory} is in use (lock: pid {holder.get('pid')} on host {holder.get('host')}): runs being written "
-                      "may show as not intact", markup=False, soft_wrap=True)
+    _results_folder(directory, (CAMPAIGN_YAML,))  # runs.parquet may be gone: that is one of the problems verify names
+    note = _lock_note(directory, in_use=": runs being written may show as not intact")
+    if note:
+        console.print(note, markup=False, soft_wrap=True)
     check = check_folder(directory)
     problems = check.problems()
     for problem in problems:
