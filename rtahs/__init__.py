@@ -1,11 +1,13 @@
 """rtahs: real-time aeroelastic hybrid simulation of bridge-deck section models.
 
-Importing the package sets up two things before anything else of rtahs is imported:
+Importing the package sets up three things before anything else of rtahs is imported:
 
 * numba's compile cache: a directory keyed by the source of every module that compiles code, and
   every cache file sealed with the sha256 of its contents (``_SealedCacheFile``), so that a
   corrupted file (truncated, edited, bit rot) is detected, compiled again and rewritten instead
   of crashing the process or running wrong machine code;
+* Arrow's memory pool: the C heap (``ARROW_DEFAULT_MEMORY_POOL=system`` unless set), which gives
+  freed buffers back, so that a long run's memory does not grow with its length;
 * for the ``rtahs`` command line only: a Ctrl-C while it is still importing exits 130 without a
   traceback and without running anything (``rtahs.cli.main`` restores Python's own handler when
   the command starts). The handler leaves at once rather than raise ``KeyboardInterrupt``: a
@@ -71,6 +73,10 @@ if _is_command_line():
         signal.signal(signal.SIGINT, _leave_at_start_up)
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(_numba_cache_dir()))
+# Arrow's buffers from the C heap (read when pyarrow is imported): the default mimalloc pool keeps
+# the pages of a run's streamed chunks and of a column's row groups once freed, ~30 MB more at the
+# peak of a 3600 s run (rtahs.memory); the bytes written are the same with either pool.
+os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 import numba.core.caching  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
 

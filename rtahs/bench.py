@@ -222,7 +222,8 @@ def main() -> None:
     report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
-    report["memory"] = {"run_and_storage": memory.growth(analyse=False), "run_storage_and_analysis": memory.growth(analyse=True)}
+    report["memory"] = {"run_and_storage": memory.growth(analyse=False),
+                        "run_storage_and_analysis": {name: memory.growth(procedure=name) for name in memory.PROBES}}
     if not args.skip_campaign:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:

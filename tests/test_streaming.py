@@ -203,13 +203,23 @@ def test_the_free_vibration_analysis_reads_only_the_two_heave_channels(tmp_path)
 @pytest.mark.slow
 def test_a_3600_s_run_peaks_at_most_1_2_times_a_60_s_run():
     """Run, stream and store (VmHWM of fresh processes, ``rtahs.memory``): the record never grows
-    in memory with the run's length. The analysis is measured by ``make bench`` instead: its FFT
-    of the whole free record (2^21 float64 points at 3600 s, ~60 MB at pocketfft's peak) is the
-    method's own floor, which puts the ratio at 1.19-1.21 depending on the interpreter's own
-    footprint (``rtahs/memory.py``)."""
+    in memory with the run's length."""
     from rtahs.memory import growth
 
     measured = growth(3600.0, 60.0, analyse=False)
+    assert measured["ratio_long_over_short"] <= 1.2, measured
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("procedure", ["free_vibration", "delay_identification", "force_balance"])
+def test_a_3600_s_run_with_its_analysis_peaks_at_most_1_2_times_a_60_s_run(procedure):
+    """With the analysis: the spectrum of a long free record by blocks, its decay on a prefix,
+    Welch spectra by pieces, a long random signal on a fast FFT length (``rtahs.memory``; the sine
+    sweep, whose run alone is 1.19, is measured by ``make bench`` only)."""
+    from rtahs.memory import growth
+
+    measured = growth(3600.0, 60.0, analyse=True, procedure=procedure)
+    assert measured["long_status"] == "finished", measured
     assert measured["ratio_long_over_short"] <= 1.2, measured
 
 

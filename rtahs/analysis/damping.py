@@ -14,9 +14,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["DecayFit", "peak_frequency_hz", "log_decrement", "equivalent_damping_ratio", "searchsorted_multiples"]
+__all__ = ["DecayFit", "peak_frequency_hz", "band_spectrum_by_blocks", "log_decrement", "equivalent_damping_ratio", "searchsorted_multiples"]
 
 _MIN_FFT_POINTS = 2**17
+_SPECTRUM_BLOCK_SAMPLES = 2**15  # a long record's blocks (band_spectrum_by_blocks): ~1 MB of transform each
 _PEAK_TOP_FRACTION = 0.9  # bins within 10 % of the spectral peak refine its frequency
 # Half-width of the least-squares parabola that refines each peak, as a fraction of a period.
 # One sixteenth of a period (+-22.5 deg) keeps cos(theta) close to a parabola (the residual
@@ -65,8 +66,9 @@ def peak_frequency_hz(
     the log-magnitudes of the bins around it that stay within 10 % of the peak (at least the bin
     and its two neighbours; a 3-bin parabola on the broad peak of a well-damped decay is at the
     mercy of the noise). A steady sine in a 60 s record at 500 Hz comes out within ~1e-5 Hz.
-    Memory: one float64 copy of the record and its spectrum with the FFT's work arrays (~60 MB
-    at 2^21 points), then the magnitudes of the band's bins only.
+    Memory: a record of up to 2^17 samples takes one float64 copy and one FFT (~4 MB); a longer
+    one is transformed by blocks (``band_spectrum_by_blocks``: the same bins to ~1e-12 of the
+    peak, in memory that does not grow with the record), then the band's magnitudes only.
 
     Window: Hann (default) suits steady responses. A free decay that dies out within the record
     is self-windowing, and a Hann window over the whole record multiplies its first seconds --
@@ -87,12 +89,15 @@ def peak_frequency_hz(
     if not 0 <= f_min_hz < f_hi <= nyquist:
         raise ValueError(f"need 0 <= f_min_hz < f_max_hz <= {nyquist} Hz, got [{f_min_hz}, {f_hi}]")
     n_fft = max(_MIN_FFT_POINTS, 1 << int(np.ceil(np.log2(record.size))))
-    spectrum = np.fft.rfft(_centred(record, window), n=n_fft)  # zero-padded by rfft: numpy's, see _centred
     bin_hz = 1.0 / (n_fft * (1.0 / fs_hz))  # rfftfreq's spacing: bin k is at k * bin_hz, to the bit
     lo = searchsorted_multiples(bin_hz, f_min_hz, "left")
     hi = min(n_fft // 2, searchsorted_multiples(bin_hz, f_hi, "right") - 1)
-    magnitude = np.abs(spectrum[lo : hi + 1])  # the band alone: nothing outside it is looked at
-    del spectrum
+    if n_fft == _MIN_FFT_POINTS:  # a record of up to 2^17 samples (262 s at 500 Hz): one FFT
+        spectrum = np.fft.rfft(_centred(record, window), n=n_fft)  # zero-padded by rfft: numpy's, see _centred
+        magnitude = np.abs(spectrum[lo : hi + 1])  # the band alone: nothing outside it is looked at
+        del spectrum
+    else:
+        magnitude = np.abs(band_spectrum_by_blocks(record, window, n_fft, lo, hi))
     if magnitude.size == 0 or not np.any(magnitude > 0):
         raise ValueError(f"x has no spectral power in [{f_min_hz}, {f_hi}] Hz")
     return _refined_peak_hz(magnitude, lo, bin_hz, fs_hz, n_fft)
@@ -132,6 +137,38 @@ def _centred(record: NDArray, window: str) -> NDArray[np.float64]:
 
         centred *= signal.get_window(window, record.size, fftbins=True)
     return centred
+
+
+def band_spectrum_by_blocks(record: NDArray, window: str, n_fft: int, lo: int, hi: int,
+                            block_samples: int = _SPECTRUM_BLOCK_SAMPLES) -> NDArray[np.complex128]:
+    """Bins ``lo..hi`` of the ``n_fft``-point DFT of ``record`` less its mean, times ``window``
+    (what ``np.fft.rfft(_centred(record, window), n=n_fft)[lo:hi + 1]`` computes), by blocks.
+
+    Each block of ``block_samples`` samples is widened to float64 alone and its DFT at the band's
+    bins is a chirp z-transform (``scipy.signal.CZT``, exact on the DFT's grid):
+    ``X[k] = sum_b exp(-2 pi i k s_b / n_fft) CZT_b[k]`` for blocks starting at sample ``s_b``,
+    the phase taken from the integer ``k s_b mod n_fft``, so it stays exact for any record.
+    Memory: one block, its transform and the band's bins; a window other than the boxcar is
+    built once over the record (float64, as ``_centred`` does). Agrees with the one-FFT form to
+    ~1e-12 of the peak magnitude (``tests/analysis``).
+    """
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
+    bins = np.arange(lo, hi + 1, dtype=np.int64)
+    chirp = signal.CZT(block_samples, m=bins.size, w=np.exp(-2j * np.pi / n_fft), a=np.exp(2j * np.pi * lo / n_fft))
+    weights = None if window == "boxcar" else signal.get_window(window, record.size, fftbins=True)
+    mean = np.mean(record, dtype=np.float64)
+    spectrum = np.zeros(bins.size, dtype=np.complex128)
+    block = np.empty(block_samples)
+    for start in range(0, record.size, block_samples):
+        part = record[start : start + block_samples]
+        block[: part.size] = part
+        block[: part.size] -= mean
+        block[part.size :] = 0.0  # the last block's zero padding
+        if weights is not None:
+            block[: part.size] *= weights[start : start + part.size]
+        spectrum += np.exp(-2j * np.pi * ((bins * start) % n_fft) / n_fft) * chirp(block)
+    return spectrum
 
 
 def _refined_peak_hz(magnitude: NDArray[np.float64], lo: int, bin_hz: float, fs_hz: float, n_fft: int) -> float:

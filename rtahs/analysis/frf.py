@@ -78,12 +78,7 @@ def frequency_response(
         raise ValueError(f"nperseg must be in [2, {x.size}] (the record length), got {nperseg}")
     if noverlap is None:
         noverlap = nperseg // 2
-    kwargs = dict(fs=fs_hz, window="hann", nperseg=nperseg, noverlap=noverlap, detrend="constant")
-    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
-
-    f, p_tt = signal.welch(x, **kwargs)
-    _, p_mm = signal.welch(y, **kwargs)
-    _, p_tm = signal.csd(x, y, **kwargs)  # scipy: P_xy = conj(X) Y, so H1 = P_xy / P_xx is y/x
+    f, p_tt, p_mm, p_tm = _spectra(x, y, fs_hz, nperseg, noverlap)
 
     with np.errstate(divide="ignore", invalid="ignore"):
         good = p_tt > 0
@@ -100,6 +95,45 @@ def frequency_response(
         phase_deg=np.degrees(phase),
         coherence=np.clip(coherence, 0.0, 1.0),
     )
+
+
+SEGMENTS_PER_PIECE = 64  # Welch segments averaged at a time: a long record's spectra in bounded memory
+
+
+def _spectra(x: NDArray[np.float64], y: NDArray[np.float64], fs_hz: float, nperseg: int,
+             noverlap: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
+    """``f, P_xx, P_yy, P_xy``: ``scipy.signal.welch``/``csd`` (Hann, ``detrend='constant'``) of
+    the records ``x`` and ``y``.
+
+    A record of up to ``SEGMENTS_PER_PIECE`` segments is handed to scipy whole. A longer one is
+    cut into pieces of that many of its segments (the same segments, at the same offsets), and
+    the pieces' spectra are averaged weighted by their segment counts: the mean over all the
+    segments, to the rounding of the sum, in memory that does not grow with the record (scipy
+    holds every segment, windowed and transformed, at once: ~150 MB for 3600 s at 500 Hz).
+    """
+    kwargs = dict(fs=fs_hz, window="hann", nperseg=nperseg, noverlap=noverlap, detrend="constant")
+    step = nperseg - noverlap
+    n_segments = (x.size - noverlap) // step  # scipy's count: a partial segment at the end is dropped
+    if n_segments <= SEGMENTS_PER_PIECE:
+        return _welch_and_csd(x, y, kwargs)
+    sums: list[NDArray] = []
+    for first in range(0, n_segments, SEGMENTS_PER_PIECE):
+        count = min(SEGMENTS_PER_PIECE, n_segments - first)
+        part = slice(first * step, (first + count - 1) * step + nperseg)
+        f, *spectra = _welch_and_csd(x[part], y[part], kwargs)
+        weighted = [count * spectrum for spectrum in spectra]
+        sums = [total + piece for total, piece in zip(sums, weighted)] if sums else weighted
+    p_xx, p_yy, p_xy = (total / n_segments for total in sums)
+    return f, p_xx, p_yy, p_xy
+
+
+def _welch_and_csd(x: NDArray[np.float64], y: NDArray[np.float64], kwargs: dict) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
+
+    f, p_xx = signal.welch(x, **kwargs)
+    _, p_yy = signal.welch(y, **kwargs)
+    _, p_xy = signal.csd(x, y, **kwargs)  # scipy: P_xy = conj(X) Y, so H1 = P_xy / P_xx is y/x
+    return f, p_xx, p_yy, p_xy
 
 
 def delay_from_phase(

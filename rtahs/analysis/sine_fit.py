@@ -23,26 +23,51 @@ class SineFit:
     offset: float
 
 
+FIT_CHUNK_SAMPLES = 2**17  # a longer record is fitted chunk by chunk (fit_sine): bounded memory
+
+
 def fit_sine(t_s: ArrayLike, x: ArrayLike, frequency_hz: float) -> SineFit:
     """Least-squares fit of ``a sin(wt) + b cos(wt) + c`` to ``x`` at the known ``frequency_hz``.
 
-    Inputs: sample times ``t_s`` [s] (any spacing), samples ``x`` (any unit), ``frequency_hz`` > 0.
+    Inputs: sample times ``t_s`` [s] (any spacing), samples ``x`` (any unit; float32 widened
+    exactly), ``frequency_hz`` > 0.
     Output: amplitude ``hypot(a, b)``, phase ``atan2(b, a)`` [rad] and offset ``c``.
     Exact (to rounding) for a noise-free sine at that frequency.
+    Method: ``scipy.linalg.lstsq`` on the design matrix; a record longer than
+    ``FIT_CHUNK_SAMPLES`` is fitted from the R factor of its rows' QR, accumulated chunk by chunk
+    (``_fit_by_chunks``): the same least-squares solution, in memory that does not grow with it.
     Raises ValueError for mismatched lengths, fewer than 3 samples or a non-positive frequency.
     """
-    t = np.asarray(t_s, dtype=float)
-    y = np.asarray(x, dtype=float)
+    t, y = np.asarray(t_s), np.asarray(x)
     if t.shape != y.shape or t.ndim != 1:
         raise ValueError(f"t_s and x must be 1-D and equal in length: {t.shape} vs {y.shape}")
     if t.size < 3:
         raise ValueError(f"need at least 3 samples to fit a sine, got {t.size}")
     if not frequency_hz > 0:
         raise ValueError(f"frequency_hz must be positive, got {frequency_hz}")
-    wt = 2.0 * np.pi * frequency_hz * t
-    design = np.column_stack([np.sin(wt), np.cos(wt), np.ones_like(wt)])
-    (a, b, c), *_ = linalg.lstsq(design, y)
+    if t.size > FIT_CHUNK_SAMPLES:
+        a, b, c = _fit_by_chunks(t, y, frequency_hz)
+    else:
+        (a, b, c), *_ = linalg.lstsq(_design(np.asarray(t, dtype=float), frequency_hz), np.asarray(y, dtype=float))
     return SineFit(amplitude=float(np.hypot(a, b)), phase_rad=float(np.arctan2(b, a)), offset=float(c))
+
+
+def _design(t: np.ndarray, frequency_hz: float) -> np.ndarray:
+    """The fit's columns at times ``t`` [s]: sin(wt), cos(wt), 1."""
+    wt = 2.0 * np.pi * frequency_hz * t
+    return np.column_stack([np.sin(wt), np.cos(wt), np.ones_like(wt)])
+
+
+def _fit_by_chunks(t: np.ndarray, y: np.ndarray, frequency_hz: float) -> np.ndarray:
+    """``(a, b, c)`` of ``fit_sine`` by a running QR (tall-skinny QR): the 4 x 4 R factor of the
+    rows ``[design | y]`` seen so far, stacked on each next chunk's rows and factored again, is the
+    R of all the rows; its first three columns and the last solve the least-squares problem."""
+    r = np.empty((0, 4))
+    for start in range(0, t.size, FIT_CHUNK_SAMPLES):
+        part = slice(start, start + FIT_CHUNK_SAMPLES)
+        rows = np.column_stack([_design(np.asarray(t[part], dtype=float), frequency_hz), np.asarray(y[part], dtype=float)])
+        r = np.linalg.qr(np.vstack([r, rows]), mode="r")
+    return linalg.solve_triangular(r[:3, :3], r[:3, 3])
 
 
 def delay_and_ratio(

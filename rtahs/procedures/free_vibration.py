@@ -26,6 +26,7 @@ import pandas as pd
 from pydantic import Field
 
 from rtahs.analysis.damping import (
+    DecayFit,
     equivalent_damping_ratio,
     log_decrement,
     peak_frequency_hz,
@@ -104,6 +105,40 @@ class FreeVibrationReference(Model):
 
 
 RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
+DECAY_PREFIX_TICKS = 2**17  # the first prefix of a free record the decay is analysed on (262 s at 2 ms)
+
+
+def _free_times(first: int, n_ticks: int, dt_s: float, release_s: float) -> np.ndarray:
+    """``time_s[first:first + n_ticks] - release_s`` as the store's ``time_s`` (tick x dt_s) gives it, to the bit."""
+    t_free = np.arange(first, first + n_ticks, dtype=float)  # whole numbers: exact, as the ticks are
+    t_free *= dt_s
+    t_free -= release_s
+    return t_free
+
+
+def _decay(measured: np.ndarray, first: int, dt_s: float, release_s: float, frequency_hz: float,
+           params: FreeVibrationParams) -> DecayFit:
+    """Log decrement (``log_decrement``) of the free record ``measured`` (from tick ``first``).
+
+    Analysed on the shortest prefix of ``DECAY_PREFIX_TICKS`` x 2^k ticks (or the whole record,
+    which a record of up to ``DECAY_PREFIX_TICKS`` ticks always is) whose last used peak lies at
+    least two periods before the prefix ends: the peaks of a decay before that point do not
+    depend on what follows it, so the fit is the whole record's while its memory stays that of
+    the prefix. A prefix that does not decay far enough is doubled; the whole record's error is
+    the one raised.
+    """
+    n_ticks = min(measured.size, DECAY_PREFIX_TICKS)
+    while True:
+        t_free = _free_times(first, n_ticks, dt_s, release_s)
+        try:
+            decay = log_decrement(t_free, measured[:n_ticks], frequency_hz, params.start_fraction, params.end_fraction)
+        except ValueError:
+            if n_ticks == measured.size:
+                raise
+        else:
+            if n_ticks == measured.size or decay.t_end_s <= t_free[-1] - 2.0 / frequency_hz:
+                return decay
+        n_ticks = min(measured.size, 2 * n_ticks)
 
 
 class FreeVibration(Procedure):
@@ -130,8 +165,9 @@ class FreeVibration(Procedure):
         and the motors' residual lag over ``RESIDUAL_WINDOW_S`` after it.
 
         Times come from the tick index (``time_s`` is tick x dt_s, as the store writes it), so the
-        time channel is never read; the float32 channels are widened only inside each step, and
-        the FFT runs first, when the least else is held: the memory of a long record.
+        time channel is never read; the float32 channels are widened only inside each step. The
+        FFT peak is taken over the whole free record (by blocks when it is long); the decay is
+        analysed on a prefix of it (``_decay``): memory does not grow with the record's length.
         """
         release_s, dt_s = recording.metadata["release_time_s"], recording.dt_s
         measured_all = recording["measured_heave_m"]  # float32, as stored
@@ -139,13 +175,11 @@ class FreeVibration(Procedure):
         measured = measured_all[first:]  # t - release >= 0: a view, not a copy
         frequency = peak_frequency_hz(measured, 1.0 / dt_s, f_min_hz=0.5 * params.frequency_hz, f_max_hz=2.0 * params.frequency_hz,
                                       window="boxcar")
-        t_free = np.arange(first, measured_all.size, dtype=float)  # whole numbers: exact, as the ticks are
-        t_free *= dt_s
-        t_free -= release_s  # time_s[first:] - release_s, to the bit
-        decay = log_decrement(t_free, measured, frequency, params.start_fraction, params.end_fraction)
-        early = slice(int(np.searchsorted(t_free, RESIDUAL_WINDOW_S[0], "left")), int(np.searchsorted(t_free, RESIDUAL_WINDOW_S[1], "right")))
+        decay = _decay(measured, first, dt_s, release_s, frequency, params)
+        t_early = _free_times(first, min(measured.size, DECAY_PREFIX_TICKS), dt_s, release_s)
+        early = slice(int(np.searchsorted(t_early, RESIDUAL_WINDOW_S[0], "left")), int(np.searchsorted(t_early, RESIDUAL_WINDOW_S[1], "right")))
         target = recording["target_heave_m"][first:]
-        residual_ms, _ = delay_and_ratio(t_free[early], target[early].astype(float), measured[early].astype(float), frequency)
+        residual_ms, _ = delay_and_ratio(t_early[early], target[early].astype(float), measured[early].astype(float), frequency)
         metrics = {
             "mass_kg": params.mass_kg, "frequency_target_hz": params.frequency_hz, "damping_target_pct": params.damping_pct,
             "replicate": float(params.replicate), "frequency_measured_hz": frequency, "damping_measured_pct": decay.damping_pct,

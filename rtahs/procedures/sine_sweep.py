@@ -13,6 +13,7 @@ and figures count from the release.
 
 from __future__ import annotations
 
+import bisect
 from pathlib import Path
 from typing import Annotated
 
@@ -112,20 +113,27 @@ class SineSweep(Procedure):
         )
 
     def analyze(self, recording: Recording, params: SineSweepParams) -> RunAnalysis:
-        t = recording.time_s - recording.metadata["release_time_s"]
-        sweep = t >= 0
-        target = recording["target_heave_m"].astype(float)
-        measured = recording["measured_heave_m"].astype(float)
+        """Per frequency: delay and magnitude ratio (sine fits over the steady part) and NRMS (over
+        the whole segment); NRMS over the whole sweep. Segments are slices of the stored float32
+        channels, widened one at a time: memory does not grow with the sweep's length."""
+        time_s, release_s = recording.time_s, recording.metadata["release_time_s"]
+        target, measured = recording["target_heave_m"], recording["measured_heave_m"]
+
+        def since(value_s: float) -> int:
+            """``np.searchsorted(time_s - release_s, value_s)`` without the array (time_s increases)."""
+            return bisect.bisect_left(time_s, value_s, key=lambda t: t - release_s)
+
         rows = []
         for k, frequency in enumerate(params.frequencies_hz):
             start = k * params.segment_s
-            steady = (t >= start + params.settle_s) & (t < start + params.segment_s)
-            whole = (t >= start) & (t < start + params.segment_s)
-            if np.count_nonzero(steady) < 0.9 * (params.segment_s - params.settle_s) / recording.dt_s:
+            end = since(start + params.segment_s)
+            steady, whole = slice(since(start + params.settle_s), end), slice(since(start), end)
+            if steady.stop - steady.start < 0.9 * (params.segment_s - params.settle_s) / recording.dt_s:
                 continue  # the run stopped before this segment's steady part: nothing to measure
-            delay_ms, ratio = delay_and_ratio(t[steady], target[steady], measured[steady], frequency)
+            delay_ms, ratio = delay_and_ratio(time_s[steady] - release_s, target[steady], measured[steady], frequency)
             rows.append({"frequency_hz": frequency, "delay_ms": delay_ms, "magnitude_ratio": ratio,
                          "nrms_pct": nrms_pct(target[whole], measured[whole])})
+        sweep = slice(since(0.0), None)
         table = pd.DataFrame(rows, columns=["frequency_hz", "delay_ms", "magnitude_ratio", "nrms_pct"])
         metrics = {
             "compensation": params.compensation, "nrms_pct": nrms_pct(target[sweep], measured[sweep]),
