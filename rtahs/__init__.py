@@ -1,6 +1,6 @@
 """rtahs: real-time aeroelastic hybrid simulation of bridge-deck section models.
 
-Importing the package sets up three things before anything else of rtahs is imported:
+Importing the package sets up four things before anything else of rtahs is imported:
 
 * numba's compile cache: a directory keyed by the source of every module that compiles code, and
   every cache file sealed with the sha256 of its contents (``_SealedCacheFile``), so that a
@@ -8,6 +8,7 @@ Importing the package sets up three things before anything else of rtahs is impo
   of crashing the process or running wrong machine code;
 * Arrow's memory pool: the C heap (``ARROW_DEFAULT_MEMORY_POOL=system`` unless set), which gives
   freed buffers back, so that a long run's memory does not grow with its length;
+* glibc's malloc with a fixed mmap threshold (``_large_blocks_mapped_alone``), for the same reason;
 * for the ``rtahs`` command line only: a Ctrl-C while it is still importing exits 130 without a
   traceback and without running anything (``rtahs.cli.main`` restores Python's own handler when
   the command starts). The handler leaves at once rather than raise ``KeyboardInterrupt``: a
@@ -16,6 +17,7 @@ Importing the package sets up three things before anything else of rtahs is impo
   into start-up).
 """
 
+import ctypes
 import hashlib
 import os
 import pickle
@@ -77,6 +79,26 @@ os.environ.setdefault("NUMBA_CACHE_DIR", str(_numba_cache_dir()))
 # the pages of a run's streamed chunks and of a column's row groups once freed, ~30 MB more at the
 # peak of a 3600 s run (rtahs.memory); the bytes written are the same with either pool.
 os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
+
+
+def _large_blocks_mapped_alone() -> None:
+    """glibc's malloc: every block of 128 KiB or more in a mapping of its own, given back when freed.
+
+    By default glibc raises that threshold each time such a block is freed (up to 32 MiB), after
+    which big arrays come from the heap, where ``calloc`` must clear them (``np.zeros`` of a plan's
+    per-tick arrays becomes resident at once) and freed memory stays resident: a 3600 s run then
+    peaks ~30 MB higher than its data. Fixing the threshold (``mallopt(M_MMAP_THRESHOLD)``) turns
+    the adjustment off. Where there is no glibc (``mallopt`` missing), nothing changes.
+    """
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    mallopt(_M_MMAP_THRESHOLD, 128 * 1024)
+
+
+_M_MMAP_THRESHOLD = -3  # <malloc.h>
+_large_blocks_mapped_alone()
 
 import numba.core.caching  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
 

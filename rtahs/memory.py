@@ -8,11 +8,11 @@ series streamed to disk and turned into Parquet, then, with ``analyse``, its ana
 run to a 60 s run says how memory grows with the run's length.
 
 Measured on this project's machine (3600 s against 60 s, run, storage and analysis): free
-vibration 1.07, delay identification 1.16, force balance 1.17; the VIV sweep's 3600 s run trips
-the accelerometer's range at 1437 s (the lock-in grows), 1.04; the sine sweep (4 x 899 s) 1.24,
-of which its run and storage alone are 1.19 (its plan and wind arrays are one row per tick).
-What is not bounded: a run's ``RunPlan`` arrays (prescribed target, applied force: 29 MB each
-at 3600 s) and the channels an analysis reads (float32, 7 MB each).
+vibration 1.05 (312 MB / 296 MB), delay identification 1.16, force balance 1.14, sine sweep
+(4 x 899 s) 1.17; the VIV sweep's 3600 s run trips the accelerometer's range at 1437 s (the
+lock-in grows), 1.03. What still grows with the run: its ``RunPlan`` arrays (prescribed target,
+applied force: 29 MB each at 3600 s, resident only where written), the channels an analysis
+reads (float32, 7 MB each) and their float64 copies where a whole record is one computation.
 """
 
 from __future__ import annotations

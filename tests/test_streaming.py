@@ -211,11 +211,11 @@ def test_a_3600_s_run_peaks_at_most_1_2_times_a_60_s_run():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("procedure", ["free_vibration", "delay_identification", "force_balance"])
+@pytest.mark.parametrize("procedure", ["free_vibration", "delay_identification", "force_balance", "sine_sweep"])
 def test_a_3600_s_run_with_its_analysis_peaks_at_most_1_2_times_a_60_s_run(procedure):
     """With the analysis: the spectrum of a long free record by blocks, its decay on a prefix,
-    Welch spectra by pieces, a long random signal on a fast FFT length (``rtahs.memory``; the sine
-    sweep, whose run alone is 1.19, is measured by ``make bench`` only)."""
+    Welch spectra by pieces, sine fits and NRMS by chunks, a long random signal on a fast FFT
+    length (``rtahs.memory``; the VIV sweep's 3600 s run trips before its end, see there)."""
     from rtahs.memory import growth
 
     measured = growth(3600.0, 60.0, analyse=True, procedure=procedure)
