@@ -18,6 +18,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from rtahs.rig.registry import CAMPAIGN_KINDS, DEFAULT_KIND
+
 DelayMs = Annotated[float, Field(ge=0, le=1000)]
 LengthM = Annotated[float, Field(gt=0, le=10)]
 MassKg = Annotated[float, Field(gt=0, le=1000)]
@@ -207,7 +209,7 @@ FAULT_MAGNITUDE_DEFAULT = (-1e6, 1e6, "a magnitude in the fault's units")
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
 
-    kind: Literal["simulated", "conventional"] = "simulated"
+    kind: Literal[CAMPAIGN_KINDS] = DEFAULT_KIND  # the backends of rtahs.rig.registry a campaign may name
     motor: MotorConfig = MotorConfig()
     load_cell: LoadCellConfig = LoadCellConfig()
     accelerometer: AccelerometerConfig = AccelerometerConfig()

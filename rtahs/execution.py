@@ -26,35 +26,19 @@ import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import ControllerConfig, RigConfig
+from rtahs.config import ControllerConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
 from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
-from rtahs.rig.base import Rig
-from rtahs.rig.conventional import ConventionalRig, check_conventional
-from rtahs.rig.simulated import BLOCK_TICKS, SimulatedRig, check_rig, send_and_advance, sense
+from rtahs.rig.base import PlanRig, Rig
+from rtahs.rig.registry import backend
+from rtahs.rig.simulated import BLOCK_TICKS, SimulatedRig, send_and_advance, sense
 from rtahs.runplan import RunPlan
 
 
 RecordSink = Callable[[np.ndarray], None]  # takes a chunk of a run's record: ticks x channels.N_RECORD
 CHUNK_TICKS = BLOCK_TICKS  # ticks a stepped run records between two hand-overs to its sink (4 s at 2 ms)
-
-RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
-RIG_CHECKS: dict[str, Callable[[RigConfig, float, RunPlan], None]] = {"simulated": check_rig, "conventional": check_conventional}
-
-
-def build_rig(config: RigConfig, dt_s: float) -> Rig:
-    """The rig backend of ``config.kind``, ticking every ``dt_s``."""
-    return RIGS[config.kind](config, dt_s)
-
-
-def check_rig_config(config: RigConfig, dt_s: float, plan: RunPlan) -> None:
-    """``ConfigError`` for a rig configuration its backend cannot run, or a run plan it cannot
-    carry out (validation time, no rig built)."""
-    check = RIG_CHECKS.get(config.kind)
-    if check is not None:
-        check(config, dt_s, plan)
 
 
 def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Controller:
@@ -250,11 +234,12 @@ def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: i
     return stats
 
 
-def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
+def execute(plan: RunPlan, rig: Rig | PlanRig, config: ControllerConfig, seed: int, *, realtime: bool = False,
             stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None) -> RunOutcome:
-    """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise.
-
-    A rig without a loop (the conventional spring-supported model) solves the plan itself.
+    """Run ``plan`` on ``rig`` as its backend's capabilities say (``rtahs.rig.registry``): a rig
+    that steps by plan (the conventional spring-supported model) solves the plan itself; a rig
+    with a compiled kernel runs in the compiled free run unless paced (``realtime``); any other
+    is stepped tick by tick.
     ``stop_requested`` reaches only the stepped loop (see the module docstring).
 
     ``sink`` takes the record as the run goes, in chunks of consecutive ticks (ticks x
@@ -262,12 +247,16 @@ def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, rea
     ``record`` is then empty: a long run's memory does not grow with its length. Without a sink
     the outcome holds every tick's record.
     """
-    if rig.kind == "conventional":
+    capabilities = backend(rig.kind)
+    if capabilities.stepping == "plan":
+        assert isinstance(rig, PlanRig)
         outcome = rig.run(plan, seed)
         if sink is None:
             return outcome
         sink(outcome.record)
         return replace(outcome, record=outcome.record[:0])
-    if isinstance(rig, SimulatedRig) and not realtime:
+    assert isinstance(rig, Rig)
+    if capabilities.compiled and not realtime:
+        assert isinstance(rig, SimulatedRig)  # the one compiled kernel the free run knows
         return run_free(plan, rig, config, seed, sink)
     return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested, sink=sink)

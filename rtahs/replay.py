@@ -54,6 +54,7 @@ from rtahs.outcome import RunOutcome
 from rtahs.procedures.base import PlanError, Procedure
 from rtahs.procedures.registry import PROCEDURES
 from rtahs.recording import UNITS, Recording
+from rtahs.rig.registry import is_hybrid
 from rtahs.rig.replay import ReplayRig
 from rtahs.runplan import RunPlan
 
@@ -296,8 +297,8 @@ def replay_run(run_dir: str | Path, *, controller_overrides: dict[str, Any] | No
     not a replayable run or overrides that are not a valid controller.
     """
     run = load_run(run_dir)
-    if run.rig.kind == "conventional":
-        raise ReplayError(f"{run.directory}: a conventional-rig run (the model on springs, no controller loop) has no controller "
+    if not is_hybrid(run.rig.kind):
+        raise ReplayError(f"{run.directory}: a {run.rig.kind}-rig run (the model on springs, no controller loop) has no controller "
                           "to replay; only hybrid runs can be replayed")
     overrides = copy.deepcopy(controller_overrides or {})
     controller = _replay_controller(run, overrides)

@@ -33,7 +33,7 @@ from rtahs.campaign.loader import Document, compose, find_campaign, join, load_d
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
-from rtahs.execution import check_rig_config
+from rtahs.rig.registry import check_rig_config
 
 RUN_ID_HEX = 16
 RUN_INPUTS = ("procedure", "params", "rig", "controller", "seed")  # what a run id hashes (run.json holds each)

@@ -14,7 +14,7 @@ Each call of ``run_campaign`` is a *session*:
    simulation code changed). Stored runs no longer in the campaign are ``stale``: listed, never
    deleted, left out of the tables;
 3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
-   and conventional rigs only, never in real time), journalling planned -> started -> finished | failed | aborted |
+   only on rigs whose backend is ``parallel_safe``, never in real time), journalling planned -> started -> finished | failed | aborted |
    interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition; with
    ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
    the freed workers have their next runs);
@@ -86,19 +86,19 @@ from rtahs.campaign.store import (TimeseriesWriter, read_json, read_timeseries, 
                                   write_yaml)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
 from rtahs.campaign.verify import check_run, file_hashes, journal_hashes
-from rtahs.execution import build_rig, execute
+from rtahs.execution import execute
 from rtahs.report import build_report
 from rtahs.report.plots import preload as preload_report
 from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
 from rtahs.recording import Recording
+from rtahs.rig.registry import backend, build_rig
 
 __all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
            "execute_streamed", "plan_actions", "provenance", "reanalyze_run", "run_campaign", "stale_runs", "status_tables"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 NOT_RUN = "not run"
-PARALLEL_RIGS = ("simulated", "conventional")  # rigs a process can own; hardware is exclusive
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
 STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
 
@@ -416,7 +416,7 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
             manifest.start(out_dir)
             _remove_temporaries(out_dir)
             write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
-            if realtime or any(run.rig.kind not in PARALLEL_RIGS for run in runs):
+            if realtime or not all(backend(run.rig.kind).parallel_safe for run in runs):
                 jobs = 1
             with Journal(out_dir) as journal:
                 session = _Session(campaign, list(runs), out_dir, journal, console, interrupt, realtime=realtime, progress=progress,

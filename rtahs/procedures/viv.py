@@ -54,9 +54,15 @@ from rtahs.procedures.release import (
 )
 from rtahs.recording import Recording
 from rtahs.report import plots
+from rtahs.rig.registry import is_hybrid
 from rtahs.runplan import RunPlan
 
-RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
+HYBRID, CONVENTIONAL = "hybrid", "conventional"  # the metric ``rig``: the two rigs the thesis compares
+
+
+def rig_label(kind: str) -> str:
+    """A run's ``rig`` label: hybrid for a rig kind with a controller loop, conventional otherwise."""
+    return HYBRID if is_hybrid(kind) else CONVENTIONAL
 
 
 class VivParams(ProcedureParams):
@@ -117,7 +123,7 @@ class Viv(Procedure):
         except ValueError:  # the model is at rest to the sensor's resolution: no frequency to tell
             frequency = math.nan
         metrics: dict[str, float | str] = {
-            "rig": RIG_LABELS[recording.metadata["rig_kind"]], "damping_target_pct": params.damping_pct,
+            "rig": rig_label(recording.metadata["rig_kind"]), "damping_target_pct": params.damping_pct,
             "wind_speed_ms": params.wind_speed_ms, "amplitude_max_mm": amplitude_mm, "frequency_hz": frequency,
         }
         return RunAnalysis(metrics)
@@ -131,7 +137,7 @@ class Viv(Procedure):
         tests = runs[(runs["step"] == pretest) & (runs["status"] == "finished")]
         if tests.empty or "rig_kind" not in tests:
             return {}
-        return {(RIG_LABELS[kind], float(target)): float(group["damping_measured_pct"].mean())
+        return {(rig_label(kind), float(target)): float(group["damping_measured_pct"].mean())
                 for (kind, target), group in tests.groupby(["rig_kind", "damping_target_pct"])}
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
@@ -175,8 +181,8 @@ class Viv(Procedure):
                 rows.append(("lock-in range (m/s)", condition, f"{row['lock_in_lower_ms']:.2f}-{row['lock_in_upper_ms']:.2f}", f"{lock_in[0]}-{lock_in[1]}"))
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
-            if {"hybrid", "conventional"} <= set(by_rig.index):
-                h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
+            if {HYBRID, CONVENTIONAL} <= set(by_rig.index):
+                h, c = by_rig.loc[HYBRID], by_rig.loc[CONVENTIONAL]
                 rows.append(("peak amplitude hybrid/conventional", f"zeta {damping:g} %", h["peak_amplitude_mm"] / c["peak_amplitude_mm"], "~1"))
                 rows.append(("lock-in edges hybrid - conventional (m/s)", f"zeta {damping:g} %",
                              f"{h['lock_in_lower_ms'] - c['lock_in_lower_ms']:+.2f} / {h['lock_in_upper_ms'] - c['lock_in_upper_ms']:+.2f}", "same range"))
@@ -188,8 +194,8 @@ class Viv(Procedure):
         lines = []
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
-            if {"hybrid", "conventional"} <= set(by_rig.index):
-                h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
+            if {HYBRID, CONVENTIONAL} <= set(by_rig.index):
+                h, c = by_rig.loc[HYBRID], by_rig.loc[CONVENTIONAL]
                 ratio = h["peak_amplitude_mm"] / c["peak_amplitude_mm"] - 1
                 edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
                 verdict = "agree" if abs(ratio) <= 0.10 and edges <= 0.1 else "differ"
@@ -207,7 +213,7 @@ class Viv(Procedure):
         for (damping, rig), group in table.groupby(["damping_target_pct", "rig"]):  # one colour a damping, a line style a rig
             lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             colour = colours[sorted(table["damping_target_pct"].unique()).index(damping) % len(colours)]
-            styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == "conventional" else "--"})
+            styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == CONVENTIONAL else "--"})
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
                                  "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles)
         return [Figure(path, "Maximum amplitude against wind speed, hybrid and conventional rigs (cf. Fig 4.7)")]

@@ -1,9 +1,11 @@
-"""The Rig protocol: the only interface between the controller loop and hardware.
+"""The rig protocols: the only interface between the controller loop and hardware.
 
 A rig is stepped in ticks of ``dt_s``. Each tick the loop calls ``read()`` once, computes, and
 calls ``command()`` once; a simulated rig advances its physics by one tick inside ``command()``
 (simulated time is explicit), a hardware rig sends the set point and the loop waits for the next
-2 ms boundary. Procedures and the controller never see more of a rig than this.
+2 ms boundary. Procedures and the controller never see more of a rig than this. A rig with
+no loop (``PlanRig``) is given the whole plan instead. Which protocol a backend implements is
+its ``stepping`` capability (``rtahs.rig.registry``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import numpy as np
 
 from rtahs.channels import Channel
 from rtahs.config import RigConfig
+from rtahs.outcome import RunOutcome
+from rtahs.runplan import RunPlan
 
 
 @dataclass(frozen=True)
@@ -39,7 +43,7 @@ class RigLimits:
 
 @runtime_checkable
 class Rig(Protocol):
-    """What every rig offers: simulated, conventional, replay or hardware."""
+    """A rig stepped tick by tick (``Backend.stepping == "tick"``): simulated, replay or hardware."""
 
     kind: str
     dt_s: float
@@ -57,3 +61,17 @@ class Rig(Protocol):
 
     def command(self, command: np.ndarray) -> None:
         """Send the set point (heave m, pitch rad) and let the tick pass."""
+
+
+@runtime_checkable
+class PlanRig(Protocol):
+    """A rig that carries out a whole run plan itself, with no controller loop
+    (``Backend.stepping == "plan"``): the conventional spring-supported model."""
+
+    kind: str
+    dt_s: float
+    channels: tuple[Channel, ...]
+    limits: RigLimits
+
+    def run(self, plan: RunPlan, seed: int) -> RunOutcome:
+        """The model's response to ``plan`` (every tick recorded, layout ``rtahs.channels``)."""

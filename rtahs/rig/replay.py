@@ -25,18 +25,7 @@ from rtahs import channels as ch
 from rtahs.config import RigConfig
 from rtahs.recording import Recording
 from rtahs.rig.base import RigLimits
-from rtahs.rig.simulated import SimulatedRig
-
-
-def rig_limits(config: RigConfig, dt_s: float) -> RigLimits:
-    """The limits the rig that made a recording with ``config`` gave its controller.
-
-    For the simulated rig they are taken from the rig itself (so a limit it adds is replayed too);
-    any other kind gets ``RigLimits.from_config``.
-    """
-    if config.kind == "simulated":
-        return SimulatedRig(config, dt_s).limits
-    return RigLimits.from_config(config)
+from rtahs.rig.registry import rig_limits
 
 
 class ReplayRig:

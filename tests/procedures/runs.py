@@ -1,7 +1,7 @@
 """Running one procedure in-process, the way the campaign runner does, for the procedure tests.
 
 ``run_procedure(kind, rig, **params)``: Params -> rig_for_run -> controller_for_run -> prepare ->
-execute (simulated or conventional rig, by ``rig.kind``) -> Recording -> analyze. Results are
+execute (the rig backend of ``rig.kind``) -> Recording -> analyze. Results are
 cached per (kind, rig, params, seed), so tests that share a run pay for it once.
 """
 
@@ -16,8 +16,7 @@ from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
 from rtahs.procedures.base import RunAnalysis
 from rtahs.recording import Recording
-from rtahs.rig.conventional import ConventionalRig
-from rtahs.rig.simulated import SimulatedRig
+from rtahs.rig.registry import build_rig
 from rtahs.runplan import RunPlan
 
 SEED = 2021
@@ -54,8 +53,7 @@ def run_procedure(kind: str, rig: RigConfig | None = None, *, seed: int = SEED, 
     key = (kind, rig.model_dump_json(), seed, tuple(sorted(params.items())))
     if key not in _CACHE:
         p, run_rig, controller, plan = prepare(kind, rig, **params)
-        backend = ConventionalRig(run_rig, controller.dt_s) if run_rig.kind == "conventional" else SimulatedRig(run_rig, controller.dt_s)
-        outcome = execute(plan, backend, controller, seed)
+        outcome = execute(plan, build_rig(run_rig, controller.dt_s), controller, seed)
         assert outcome.status == "finished", f"{kind} {params}: {outcome.status} {outcome.reason}"
         recording = Recording.from_outcome(outcome, plan.metadata)
         _CACHE[key] = Done(plan, run_rig, outcome, recording, registry.get_procedure(kind).analyze(recording, p))

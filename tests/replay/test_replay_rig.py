@@ -9,7 +9,8 @@ from rtahs import channels as ch
 from rtahs.campaign.store import read_timeseries
 from rtahs.config import RigConfig
 from rtahs.rig.base import Rig
-from rtahs.rig.replay import ReplayRig, rig_limits
+from rtahs.rig.registry import rig_limits
+from rtahs.rig.replay import ReplayRig
 from rtahs.rig.simulated import SimulatedRig
 
 from .golden import GOLDEN, RECORDS
