@@ -37,9 +37,10 @@ import numpy as np
 
 from rtahs import memory
 from rtahs.campaign.compare import differences
-from rtahs.campaign.journal import END_STATES, JOURNAL, read_journal
-from rtahs.campaign.store import write_json
-from rtahs.campaign.tables import RUNS_TABLE, stored_records
+from rtahs.results.journal import END_STATES, read_journal
+from rtahs.results.layout import JOURNAL, RUNS_TABLE
+from rtahs.results.store import write_json
+from rtahs.results.tables import stored_records
 from rtahs.cli import campaign_argv
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped

@@ -24,7 +24,7 @@ code are kept, runs whose analysis code alone changed are re-analysed, the other
 (``--dry-run`` says which and why, and lists stored runs the campaign no longer has as
 ``stale``). It ends with a status table and, unless everything finished, the command that
 resumes it. ``verify`` and ``report`` exit 1 when a stored run is not intact (one line per
-problem; ``rtahs.campaign.verify``).
+problem; ``rtahs.results.verify``).
 """
 
 from __future__ import annotations
@@ -45,19 +45,20 @@ from rich.table import Table
 import rtahs
 from typer.core import TyperGroup
 
-from rtahs.campaign import manifest
+from rtahs.results import manifest
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
-from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
+from rtahs.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
-from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
-from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld, holder_may_run, read_lock
+from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
+from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
+from rtahs.results.layout import CAMPAIGN_YAML, LOCK, RUNS_TABLE
 from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
                                    stale_runs, status_tables)
-from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
-from rtahs.campaign.verify import check_folder, stored_run_ids
+from rtahs.campaign.summaries import rebuild_from_store
+from rtahs.results.verify import check_folder, stored_run_ids
 from rtahs.replay import replay_command
-from rtahs.report import build_report
+from rtahs.report.document import build_report
 
 EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
@@ -413,7 +414,7 @@ def main() -> NoReturn:
     """The ``rtahs`` console script: run ``app``, then leave without the interpreter's teardown.
 
     When a command returns, everything it wrote is complete and closed: files are written whole
-    (``rtahs.atomic``), the journal is closed, the lock released and worker pools shut down. What
+    (``rtahs.results.atomic``), the journal is closed, the lock released and worker pools shut down. What
     teardown would still do is free every module and object one by one, 0.3-0.5 s after a
     campaign on the bench machine, which nobody waits for gladly. So the console streams are
     flushed and the process exits with the command's code.

@@ -8,7 +8,7 @@ thousands of simulated seconds per wall second. Otherwise
 (``realtime=True``, or any other rig) a Python loop steps the Rig protocol, optionally paced at
 the wall clock, and records each tick's compute time and lateness. The two give identical bytes
 on the same inputs (``tests/test_execution.py``). Both hand the record over in chunks to a sink
-(``execute``), which the campaign streams to disk (``campaign.store.TimeseriesWriter``).
+(``execute``), which the campaign streams to disk (``results.store.TimeseriesWriter``).
 
 An operator stop (``stop_requested``, polled once per tick by the stepped loop) lets the current
 tick finish and asks the controller for the ramp to rest (``Controller.request_stop``); the run

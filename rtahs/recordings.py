@@ -32,8 +32,8 @@ from typing import Any
 
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import PACKAGES, execute_run
-from rtahs.campaign.store import write_bytes
-from rtahs.campaign.tables import RUN_JSON
+from rtahs.results.store import write_bytes
+from rtahs.results.layout import RUN_JSON
 
 PROJECT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = Path("tests/data/recordings")

@@ -47,7 +47,7 @@ from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
 from rtahs.campaign.errors import describe, fields_at, format_value, loc_path
 from rtahs.campaign.loader import parse_value
-from rtahs.campaign.store import read_json, read_timeseries, write_bytes, write_json
+from rtahs.results.store import read_json, read_timeseries, write_bytes, write_json
 from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.execution import run_stepped
 from rtahs.outcome import RunOutcome
@@ -57,10 +57,8 @@ from rtahs.recording import UNITS, Recording
 from rtahs.rig.registry import is_hybrid
 from rtahs.rig.replay import ReplayRig
 from rtahs.runplan import RunPlan
+from rtahs.results.layout import REPLAY_DIR, RUN_JSON, TIMESERIES
 
-RUN_JSON = "run.json"
-TIMESERIES = "timeseries.parquet"
-REPLAY_DIR = "replay"
 COMPARISON = "comparison.parquet"
 SUMMARY = "summary.json"
 EXIT_OK, EXIT_DIFFERENT, EXIT_INVALID = 0, 1, 2

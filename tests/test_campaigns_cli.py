@@ -148,7 +148,7 @@ def test_report_figures_drawn_in_two_processes_are_the_same_bytes(free_dir, tmp_
 
 
 def test_with_two_jobs_the_figures_are_drawn_in_other_processes(free_dir, tmp_path, monkeypatch):
-    from rtahs.report import plots
+    from rtahs import plots
 
     drawn_by = tmp_path / "pids"
     drawn_by.mkdir()
@@ -169,7 +169,7 @@ def test_with_two_jobs_the_figures_are_drawn_in_other_processes(free_dir, tmp_pa
 def test_figures_a_dead_worker_left_are_drawn_here_the_same_bytes(free_dir, tmp_path, monkeypatch):
     import signal
 
-    from rtahs.report import plots
+    from rtahs import plots
 
     parent = os.getpid()
     original = plots._DRAWERS["line_panels"]
@@ -195,7 +195,8 @@ def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp
     import signal
     import threading
 
-    from rtahs.report import build_report, plots
+    from rtahs import plots
+    from rtahs.report.document import build_report
 
     drawing = tmp_path / "drawing"
 
@@ -225,7 +226,7 @@ def test_ctrl_c_during_the_report_kills_its_figure_workers_at_once(free_dir, tmp
 def test_a_figure_that_fails_unreturned_still_fails_its_step(free_dir, tmp_path, monkeypatch, jobs):
     """As drawn in this process (the exception leaves figures()), so drawn in a worker."""
     from rtahs.procedures.free_vibration import FreeVibration
-    from rtahs.report import plots
+    from rtahs import plots
 
     def broken(*args, **kwargs):
         raise RuntimeError("no ink")
@@ -255,7 +256,7 @@ def test_a_figure_that_never_reached_the_disk_fails_its_step_only(free_dir, tmp_
 
 
 def test_a_figure_that_fails_in_a_worker_fails_its_step_only(free_dir, tmp_path, monkeypatch):
-    from rtahs.report import plots
+    from rtahs import plots
 
     def broken(*args, **kwargs):
         raise RuntimeError("no ink")
@@ -286,7 +287,7 @@ def test_report_without_campaign_yaml_is_one_line_and_exit_2(free_dir, tmp_path)
 
 
 def test_report_refuses_a_folder_a_live_campaign_holds(free_dir, tmp_path):
-    from rtahs.campaign.lock import CampaignLock
+    from rtahs.results.lock import CampaignLock
 
     copy = tmp_path / "free_vibration"
     shutil.copytree(free_dir, copy)

@@ -2,7 +2,7 @@
 
 ``rtahs.execution`` runs a simulated rig in blocks of ``BLOCK_TICKS`` ticks (the rig draws its
 noise and wind block by block) and hands each chunk to a sink; the campaign's sink,
-``campaign.store.TimeseriesWriter``, appends it to an Arrow IPC stream and turns the stream into
+``results.store.TimeseriesWriter``, appends it to an Arrow IPC stream and turns the stream into
 Parquet at the end. The block size must change nothing but memory: every test below compares
 bytes against the record made in one piece (a block as long as the run: the old layout).
 """
@@ -22,7 +22,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from rtahs import channels as ch
-from rtahs.campaign import store
+from rtahs.results import store
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import execute_run
 from rtahs.config import FaultConfig
@@ -140,7 +140,7 @@ def test_a_torn_last_chunk_is_left_out_of_the_partial_time_series(tmp_path):
 KILLER = textwrap.dedent("""
     import os, signal, sys
     from pathlib import Path
-    from rtahs.campaign import store
+    from rtahs.results import store
     from rtahs.campaign.plan import load_campaign, plan_runs
     from rtahs.campaign.runner import execute_run
 

@@ -8,7 +8,7 @@ a paced run's ``tick_timing.parquet``, and in ``run.json`` its timing and time s
 campaign against one nobody interrupted).
 
 ``unreadable``: the files of a folder a reader could not take whole -- what a crash must never
-leave behind (every file is written through ``rtahs.atomic``). Temporaries (``.*.tmp``) are a
+leave behind (every file is written through ``rtahs.results.atomic``). Temporaries (``.*.tmp``) are a
 crash's expected leftovers, which the next session removes; the journal may end in one torn line,
 which ``read_journal`` skips by design.
 """
@@ -23,10 +23,7 @@ import pyarrow.csv
 import pyarrow.parquet
 import yaml
 
-from rtahs.atomic import MANIFEST
-from rtahs.campaign.journal import JOURNAL
-from rtahs.campaign.lock import LOCK
-from rtahs.campaign.tables import RUN_JSON, TICK_TIMING
+from rtahs.results.layout import JOURNAL, LOCK, MANIFEST, RUN_JSON, TICK_TIMING
 
 CLOCK_FIELDS = ("timing", "wall_s", "started_at", "finished_at")
 PNG_SIGNATURE, PNG_END = b"\x89PNG\r\n\x1a\n", b"IEND\xaeB`\x82"

@@ -7,7 +7,8 @@ run whose simulation code changed and re-analyses one whose analysis code alone 
 What counts as which (each module as its syntax tree, ``ast.dump``: comments and formatting do
 not count, docstrings do):
 
-- **simulation**: ``rtahs.execution`` and ``rtahs.recording`` (the loop, the rigs, the controller,
+- **simulation**: ``rtahs.execution``, ``rtahs.recording`` and every rig backend's module
+  (``rtahs.rig.registry.BACKEND_MODULES``) (the loop, the rigs, the controller,
   the run plan, channels, config, outcome, and every ``rtahs`` module they import, transitively),
   plus the procedure's *planning side*: each module defining a class of the procedure (its class
   and bases, e.g. ``procedures/free_vibration.py`` and ``procedures/base.py``) without the methods
@@ -40,9 +41,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rtahs.procedures import registry
+from rtahs.rig.registry import BACKEND_MODULES
 
 FINGERPRINT_HEX = 16
-SIMULATION_ROOTS = ("rtahs.execution", "rtahs.recording")
+# the loop, the recording, and every rig backend (the registry names them by string, not by import)
+SIMULATION_ROOTS = ("rtahs.execution", "rtahs.recording", *sorted(BACKEND_MODULES))
 STEP_METHODS = ("summarize", "compare", "notes", "figures")  # rebuilt from stored data every session: in neither
 ANALYSIS_METHODS = ("analyze",)
 PACKAGE = "rtahs"

@@ -15,9 +15,7 @@ inputs, so a resumed campaign recognises finished runs.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,11 +30,10 @@ from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
+from rtahs.results.identity import run_id_of, sha256_of
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.rig.registry import check_rig_config
 
-RUN_ID_HEX = 16
-RUN_INPUTS = ("procedure", "params", "rig", "controller", "seed")  # what a run id hashes (run.json holds each)
 
 
 @dataclass(frozen=True)
@@ -62,20 +59,6 @@ class Run:
     controller: ControllerConfig
     seed: int
     grid: dict[str, Any]
-
-
-def canonical_json(value: Any) -> str:
-    """JSON with sorted keys and no whitespace: the text run ids and seeds are hashed from."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"))
-
-
-def _sha256(value: Any) -> bytes:
-    return hashlib.sha256(canonical_json(value).encode()).digest()
-
-
-def run_id_of(inputs: dict[str, Any]) -> str:
-    """The run id of a run's ``RUN_INPUTS`` (as JSON data): a resumed or verified folder recomputes it."""
-    return _sha256({key: inputs[key] for key in RUN_INPUTS}).hex()[:RUN_ID_HEX]
 
 
 def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir: Path | None = None) -> Campaign:
@@ -164,7 +147,7 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     except ConfigError as exc:
         raise _located(exc, layers) from None
     params_json = params.model_dump(mode="json")
-    seed = int.from_bytes(_sha256([campaign.spec.seed, step.name, params_json]), "big") % 2**32
+    seed = int.from_bytes(sha256_of([campaign.spec.seed, step.name, params_json]), "big") % 2**32
     inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
               "controller": controller.model_dump(mode="json"), "seed": seed}
     run_id = run_id_of(inputs)

@@ -4,10 +4,10 @@ Each call of ``run_campaign`` is a *session*:
 
 1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
    over with a warning); ``resume=False`` (``--fresh``) then deletes what rtahs wrote there, and
-   refuses to delete anything if it holds a file rtahs did not write (``rtahs.campaign.manifest``);
+   refuses to delete anything if it holds a file rtahs did not write (``rtahs.results.manifest``);
    temporaries a killed process left behind (``.*.tmp``) are removed;
 2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished, the folder is
-   intact (``rtahs.campaign.verify``: run id, inputs, the journal's hash of run.json, every file's
+   intact (``rtahs.results.verify``: run id, inputs, the journal's hash of run.json, every file's
    hash) and the code that made it is this code (``rtahs.campaign.fingerprint``); ``re-analyse``
    when only its analysis code changed (the stored time series analyzed again, nothing simulated);
    otherwise run it (new inputs, unfinished with the journal's last state, not intact and why, or
@@ -15,7 +15,7 @@ Each call of ``run_campaign`` is a *session*:
    deleted, left out of the tables;
 3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
    only on rigs whose backend is ``parallel_safe``, never in real time), journalling planned -> started -> finished | failed | aborted |
-   interrupted in ``journal.jsonl`` (``rtahs.campaign.journal``, fsync'd at each transition; with
+   interrupted in ``journal.jsonl`` (``rtahs.results.journal``, fsync'd at each transition; with
    ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
    the freed workers have their next runs);
 4. after each step rebuild ``runs.parquet`` and the summaries from stored data, in plan order, so
@@ -35,7 +35,7 @@ inside a run marks it ``failed`` (an ``OSError`` is the storage's, not the run's
 session), a safety trip ``aborted``; the campaign goes on unless
 ``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
 
-Ctrl-C or SIGTERM (``rtahs.campaign.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
+Ctrl-C or SIGTERM (``rtahs.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
 rig without the compiled loop) finishes its tick, the controller ramps to rest (rule
 ``operator_stop``) and the partial run is stored with status ``interrupted`` (time series
 readable, no analysis). A compiled free run cannot be stopped inside, but lasts milliseconds: it
@@ -74,21 +74,22 @@ from rich.table import Table
 from rich.text import Text
 
 import rtahs
-from rtahs.atomic import storage_failure
+from rtahs.results.atomic import storage_failure
 from rtahs.campaign import fingerprint
-from rtahs.campaign.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
-from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOURNAL, STARTED, Journal, last_states, now_iso,
-                                    read_journal, run_line)
-from rtahs.campaign import manifest
-from rtahs.campaign.lock import CampaignLock, LockHeld
+from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
+from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED, STARTED, Journal, last_states, now_iso, read_journal, run_line
+from rtahs.results.layout import CAMPAIGN_YAML, JOURNAL, RUNS_DIR, RUN_JSON, TICK_TIMING, TIMESERIES, run_dir
+from rtahs.results import manifest
+from rtahs.results.lock import CampaignLock, LockHeld
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.campaign.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
+from rtahs.results.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
                                   write_yaml)
-from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
-from rtahs.campaign.verify import check_run, file_hashes, journal_hashes
+from rtahs.results.tables import write_run_tables
+from rtahs.campaign.summaries import rebuild
+from rtahs.results.verify import check_run, file_hashes, journal_hashes
 from rtahs.execution import execute
-from rtahs.report import build_report
-from rtahs.report.plots import preload as preload_report
+from rtahs.report.document import build_report
+from rtahs.plots import preload as preload_report
 from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
 from rtahs.recording import Recording
@@ -128,7 +129,7 @@ class Action:
     run: Run
     kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse
     why: str = ""  # unfinished: the journal's last state (or run.json's status); not intact: the first problem
-    intact: bool = False  # its stored folder passed every check (rtahs.campaign.verify): its data may be tabled
+    intact: bool = False  # its stored folder passed every check (rtahs.results.verify): its data may be tabled
 
     def __str__(self) -> str:
         if self.kind == UNFINISHED:

@@ -37,6 +37,7 @@ from pydantic import BaseModel, Field, ValidationError
 from rtahs.campaign.errors import NO_VALUE, from_validation
 from rtahs.campaign.loader import Document, join
 from rtahs.config import Model
+from rtahs.results.identity import SETTINGS
 
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
 IDENTIFIER = r"^[a-z0-9_]+$"
@@ -44,7 +45,6 @@ MAX_NAME_CHARS = 64  # a campaign's or step's name (a folder name and a column o
 MAX_RUNS = 10_000  # runs in one campaign (each is planned and prepared before any runs)
 MAX_SEED = 2**63 - 1
 SECTIONS = ("params", "rig", "controller")
-SETTINGS = ("rig", "controller")  # the sections a campaign sets for all its steps, and a step for itself
 REPLICATE = "replicate"  # the parameter a step's replicates set
 
 NonEmptyList = Annotated[list[Any], Field(min_length=1)]

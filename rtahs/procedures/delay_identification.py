@@ -34,7 +34,7 @@ from rtahs.procedures.base import (
     run_tables,
 )
 from rtahs.recording import Recording
-from rtahs.report import plots
+from rtahs import plots
 from rtahs.runplan import RunPlan
 from rtahs.signals import band_limited_random
 

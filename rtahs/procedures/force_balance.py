@@ -32,7 +32,7 @@ from rtahs.procedures.base import (
     with_compensation,
 )
 from rtahs.recording import Recording
-from rtahs.report import plots
+from rtahs import plots
 from rtahs.runplan import RunPlan
 
 COEFFICIENTS = ("cd", "cl", "cm")

@@ -44,7 +44,7 @@ from rtahs.procedures.base import (
 )
 from rtahs.procedures.release import check_stability
 from rtahs.recording import Recording
-from rtahs.report import plots
+from rtahs import plots
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
 

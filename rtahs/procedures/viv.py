@@ -53,7 +53,7 @@ from rtahs.procedures.release import (
     structural_damping_pct,
 )
 from rtahs.recording import Recording
-from rtahs.report import plots
+from rtahs import plots
 from rtahs.rig.registry import is_hybrid
 from rtahs.runplan import RunPlan
 

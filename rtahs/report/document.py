@@ -19,15 +19,16 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from rtahs.atomic import storage_failure
-from rtahs.campaign.interrupt import kill_pool, worker_pool
-from rtahs.campaign.schema import SETTINGS
-from rtahs.campaign.store import read_json, read_tick_timing, write_bytes
-from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.config import ControllerConfig, RigConfig
+from rtahs.interrupt import kill_pool, worker_pool
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
-from rtahs.report import plots
+from rtahs.procedures.steps import step_results
+from rtahs import plots
+from rtahs.results.atomic import storage_failure
+from rtahs.results.identity import SETTINGS
+from rtahs.results.layout import CAMPAIGN_YAML, REPORT_DIR, RUN_JSON, RUNS_TABLE, TICK_TIMING, run_dir, summary_file
+from rtahs.results.store import read_json, read_tick_timing, write_bytes
 
 FLOAT_FORMAT = "{:.4g}".format
 NO_DEFAULT = "—"
@@ -45,11 +46,11 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
     """Compute time and lateness of every tick of the step's paced runs: a table and histograms."""
     rows, compute, late = [], {}, {}
     for run_id in runs["run_id"]:
-        path = results_dir / "runs" / run_id / TICK_TIMING
+        path = run_dir(results_dir, run_id) / TICK_TIMING
         if not path.is_file():
             continue
         timing = read_tick_timing(path)
-        dt_us = 1e6 * float(read_json(results_dir / "runs" / run_id / "run.json")["controller"]["dt_s"])
+        dt_us = 1e6 * float(read_json(run_dir(results_dir, run_id) / RUN_JSON)["controller"]["dt_s"])
         missed = int(((timing["late_us"] + timing["compute_us"]) > dt_us).sum())
         rows.append({"run_id": run_id, "ticks": len(timing), "compute_p50_us": timing["compute_us"].quantile(0.5),
                      "compute_p99_us": timing["compute_us"].quantile(0.99), "compute_max_us": timing["compute_us"].max(),
@@ -140,7 +141,7 @@ def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: p
         md += [f"- {note}" for note in notes] + [""]
         body.append("<ul>" + "".join(f"<li>{html.escape(note)}</li>" for note in notes) + "</ul>")
     for key in procedure.summarize(results):  # the files this step's summary wrote, and no other step's
-        csv = results_dir / "summary" / (f"{name}_{key}.csv" if key else f"{name}.csv")
+        csv = summary_file(results_dir, name, key)
         if csv.is_file():
             table = pd.read_csv(csv)
             md += [f"### summary/{csv.name}\n", _markdown_table(table.head(200))]
@@ -191,17 +192,17 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
     """Write ``report/report.md``, ``report/index.html`` and the figures; returns index.html.
 
     ``jobs`` > 1 draws the figures in that many forked processes; the files are the same bytes.
-    ``missing`` (run_id -> why: runs whose stored folder is not intact, ``rtahs.campaign.verify``)
+    ``missing`` (run_id -> why: runs whose stored folder is not intact, ``rtahs.results.verify``)
     are left out of everything and listed, with why, in a section of their own.
     """
     results_dir = Path(results_dir)
-    campaign = yaml.safe_load((results_dir / "campaign.yaml").read_text())
+    campaign = yaml.safe_load((results_dir / CAMPAIGN_YAML).read_text())
     missing = dict(missing or {})
-    tabled = pd.read_parquet(results_dir / "runs.parquet")
+    tabled = pd.read_parquet(results_dir / RUNS_TABLE)
     absent = tabled["run_id"].isin(list(missing))
     runs = tabled[~absent].reset_index(drop=True)
     reference = campaign.get("reference") or {}
-    out = results_dir / "report"
+    out = results_dir / REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob("*.png"):  # figures of steps or runs no longer in the campaign
         stale.unlink()

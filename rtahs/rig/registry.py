@@ -75,6 +75,8 @@ BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
             rig="rtahs.rig.replay:ReplayRig", in_campaigns=False),
 )}
 
+BACKEND_MODULES: frozenset[str] = frozenset(name.partition(":")[0] for backend in BACKENDS.values()
+                                           for name in (backend.rig, backend.check) if name)  # the code of every backend
 CAMPAIGN_KINDS: tuple[str, ...] = tuple(kind for kind, backend in BACKENDS.items() if backend.in_campaigns)
 DEFAULT_KIND = "simulated"
 

@@ -24,7 +24,6 @@ import numpy as np
 from rtahs import channels as ch
 from rtahs.config import RigConfig
 from rtahs.recording import Recording
-from rtahs.rig.base import RigLimits
 from rtahs.rig.registry import rig_limits
 
 

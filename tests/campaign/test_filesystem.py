@@ -358,7 +358,7 @@ def test_a_corrupt_compile_cache_file_is_detected_and_rebuilt(tmp_path, damage):
 # --- in process: a failed append leaves whole lines, a failed lock write leaves no lock ---------------
 
 def test_a_journal_append_that_fails_halfway_is_cut_back_to_whole_lines(tmp_path, monkeypatch):
-    from rtahs.campaign import journal as journal_module
+    from rtahs.results import journal as journal_module
 
     with journal_module.Journal(tmp_path) as journal:
         journal.begin(pid=1)
@@ -382,7 +382,7 @@ def test_a_journal_append_that_fails_halfway_is_cut_back_to_whole_lines(tmp_path
 
 
 def test_a_lock_whose_write_fails_is_removed(tmp_path, monkeypatch):
-    from rtahs.campaign import lock as lock_module
+    from rtahs.results import lock as lock_module
 
     real_write = os.write
 

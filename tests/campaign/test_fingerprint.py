@@ -17,19 +17,19 @@ from typer.testing import CliRunner
 
 from rtahs.campaign import fingerprint, runner
 from rtahs.campaign.compare import differences
-from rtahs.campaign.journal import JOURNAL, read_journal
+from rtahs.results.journal import read_journal
+from rtahs.results.layout import JOURNAL
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import plan_actions, run_campaign
-from rtahs.campaign.store import read_json
+from rtahs.results.store import read_json
 from rtahs.cli import app
 from rtahs.procedures import registry
-from rtahs.procedures.base import RunAnalysis
+from rtahs.procedures.base import Procedure, RunAnalysis
 
 cli = CliRunner()
 PROBE = '''\
 """A procedure for the fingerprint tests."""
 from rtahs.analysis.sine_fit import fit_sine
-from rtahs.procedures.base import Procedure
 from rtahs.signals import smooth_ramp
 
 
@@ -225,8 +225,10 @@ def package_copy(tmp_path, monkeypatch):
     ("rig/simulated.py", True, False),  # the rig
     ("analysis/sine_fit.py", False, True),  # used by free_vibration.analyze only
     ("analysis/damping.py", True, True),  # used by analyze, and by release.py to plan
-    ("report/plots.py", False, False),  # figures: rebuilt from stored data
-    ("campaign/tables.py", False, False),  # the campaign machinery is in neither
+    ("rig/conventional.py", True, False),  # a backend the registry names by string: counted all the same
+    ("plots.py", False, False),  # figures: rebuilt from stored data
+    ("results/tables.py", False, False),  # the results folder's machinery is in neither
+    ("campaign/summaries.py", False, False),  # nor the campaign's
 ])
 def test_editing_a_real_module_changes_the_free_vibration_fingerprints_it_should(package_copy, path, simulation, analysis):
     before = fingerprint.of_procedure("free_vibration")

@@ -18,12 +18,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from rtahs.atomic import MANIFEST
-from rtahs.campaign import manifest
+from rtahs.results.layout import MANIFEST
+from rtahs.results import manifest
 from rtahs.campaign.compare import differences
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import run_campaign
-from rtahs.campaign.store import PARTIAL_SUFFIX
+from rtahs.results.store import PARTIAL_SUFFIX
 from rtahs.cli import app
 
 cli = CliRunner()

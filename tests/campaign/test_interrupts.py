@@ -33,8 +33,8 @@ import pytest
 from typer.testing import CliRunner
 
 from rtahs.campaign.compare import differences
-from rtahs.campaign.journal import last_states, read_journal
-from rtahs.campaign.store import read_json, read_timeseries
+from rtahs.results.journal import last_states, read_journal
+from rtahs.results.store import read_json, read_timeseries
 from rtahs.cli import app
 from rtahs.execution import run_free, run_stepped
 from rtahs.rig.simulated import SimulatedRig

@@ -19,11 +19,12 @@ import pytest
 from typer.testing import CliRunner
 
 from rtahs.campaign import runner
-from rtahs.campaign.journal import JOURNAL, Journal, last_states, read_journal
-from rtahs.campaign.lock import CampaignLock, LockHeld
+from rtahs.results.journal import last_states, read_journal, Journal
+from rtahs.results.layout import JOURNAL
+from rtahs.results.lock import CampaignLock, LockHeld
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import plan_actions, run_campaign, stale_runs
-from rtahs.campaign.store import read_json
+from rtahs.results.store import read_json
 from rtahs.cli import app
 
 cli = CliRunner()

@@ -10,9 +10,9 @@ import yaml
 from rtahs.campaign import runner
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import run_campaign
-from rtahs.campaign.journal import last_states, read_journal
-from rtahs.campaign.store import read_json, read_timeseries
-from rtahs.campaign.tables import rebuild_from_store
+from rtahs.results.journal import last_states, read_journal
+from rtahs.results.store import read_json, read_timeseries
+from rtahs.campaign.summaries import rebuild_from_store
 
 
 @pytest.fixture

@@ -3,7 +3,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from rtahs import channels as ch
-from rtahs.campaign.store import read_json, read_timeseries, units_of, write_json, write_runs_parquet, write_table_csv, write_timeseries
+from rtahs.results.store import read_json, read_timeseries, units_of, write_json, write_runs_parquet, write_table_csv, write_timeseries
 from rtahs.recording import Recording
 
 

@@ -23,12 +23,13 @@ import pytest
 from typer.testing import CliRunner
 
 from rtahs.campaign.compare import differences
-from rtahs.campaign.journal import JOURNAL, read_journal
-from rtahs.campaign.lock import CampaignLock
+from rtahs.results.journal import read_journal
+from rtahs.results.layout import JOURNAL
+from rtahs.results.lock import CampaignLock
 from rtahs.campaign.plan import Run, load_campaign, plan_runs
 from rtahs.campaign.runner import plan_actions, run_campaign
-from rtahs.campaign.store import read_json, sha256_file, write_json
-from rtahs.campaign.verify import check_folder, file_hashes
+from rtahs.results.store import read_json, sha256_file, write_json
+from rtahs.results.verify import check_folder, file_hashes
 from rtahs.cli import app
 
 cli = CliRunner()

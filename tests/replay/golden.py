@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rtahs.campaign.store import read_json
+from rtahs.results.store import read_json
 from rtahs.recordings import run_folders
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "recordings"

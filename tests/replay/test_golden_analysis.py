@@ -15,7 +15,7 @@ import json
 import pandas as pd
 import pytest
 
-from rtahs.campaign.store import FLOAT_FORMAT, jsonable, read_timeseries
+from rtahs.results.store import FLOAT_FORMAT, jsonable, read_timeseries
 from rtahs.procedures.registry import PROCEDURES
 
 from .golden import RECORDS, RUNS, name

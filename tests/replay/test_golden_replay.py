@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rtahs import channels as ch
-from rtahs.campaign.store import read_timeseries
+from rtahs.results.store import read_timeseries
 from rtahs.procedures.registry import PROCEDURES
 from rtahs.recordings import EXPECTED_STATUS, MAX_TOTAL_BYTES, total_bytes
 from rtahs.replay import replay_run
@@ -75,7 +75,7 @@ def test_an_aborted_run_replays_to_the_same_trip_and_the_same_length(run_dir):
 
 def test_an_interrupted_run_replays_with_the_operator_stop_at_the_same_tick(tmp_path):
     """An operator stop is not in the measurements: the replay requests it where the status shows it."""
-    from rtahs.campaign.store import read_json, write_json, write_timeseries
+    from rtahs.results.store import read_json, write_json, write_timeseries
     from rtahs.execution import run_stepped
     from rtahs.recording import Recording
     from rtahs.replay import load_run

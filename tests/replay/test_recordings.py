@@ -16,7 +16,7 @@ import pandas as pd
 
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import execute_run
-from rtahs.campaign.store import read_json, read_timeseries
+from rtahs.results.store import read_json, read_timeseries
 from rtahs.recordings import CAMPAIGN_FILE, generate, provenance, run_folders, stable_record
 
 from .golden import GOLDEN, flat

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rtahs import channels as ch
-from rtahs.campaign.store import read_timeseries
+from rtahs.results.store import read_timeseries
 from rtahs.replay import ReplayError, ReplayMismatch, parse_sets, replay_run
 
 from .golden import CONVENTIONAL, GOLDEN, RECORDS

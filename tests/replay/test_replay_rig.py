@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rtahs import channels as ch
-from rtahs.campaign.store import read_timeseries
+from rtahs.results.store import read_timeseries
 from rtahs.config import RigConfig
 from rtahs.rig.base import Rig
 from rtahs.rig.registry import rig_limits

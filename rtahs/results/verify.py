@@ -35,10 +35,10 @@ from typing import Any
 
 import pandas as pd
 
-from rtahs.campaign.journal import JOURNAL, PLANNED, read_journal, recorded_run_json
-from rtahs.campaign.plan import RUN_INPUTS, run_id_of
-from rtahs.campaign.store import sha256_file
-from rtahs.campaign.tables import RUN_JSON, RUNS_DIR, RUNS_TABLE, TICK_TIMING, run_dir
+from rtahs.results.journal import PLANNED, read_journal, recorded_run_json
+from rtahs.results.layout import JOURNAL, RUNS_DIR, RUNS_TABLE, RUN_JSON, TICK_TIMING, run_dir
+from rtahs.results.identity import RUN_INPUTS, run_id_of
+from rtahs.results.store import sha256_file
 
 CLOCKED_FILES = (TICK_TIMING,)
 NO_JOURNAL = f"run.json cannot be checked: {JOURNAL} is missing"

@@ -1,8 +1,8 @@
 """What rtahs wrote in a results folder, and ``--fresh``: delete that and nothing else.
 
 A session makes sure its folder has a manifest (``manifest.jsonl``, ``start``) before it writes
-anything; from then on every file written through ``rtahs.atomic`` is claimed in it before it is
-created (``rtahs.atomic.claim``), by the campaign, its workers, ``rtahs report`` and ``rtahs
+anything; from then on every file written through ``rtahs.results.atomic`` is claimed in it before it is
+created (``rtahs.results.atomic.claim``), by the campaign, its workers, ``rtahs report`` and ``rtahs
 replay`` alike. rtahs's own files of a folder are then:
 
 * ``lock``, ``journal.jsonl`` and ``manifest.jsonl`` at its top (by name; the lock is the
@@ -27,9 +27,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtahs.atomic import MANIFEST, json_lines, open_regular, read_regular
-from rtahs.campaign.journal import JOURNAL
-from rtahs.campaign.lock import LOCK
+from rtahs.results.atomic import json_lines, open_regular, read_regular
+from rtahs.results.layout import JOURNAL, LOCK, MANIFEST
 
 OWN_FILES = (LOCK, JOURNAL, MANIFEST)
 TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp$")  # tempfile.mkstemp(prefix=".<name>.", suffix=".tmp")

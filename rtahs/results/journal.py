@@ -21,10 +21,10 @@ append that fails (a full disk, an I/O error, a second Ctrl-C in the middle) is 
 (``ftruncate`` to the length before it), so the file holds whole lines only. A crash or SIGKILL
 leaves at most a torn last line, which ``read_journal`` skips and the next writer closes with a
 newline before appending. The journal is never opened through a symbolic link, and only if it is
-a regular file (``rtahs.atomic.open_regular``). The journal records what happened and why; what
+a regular file (``rtahs.results.atomic.open_regular``). The journal records what happened and why; what
 *finished* is decided by the runs' ``run.json`` (written last, atomically), never by the journal
 alone, and whether that run.json is the one the run wrote by the hash its end line records
-(``rtahs.campaign.verify``). Only
+(``rtahs.results.verify``). Only
 ``time`` (wall clock) and the session lines differ between two sessions that do the same work.
 """
 
@@ -38,9 +38,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, Self
 
-from rtahs.atomic import json_lines, naming, open_regular, read_regular
+from rtahs.results.atomic import json_lines, naming, open_regular, read_regular
+from rtahs.results.layout import JOURNAL
 
-JOURNAL = "journal.jsonl"
 PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED = "planned", "started", "finished", "failed", "aborted", "interrupted"
 STATES = (PLANNED, STARTED, FINISHED, FAILED, ABORTED, INTERRUPTED)
 END_STATES = (FINISHED, FAILED, ABORTED, INTERRUPTED)

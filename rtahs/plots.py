@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rtahs.atomic import write_bytes
+from rtahs.results.atomic import write_bytes
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

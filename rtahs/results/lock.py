@@ -9,7 +9,7 @@ is unreadable and older than ``UNREADABLE_STALE_S`` (a crash between create and 
 from another host is never judged stale: its pid means nothing here. The take-over renames the
 stale file aside (atomic) and checks it moved the file it judged, so two processes taking over
 the same stale lock cannot both win. The lock is never read through a symbolic link, nor if it is
-not a regular file (``rtahs.atomic.NotRegularFile``: the CLI's file-system error, exit 3).
+not a regular file (``rtahs.results.atomic.NotRegularFile``: the CLI's file-system error, exit 3).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ import time
 from pathlib import Path
 from typing import Any, Self
 
-from rtahs.atomic import naming, open_regular, read_regular
-from rtahs.campaign.journal import now_iso
+from rtahs.results.atomic import naming, open_regular, read_regular
+from rtahs.results.journal import now_iso
+from rtahs.results.layout import LOCK
 
-LOCK = "lock"
 UNREADABLE_STALE_S = 60.0
 _HELD: set[Path] = set()  # the locks this process holds (a lock with our pid not among them is an earlier process's)
 

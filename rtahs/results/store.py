@@ -25,7 +25,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from rtahs import channels as ch
-from rtahs.atomic import claim, naming, write_bytes, write_with
+from rtahs.results.atomic import claim, naming, write_bytes, write_with
 from rtahs.recording import UNITS, Recording
 
 COMPRESSION = "zstd"

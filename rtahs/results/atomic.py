@@ -7,7 +7,7 @@ which are not campaign code, use the same guarantee.
 
 Before a file is created it is *claimed*: its path is appended to the manifest
 (``manifest.jsonl``) of the results folder it lies in, the nearest folder above it that holds one.
-The manifest is what ``--fresh`` may delete (``rtahs.campaign.manifest``); a file nobody claimed is
+The manifest is what ``--fresh`` may delete (``rtahs.results.manifest``); a file nobody claimed is
 not rtahs's. Outside a results folder (the benchmark, the golden recordings) nothing is claimed.
 
 ``open_regular`` and ``read_regular`` open the files rtahs appends to or reads back as its own
@@ -27,10 +27,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from rtahs.results.layout import MANIFEST
+
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 FILE_MODE = 0o666 & ~_UMASK  # what open() would have given (mkstemp makes 0600)
-MANIFEST = "manifest.jsonl"
 
 
 class NotRegularFile(OSError):

@@ -1,0 +1,78 @@
+"""The rows of runs.parquet and the per-run tables, from and to stored data.
+
+``runs.parquet`` has one row per stored run: run_id, step, index, procedure, status, reason,
+seed, the grid's non-parameter keys (``rig.tunnel.wind_speed_ms``), the parameters flattened as
+``params.<field>``, then the metrics by name (lists and mappings as JSON text). A run's own
+tables are ``runs/<run_id>/<table>.csv``. ``rtahs.campaign.summaries`` builds the step
+summaries from them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from rtahs.recording import Recording
+from rtahs.results.identity import canonical_json
+from rtahs.results.layout import RUN_JSON, TIMESERIES, run_dir
+from rtahs.results.store import read_json, read_timeseries, write_table_csv
+
+TABLE_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+BASE_COLUMNS = ("run_id", "step", "index", "procedure", "status", "reason", "seed")
+
+
+def _cell(value: Any) -> Any:
+    """A value as one table cell: lists and mappings become canonical JSON text."""
+    return canonical_json(value) if isinstance(value, (list, dict)) else value
+
+
+def _flatten(mapping: dict[str, Any], prefix: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}.{key}"
+        out.update(_flatten(value, name) if isinstance(value, dict) and value else {name: _cell(value)})
+    return out
+
+
+def row_of(record: dict[str, Any]) -> dict[str, Any]:
+    """The runs.parquet row of one run.json record."""
+    row = {key: record[key] for key in BASE_COLUMNS}
+    row["trip_rule"] = record.get("trip_rule", "")
+    for key in ("time_s", "value", "limit"):
+        row[f"trip_{key}"] = (record.get("trip") or {}).get(key, float("nan"))
+    row.update({key: _cell(value) for key, value in record["grid"].items() if not key.startswith("params.")})
+    row.update(_flatten(record["params"], "params"))
+    for name, value in record["metrics"].items():
+        row[f"metrics.{name}" if name in row else name] = _cell(value)
+    return row
+
+
+def runs_table(records: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """runs.parquet's table of those run.json records, one row each in order."""
+    return pd.DataFrame([row_of(r) for r in records], columns=None if records else list(BASE_COLUMNS))
+
+
+def stored_records(out_dir: Path, run_ids: Sequence[str]) -> list[dict[str, Any]]:
+    """The run.json records of those runs that have one, in the given order."""
+    paths = (run_dir(out_dir, run_id) / RUN_JSON for run_id in run_ids)
+    return [read_json(path) for path in paths if path.is_file()]
+
+
+def load_recording(out_dir: Path, run_id: str) -> Recording:
+    """The stored time series of run ``run_id``."""
+    return read_timeseries(run_dir(out_dir, run_id) / TIMESERIES)
+
+
+def write_run_tables(directory: Path, tables: dict[str, pd.DataFrame]) -> list[str]:
+    """Store a run's tables as ``<name>.csv``; returns their names (for run.json)."""
+    for name, table in tables.items():
+        if not TABLE_NAME.match(name):
+            raise ValueError(f"table name {name!r} must match {TABLE_NAME.pattern}")
+        write_table_csv(directory / f"{name}.csv", table)
+    return list(tables)
+
+
