@@ -23,7 +23,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-EXIT_INTERRUPTED = 130
+from rtahs.exits import EXIT_INTERRUPTED
 
 
 def _numba_cache_dir() -> Path:

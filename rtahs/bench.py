@@ -37,14 +37,14 @@ import numpy as np
 
 from rtahs import memory
 from rtahs.campaign.compare import differences
-from rtahs.results.journal import END_STATES, read_journal
-from rtahs.results.layout import JOURNAL, RUNS_TABLE
-from rtahs.results.store import write_json
-from rtahs.results.tables import stored_records
 from rtahs.cli import campaign_argv
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.execution import build_controller, execute, run_stepped
 from rtahs.procedures.registry import get_procedure
+from rtahs.results.journal import END_STATES, read_journal
+from rtahs.results.layout import JOURNAL, RUNS_TABLE
+from rtahs.results.store import write_json
+from rtahs.results.tables import stored_records
 from rtahs.rig.simulated import SimulatedRig
 
 PROJECT = Path(__file__).resolve().parent.parent

@@ -3,8 +3,8 @@
 A rig delivers one ``Measurement`` vector per tick (float64, values exactly representable in
 float32, as a 32-bit acquisition delivers them), already mapped from motors and load cells to the
 section's degrees of freedom (DOF 0 = heave [m, up], DOF 1 = pitch [rad, nose up]). The controller
-reads it, the recording stores it, the replay rig plays it back: index constants here are the
-single definition of that layout.
+reads it, the recording stores it, the replay rig plays it back: the channel tables here are the
+single definition of that layout, and the index constants are read from them.
 """
 
 from __future__ import annotations
@@ -22,18 +22,13 @@ class Channel(NamedTuple):
     description: str
 
 
-# --- measurement vector (rig -> controller) -------------------------------------------------
-MEAS_HEAVE_M = 0
-MEAS_PITCH_RAD = 1
-MEAS_DRAG_N = 2
-MEAS_LIFT_N = 3
-MEAS_MOMENT_NM = 4
-MEAS_ACCEL_HEAVE_MS2 = 5
-MEAS_ACCEL_PITCH_RADS2 = 6
-MEAS_MOTOR_ABS_MAX_M = 7
-MEAS_LOAD_CELL_ABS_MAX_N = 8
-N_MEAS = 9
+def _index(channels: tuple[Channel, ...], name: str) -> int:
+    """The position of channel ``name`` in ``channels``: the tables below are the one definition
+    of each vector's layout, the index constants are read from them."""
+    return [c.name for c in channels].index(name)
 
+
+# --- measurement vector (rig -> controller) -------------------------------------------------
 MEASUREMENT_CHANNELS = (
     Channel("measured_heave_m", "m", "heave from the motor encoders"),
     Channel("measured_pitch_rad", "rad", "pitch from the motor encoders"),
@@ -46,15 +41,18 @@ MEASUREMENT_CHANNELS = (
     Channel("load_cell_abs_max_n", "N", "largest load-cell axis reading (range check)"),
 )
 
-# --- controller outputs recorded each tick ------------------------------------------------
-OUT_TARGET = 0  # 2 values: target displacement x_t for this tick's time
-OUT_COMMAND = 2  # 2 values: command x_c sent this tick
-OUT_WIND_FORCE = 4  # 2 values: F_W = F_M + M_E a_M (Eq. 2.2), lift and moment
-OUT_ALPHA = 6  # 2 values: alpha_es + d_alpha (Eq. 2.11)
-OUT_GAIN = 8  # 2 values: k_est + d_k (Eq. 2.11)
-OUT_STATUS = 10
-N_OUT = 11
+MEAS_HEAVE_M = _index(MEASUREMENT_CHANNELS, "measured_heave_m")
+MEAS_PITCH_RAD = _index(MEASUREMENT_CHANNELS, "measured_pitch_rad")
+MEAS_DRAG_N = _index(MEASUREMENT_CHANNELS, "force_drag_n")
+MEAS_LIFT_N = _index(MEASUREMENT_CHANNELS, "force_lift_n")
+MEAS_MOMENT_NM = _index(MEASUREMENT_CHANNELS, "force_moment_nm")
+MEAS_ACCEL_HEAVE_MS2 = _index(MEASUREMENT_CHANNELS, "accel_heave_ms2")
+MEAS_ACCEL_PITCH_RADS2 = _index(MEASUREMENT_CHANNELS, "accel_pitch_rads2")
+MEAS_MOTOR_ABS_MAX_M = _index(MEASUREMENT_CHANNELS, "motor_abs_max_m")
+MEAS_LOAD_CELL_ABS_MAX_N = _index(MEASUREMENT_CHANNELS, "load_cell_abs_max_n")
+N_MEAS = len(MEASUREMENT_CHANNELS)
 
+# --- controller outputs recorded each tick ------------------------------------------------
 CONTROLLER_CHANNELS = (
     Channel("target_heave_m", "m", "target displacement x_t at this tick's time"),
     Channel("target_pitch_rad", "rad", "target rotation at this tick's time"),
@@ -68,6 +66,14 @@ CONTROLLER_CHANNELS = (
     Channel("gain_pitch", "1", "compensator amplitude gain k (Eq. 2.11)"),
     Channel("status", "1", "0 running, 1 ramping to rest after a trip, 2 stopped"),
 )
+
+OUT_TARGET = _index(CONTROLLER_CHANNELS, "target_heave_m")  # 2 values (heave, pitch), as the next three
+OUT_COMMAND = _index(CONTROLLER_CHANNELS, "command_heave_m")
+OUT_WIND_FORCE = _index(CONTROLLER_CHANNELS, "wind_force_lift_n")  # lift and moment
+OUT_ALPHA = _index(CONTROLLER_CHANNELS, "alpha_heave")
+OUT_GAIN = _index(CONTROLLER_CHANNELS, "gain_heave")
+OUT_STATUS = _index(CONTROLLER_CHANNELS, "status")
+N_OUT = len(CONTROLLER_CHANNELS)
 
 RECORD_CHANNELS = MEASUREMENT_CHANNELS + CONTROLLER_CHANNELS
 N_RECORD = len(RECORD_CHANNELS)

@@ -47,20 +47,22 @@ from typer.core import TyperGroup
 
 from rtahs.results import manifest
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
-from rtahs.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
+from rtahs.exits import EXIT_FAILED, EXIT_FILESYSTEM, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OUTPUT_CLOSED
+from rtahs.interrupt import OutputClosed, OutputConsole
 from rtahs.campaign.errors import CampaignError, format_value
 from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
 from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
 from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
 from rtahs.results.layout import CAMPAIGN_YAML, LOCK, RUNS_TABLE
-from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
-                                   stale_runs, status_tables)
+from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.actions import plan_actions, stale_runs
+from rtahs.campaign.display import status_tables
+from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, CampaignResult
 from rtahs.campaign.summaries import rebuild_from_store
 from rtahs.results.verify import check_folder, stored_run_ids
 from rtahs.replay import replay_command
 from rtahs.report.document import build_report
 
-EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
 OUTPUT_CLOSED = "rtahs: standard output is closed (a pipe whose reader left, e.g. | head): stopped; what finished is kept"
 

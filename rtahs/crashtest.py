@@ -40,10 +40,10 @@ from pathlib import Path
 import numpy as np
 
 from rtahs.campaign.compare import differences, unreadable
+from rtahs.cli import campaign_argv
 from rtahs.results.journal import FINISHED, last_states, read_journal
 from rtahs.results.layout import JOURNAL
 from rtahs.results.store import write_json
-from rtahs.cli import campaign_argv
 
 PROJECT = Path(__file__).resolve().parent.parent
 

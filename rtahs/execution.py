@@ -29,7 +29,7 @@ from rtahs import channels as ch
 from rtahs.config import ControllerConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
-from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
+from rtahs.control.safety import RULES, RULE_OPERATOR_STOP
 from rtahs.outcome import RunOutcome
 from rtahs.rig.base import PlanRig, Rig
 from rtahs.rig.registry import backend

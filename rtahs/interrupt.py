@@ -34,6 +34,8 @@ from typing import Any, Self
 
 from rich.console import Console
 
+from rtahs.exits import EXIT_OUTPUT_CLOSED
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FIRST_NOTICE = ("\n{signal}: finishing the run in flight safely (a stepped run ramps to rest), then stopping; "
                 "press Ctrl-C (or send SIGTERM) again to stop at once\n")
@@ -121,7 +123,6 @@ def kill_pool(pool: ProcessPoolExecutor) -> None:
             time.sleep(REAP_POLL_S)
 
 
-EXIT_OUTPUT_CLOSED = 141  # 128 + SIGPIPE
 
 
 class OutputClosed(SystemExit):

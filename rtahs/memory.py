@@ -41,7 +41,7 @@ def _child(duration_s: float, out: Path, analyse: bool) -> None:
     """In the measured process: one run of the 108-case campaign's first case, ``duration_s`` long,
     executed and stored as a campaign does, then analysed (``analyse``) or not."""
     from rtahs.campaign.plan import load_campaign, plan_runs
-    from rtahs.campaign.runner import execute_run, execute_streamed
+    from rtahs.campaign.one_run import execute_run, execute_streamed
     campaign = load_campaign(CAMPAIGN, sets=[f"steps.0.params.duration_s={duration_s}"])
     run = plan_runs(campaign)[0]
     if analyse:

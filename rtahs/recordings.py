@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import PACKAGES, execute_run
-from rtahs.results.store import write_bytes
+from rtahs.campaign.one_run import execute_run
+from rtahs.campaign.provenance import PACKAGES
 from rtahs.results.layout import RUN_JSON
+from rtahs.results.store import write_bytes
 
 PROJECT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = Path("tests/data/recordings")

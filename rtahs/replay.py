@@ -47,21 +47,22 @@ from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
 from rtahs.campaign.errors import describe, fields_at, format_value, loc_path
 from rtahs.campaign.loader import parse_value
-from rtahs.results.store import read_json, read_timeseries, write_bytes, write_json
 from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.execution import run_stepped
+from rtahs.exits import EXIT_FAILED, EXIT_INVALID, EXIT_OK
 from rtahs.outcome import RunOutcome
 from rtahs.procedures.base import PlanError, Procedure
 from rtahs.procedures.registry import PROCEDURES
 from rtahs.recording import UNITS, Recording
+from rtahs.results.layout import REPLAY_DIR, RUN_JSON, TIMESERIES
+from rtahs.results.store import read_json, read_timeseries, write_bytes, write_json
 from rtahs.rig.registry import is_hybrid
 from rtahs.rig.replay import ReplayRig
 from rtahs.runplan import RunPlan
-from rtahs.results.layout import REPLAY_DIR, RUN_JSON, TIMESERIES
 
 COMPARISON = "comparison.parquet"
 SUMMARY = "summary.json"
-EXIT_OK, EXIT_DIFFERENT, EXIT_INVALID = 0, 1, 2
+EXIT_DIFFERENT = EXIT_FAILED  # a replay whose commands differ from the recording's
 COMPARED_CHANNELS = tuple(c.name for c in ch.CONTROLLER_CHANNELS)
 ENDED_EARLY = ("aborted", "interrupted")  # statuses of runs whose recording may stop before the plan's end
 OPERATOR_STOP = "operator_stop"

@@ -24,7 +24,7 @@ import pytest
 from rtahs import channels as ch
 from rtahs.results import store
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import execute_run
+from rtahs.campaign.one_run import execute_run
 from rtahs.config import FaultConfig
 from rtahs.execution import CHUNK_TICKS, run_free, run_stepped
 from rtahs.procedures import registry
@@ -214,13 +214,13 @@ def test_a_3600_s_run_peaks_at_most_1_2_times_a_60_s_run():
 
 
 def test_a_run_that_raises_keeps_its_partial_time_series(tmp_path, monkeypatch):
-    from rtahs.campaign import runner
+    from rtahs.campaign import one_run
 
     def raising(plan, rig, controller, seed, *, sink, **_):
         sink(np.zeros((10, ch.N_RECORD)))
         raise RuntimeError("the rig's driver fell over")
 
-    monkeypatch.setattr(runner, "execute", raising)
+    monkeypatch.setattr(one_run, "execute", raising)
     run = plan_runs(load_campaign(PROJECT / "campaigns" / "free_vibration.yaml"))[0]
     record = execute_run(run, tmp_path / "run", realtime=False, provenance={})
     assert record["status"] == "failed" and "the rig's driver fell over" in record["reason"]

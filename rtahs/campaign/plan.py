@@ -30,8 +30,8 @@ from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
-from rtahs.results.identity import run_id_of, sha256_of
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
+from rtahs.results.identity import run_id_of, sha256_of
 from rtahs.rig.registry import check_rig_config
 
 

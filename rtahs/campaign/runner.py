@@ -23,17 +23,8 @@ Each call of ``run_campaign`` is a *session*:
    whose folder was intact at the start or that this session wrote); when every run was attempted,
    build the report.
 
-One run (``execute_run``): prepare -> rig -> execute, its record streamed to ``timeseries.partial.arrows``
-chunk by chunk, then ``timeseries.parquet`` -> analyze (the stored file: float32 channels, JSON metadata,
-only the channels the analysis uses read) -> per-run tables -> ``run.json``, written last, with the provenance (package
-versions, git revision and dirtiness, host, wall-clock times, tick timing), the code fingerprints
-(``code``) and the sha256 of every other file of the folder (``files``); the journal's end line
-records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
-rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``timing.reanalyzed_at``)
-and never touches the time series. A Python exception
-inside a run marks it ``failed`` (an ``OSError`` is the storage's, not the run's: it ends the
-session), a safety trip ``aborted``; the campaign goes on unless
-``max_failures`` such runs happened in this session (``--fail-fast`` is 1).
+One run: ``rtahs.campaign.one_run``. What each run gets: ``rtahs.campaign.actions``; the failure
+policy: ``rtahs.campaign.failures``; the closing tables: ``rtahs.campaign.display``.
 
 Ctrl-C or SIGTERM (``rtahs.interrupt``): the first is deferred. A stepped run (``--realtime``, or a
 rig without the compiled loop) finishes its tick, the controller ramps to rest (rule
@@ -49,59 +40,42 @@ propagates (its message: the reason). Finished runs are never touched: every fil
 
 from __future__ import annotations
 
-import importlib.metadata
 import itertools
 import os
-import platform
-import shutil
 import socket
-import subprocess
 import threading
-import time
-import traceback
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import nullcontext
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
-from rich.text import Text
 
-import rtahs
-from rtahs.results.atomic import storage_failure
 from rtahs.campaign import fingerprint
-from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
-from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED, STARTED, Journal, last_states, now_iso, read_journal, run_line
-from rtahs.results.layout import CAMPAIGN_YAML, JOURNAL, RUNS_DIR, RUN_JSON, TICK_TIMING, TIMESERIES, run_dir
-from rtahs.results import manifest
-from rtahs.results.lock import CampaignLock, LockHeld
+from rtahs.campaign.actions import KEEP, REANALYZE, plan_actions, stale_runs
+from rtahs.campaign.failures import FailureLimit
+from rtahs.campaign.one_run import base_record, execute_run, reanalyze_run
 from rtahs.campaign.plan import Campaign, Run, resolved_document
-from rtahs.results.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
-                                  write_yaml)
-from rtahs.results.tables import write_run_tables
+from rtahs.campaign.provenance import provenance
+from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, STOPPED_INTERRUPTED, CampaignResult
 from rtahs.campaign.summaries import rebuild
-from rtahs.results.verify import check_run, file_hashes, journal_hashes
-from rtahs.execution import execute
-from rtahs.report.document import build_report
+from rtahs.exits import EXIT_INTERRUPTED
+from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
 from rtahs.plots import preload as preload_report
-from rtahs.outcome import RunOutcome
-from rtahs.procedures import registry
-from rtahs.recording import Recording
-from rtahs.rig.registry import backend, build_rig
+from rtahs.report.document import build_report
+from rtahs.results import manifest
+from rtahs.results.atomic import storage_failure
+from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED, STARTED, Journal, now_iso, run_line
+from rtahs.results.layout import CAMPAIGN_YAML, RUN_JSON, run_dir
+from rtahs.results.lock import CampaignLock
+from rtahs.results.store import sha256_file, write_json, write_yaml
+from rtahs.rig.registry import backend
 
-__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "Action", "CampaignResult", "LockHeld", "StaleRun", "execute_run",
-           "execute_streamed", "plan_actions", "provenance", "reanalyze_run", "run_campaign", "stale_runs", "status_tables"]
 
-EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
-NOT_RUN = "not run"
-PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "numba", "pydantic", "rtahs")
-STOPPED_INTERRUPTED, STOPPED_FAILURES = "interrupted", "failures"
 
 
 class StoppedAtOnce(KeyboardInterrupt):
@@ -115,283 +89,14 @@ def stopped_at_once(signal_name: str) -> str:
 
 # --- what a session will do -------------------------------------------------------------------
 
-KEEP, NEW, UNFINISHED, FRESH, NOT_INTACT, SIMULATION_CHANGED, REANALYZE = (
-    "keep", "new", "unfinished", "fresh", "not intact", "simulation code changed", "re-analyse")
-_TALLIES = {KEEP: "keep", NEW: "run (new inputs)", UNFINISHED: "run (unfinished)", FRESH: "run (fresh start)",
-            NOT_INTACT: "run (not intact)", SIMULATION_CHANGED: "run (simulation code changed)",
-            REANALYZE: "re-analyse (analysis code changed)"}
-
-
-@dataclass(frozen=True)
-class Action:
-    """What a session does with one planned run: keep it, re-analyse it or run it (and why)."""
-
-    run: Run
-    kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse
-    why: str = ""  # unfinished: the journal's last state (or run.json's status); not intact: the first problem
-    intact: bool = False  # its stored folder passed every check (rtahs.results.verify): its data may be tabled
-
-    def __str__(self) -> str:
-        if self.kind == UNFINISHED:
-            return f"run (unfinished: {self.why})"
-        if self.kind == NOT_INTACT:
-            return f"run ({self.why})"
-        return {KEEP: "keep (finished, verified)"}.get(self.kind, _TALLIES[self.kind])
-
-    @property
-    def tally(self) -> str:
-        """The action without its run's details, for counts (``run (unfinished)``)."""
-        return _TALLIES[self.kind]
-
-
-@dataclass(frozen=True)
-class StaleRun:
-    """A stored run whose id the campaign no longer plans (its inputs changed or it was removed)."""
-
-    run_id: str
-    step: str = ""
-    index: int | None = None
-    status: str = ""
-
-    def __str__(self) -> str:
-        where = f"{self.step} [{self.index}] " if self.step else ""
-        return f"{where}{self.run_id}" + (f" ({self.status})" if self.status else "")
-
-
-def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> list[Action]:
-    """Per run, in order: keep (finished, intact, same code), re-analyse (only the analysis code
-    changed) or run, and why; each with whether its stored folder is intact."""
-    if not resume:
-        return [Action(run, FRESH) for run in runs]
-    last = last_states(read_journal(out_dir / JOURNAL))
-    hashes = journal_hashes(out_dir)
-    actions = []
-    for run in runs:
-        directory = run_dir(out_dir, run.run_id)
-        stored = check_run(directory, hashes) if (directory / RUN_JSON).exists() else None
-        intact = stored is not None and stored.intact
-        status = None if stored is None or stored.record is None else str(stored.record.get("status"))
-        if status == FINISHED:
-            assert stored is not None and stored.record is not None
-            kind, why = _finished_action(run, stored.record, stored.problems)
-        elif run.run_id in last:
-            state = last[run.run_id]["state"]
-            kind, why = UNFINISHED, f"{state}, but its run.json is missing" if state == FINISHED and stored is None else state
-        elif status is not None:
-            kind, why = UNFINISHED, status
-        elif stored is not None:  # a run.json that does not read
-            kind, why = NOT_INTACT, stored.problems[0]
-        else:
-            kind, why = (UNFINISHED, STARTED) if directory.exists() else (NEW, "")
-        actions.append(Action(run, kind, why, intact))
-    return actions
-
-
-def _finished_action(run: Run, record: dict[str, Any], problems: Sequence[str]) -> tuple[str, str]:
-    """A finished run's kind and why: not intact (its first problem), its code changed, or keep."""
-    if problems:
-        return NOT_INTACT, problems[0]
-    stored, current = record.get("code") or {}, fingerprint.of_procedure(run.procedure)
-    if stored.get("simulation") != current.simulation:
-        return SIMULATION_CHANGED, ""
-    if stored.get("analysis") != current.analysis:
-        return REANALYZE, ""
-    return KEEP, ""
-
-
-def stale_runs(out_dir: Path, runs: Sequence[Run]) -> list[StaleRun]:
-    """Stored run folders whose id is not among ``runs``, by id."""
-    planned = {run.run_id for run in runs}
-    stale = []
-    folder = out_dir / RUNS_DIR
-    for directory in sorted(folder.iterdir()) if folder.is_dir() else []:
-        if not directory.is_dir() or directory.name in planned:
-            continue
-        try:
-            record = read_json(directory / RUN_JSON)
-            stale.append(StaleRun(directory.name, str(record.get("step", "")), record.get("index"), str(record.get("status", ""))))
-        except (OSError, ValueError, AttributeError):
-            stale.append(StaleRun(directory.name))
-    return stale
-
 
 # --- provenance ---------------------------------------------------------------------------------
-
-def _version(package: str) -> str | None:
-    try:
-        return importlib.metadata.version(package)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
-def git_state(directory: Path) -> dict[str, Any]:
-    """``{"revision": HEAD or None, "dirty": bool or None}`` of the git work tree at ``directory``.
-
-    Dirty means ``git status --porcelain`` lists anything (untracked files included). None when
-    git is missing or ``directory`` is not the top of a work tree (an installed package must not
-    report the revision of a repository it happens to sit in). Read-only: no optional locks.
-    """
-    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
-
-    def git(*args: str) -> str | None:
-        try:
-            done = subprocess.run(["git", "--no-optional-locks", "-C", str(directory), *args], capture_output=True, text=True,
-                                  timeout=20, env=env, check=False)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return done.stdout if done.returncode == 0 else None
-
-    top = git("rev-parse", "--show-toplevel")
-    if top is None or Path(top.strip()).resolve() != directory.resolve():
-        return {"revision": None, "dirty": None}
-    revision = git("rev-parse", "HEAD")
-    porcelain = git("status", "--porcelain")
-    return {"revision": revision.strip() if revision else None, "dirty": None if porcelain is None else bool(porcelain.strip())}
-
-
-def provenance() -> dict[str, Any]:
-    """What every run.json records about where it ran: package versions, git state, host."""
-    versions: dict[str, Any] = {name: _version(name) for name in PACKAGES}
-    versions["python"] = platform.python_version()
-    return {"versions": versions, "git": git_state(Path(rtahs.__file__).resolve().parent.parent), "host": socket.gethostname()}
 
 
 # --- one run ------------------------------------------------------------------------------------
 
-def _base_record(run: Run) -> dict[str, Any]:
-    return {
-        "run_id": run.run_id, "step": run.step, "index": run.index, "procedure": run.procedure,
-        "status": FAILED, "reason": "", "trip_rule": "", "seed": run.seed, "grid": run.grid,
-        "params": run.params.model_dump(mode="json"), "rig": run.rig.model_dump(mode="json"),
-        "controller": run.controller.model_dump(mode="json"), "code": fingerprint.of_procedure(run.procedure).as_record(),
-        "metrics": {}, "tables": [], "files": {}, "simulated_s": 0.0, "timing": {}, "started_at": now_iso(),
-    }
-
-
-def execute_streamed(run: Run, path: Path, *, realtime: bool, stop_requested: Callable[[], bool] | None) -> tuple[RunOutcome, Recording]:
-    """Prepare and execute ``run``, its record streamed to the time series ``path`` as it goes; the
-    outcome (no record) and the recording as stored (channels read when used). A run that raises
-    leaves its partial time series (status partial). The plan, whose arrays grow with the run,
-    is gone when this returns: the analysis does not hold it."""
-    plan = registry.PROCEDURES[run.procedure].prepare(run.params, run.rig, run.controller)
-    writer = TimeseriesWriter(path, run.controller.dt_s, plan.metadata)
-    try:
-        outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
-                          stop_requested=stop_requested, sink=writer)
-    finally:
-        writer.close()
-    return outcome, writer.finish(outcome.status, outcome.reason)
-
-
-def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[str, Any],
-                stop_requested: Callable[[], bool] | None = None) -> dict[str, Any]:
-    """Run, store and analyze one run in an emptied ``directory``; returns its run.json record (written last).
-
-    ``stop_requested`` reaches the stepped loop (operator stop); an ``interrupted`` run is stored
-    but not analyzed. ``provenance`` (versions, git, host) is copied into the record.
-    """
-    if directory.exists():
-        shutil.rmtree(directory)  # a re-run starts clean: nothing of an earlier attempt survives
-    directory.mkdir(parents=True)
-    procedure = registry.PROCEDURES[run.procedure]
-    started = time.perf_counter()
-    record = _base_record(run)
-    stage = "run"
-    try:
-        outcome, recording = execute_streamed(run, directory / TIMESERIES, realtime=realtime, stop_requested=stop_requested)
-        record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
-                      safety_events=outcome.safety_events, safety_events_dropped=outcome.safety_events_dropped,
-                      simulated_s=recording.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
-        if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
-            write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
-        if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured
-            stage = "analysis"
-            analysis = procedure.analyze(recording, run.params)  # as stored: float32 channels, JSON metadata
-            record["tables"] = write_run_tables(directory, analysis.tables)
-            record["metrics"] = analysis.metrics
-    except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
-        if storage_failure(exc):  # the folder's failure (full, read-only), not the run's: the session ends
-            raise
-        record["error"] = traceback.format_exc()
-        if record["status"] not in (ABORTED, INTERRUPTED):
-            record.update(status=FAILED, reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
-    record["timing"]["run_wall_s"] = time.perf_counter() - started
-    record["finished_at"] = now_iso()
-    record.update(provenance)
-    record["files"] = file_hashes(directory)
-    record["timing"]["files"] = file_hashes(directory, clocked=True)
-    write_json(directory / RUN_JSON, record)
-    return record
-
-
-def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
-    """Analyze a finished run's stored time series again with this code; returns its new run.json record.
-
-    For a run whose analysis code alone changed (``plan_actions``: re-analyse): the per-run tables
-    of the earlier analysis are removed, the new ones written, and run.json rewritten with the new
-    metrics, tables, ``files``, ``code`` and ``timing.reanalyzed_at``; the time series is only read. A
-    failing analysis leaves the run ``failed`` (its reason, its traceback in ``error``), as in
-    ``execute_run``: the next session runs it again.
-    """
-    record = read_json(directory / RUN_JSON)
-    for name in record.get("tables", []):
-        (directory / f"{name}.csv").unlink(missing_ok=True)
-    record.update(metrics={}, tables=[], code=fingerprint.of_procedure(run.procedure).as_record())
-    record.pop("error", None)
-    try:
-        analysis = registry.PROCEDURES[run.procedure].analyze(read_timeseries(directory / TIMESERIES), run.params)
-        record["tables"] = write_run_tables(directory, analysis.tables)
-        record["metrics"] = analysis.metrics
-    except Exception as exc:  # as in execute_run: recorded, the campaign goes on
-        if storage_failure(exc):  # the folder's failure (full, read-only), not the analysis's: the session ends
-            raise
-        record.update(status=FAILED, reason=f"analysis failed: {type(exc).__name__}: {' '.join(str(exc).split())}",
-                      error=traceback.format_exc())
-    record["timing"] = dict(record.get("timing") or {}, reanalyzed_at=now_iso())  # wall clock, like the run's own times
-    record["files"] = file_hashes(directory)
-    write_json(directory / RUN_JSON, record)
-    return record
-
 
 # --- a session ----------------------------------------------------------------------------------
-
-@dataclass
-class CampaignResult:
-    """How a session ended: each planned run's status and reason, problems, why it stopped early."""
-
-    out_dir: Path
-    runs: list[Run] = field(default_factory=list)
-    statuses: dict[str, str] = field(default_factory=dict)  # run_id -> finished | aborted | failed | interrupted | not run
-    reasons: dict[str, str] = field(default_factory=dict)  # run_id -> reason (non-finished runs of this session)
-    kept: set[str] = field(default_factory=set)  # finished runs found and kept (resume)
-    reanalysed: set[str] = field(default_factory=set)  # stored runs analysed again, nothing simulated (analysis code changed)
-    problems: list[str] = field(default_factory=list)  # summary or report failures, one line each
-    stale: list[StaleRun] = field(default_factory=list)
-    stopped: str = ""  # "" (every run attempted), "interrupted" (Ctrl-C, SIGTERM) or "failures" (max_failures reached)
-    stopped_by: str = ""  # the signal that interrupted the session: "Ctrl-C" or "SIGTERM"
-
-    @property
-    def skipped(self) -> int:
-        return len(self.kept)
-
-    @property
-    def interrupted(self) -> bool:
-        return self.stopped == STOPPED_INTERRUPTED
-
-    @property
-    def complete(self) -> bool:
-        """Every run finished and nothing failed: a re-run would keep everything."""
-        return not self.stopped and not self.problems and all(s == FINISHED for s in self.statuses.values())
-
-    def count(self, status: str) -> int:
-        return sum(1 for s in self.statuses.values() if s == status)
-
-    @property
-    def exit_code(self) -> int:
-        """130 interrupted; 1 some run failed, aborted or did not run, or a summary failed; 0 otherwise."""
-        if self.interrupted:
-            return EXIT_INTERRUPTED
-        return EXIT_OK if self.complete else EXIT_FAILED
 
 
 def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resume: bool = True, realtime: bool = False,
@@ -441,7 +146,8 @@ class _Session:
                  interrupt: DeferredInterrupt, *, realtime: bool, progress: bool, jobs: int, max_failures: int | None,
                  command: str) -> None:
         self.campaign, self.runs, self.out_dir, self.journal, self.console = campaign, runs, out_dir, journal, console
-        self.realtime, self.jobs, self.max_failures, self.command = realtime, jobs, max_failures, command
+        self.realtime, self.jobs, self.command = realtime, jobs, command
+        self.limit = FailureLimit(max_failures)
         self.result = CampaignResult(out_dir, runs)
         self.interrupt = interrupt
         self.provenance = provenance()
@@ -449,7 +155,6 @@ class _Session:
             fingerprint.of_procedure(kind)
         self.reanalyze: set[str] = set()  # runs whose analysis alone is redone
         self.intact: set[str] = set()  # runs whose stored data may be tabled: intact at the start, or written now
-        self.failures = 0
         self.in_flight: dict[str, Run] = {}
         self.pool: ProcessPoolExecutor | None = None
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
@@ -458,13 +163,12 @@ class _Session:
         self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
                             TimeElapsedColumn(), console=console) if progress else None
         self.task: Any = None
-        self.limit_reached = False
 
     def stop_reason(self) -> str:
         """Why no further run may start: "interrupted" (Ctrl-C, SIGTERM), "failures" (the limit), or ""."""
         if self.interrupt.requested:
             return STOPPED_INTERRUPTED
-        return STOPPED_FAILURES if self.limit_reached else ""
+        return STOPPED_FAILURES if self.limit.reached else ""
 
     def run(self) -> CampaignResult:
         result, journal = self.result, self.journal
@@ -617,7 +321,7 @@ class _Session:
 
     def _lost(self, run: Run, reason: str) -> dict[str, Any]:
         """The record of a run whose worker died: failed, stored so that the tables show it."""
-        record = _base_record(run) | {"reason": reason, "finished_at": now_iso()} | self.provenance
+        record = base_record(run) | {"reason": reason, "finished_at": now_iso()} | self.provenance
         write_json(run_dir(self.out_dir, run.run_id) / RUN_JSON, record)
         return record
 
@@ -642,14 +346,9 @@ class _Session:
         if status != FINISHED:
             self.result.reasons[run.run_id] = reason
             self.console.print(f"{run.step} [{run.index}] {run.run_id} {status}: {reason}", markup=False, soft_wrap=True)
-        if status in (FAILED, ABORTED):
-            self.failures += 1
-            if self.max_failures is not None and self.failures >= self.max_failures and not self.limit_reached:
-                self.limit_reached = True
-                if self.result.count(NOT_RUN) > len(self.in_flight):
-                    flag = "--fail-fast" if self.max_failures == 1 else f"--max-failures {self.max_failures}"
-                    self.console.print(f"stopping: {self.failures} run(s) failed or aborted ({flag}); no further run starts",
-                                       markup=False, soft_wrap=True)
+        if self.limit.count(status) and self.result.count(NOT_RUN) > len(self.in_flight):
+            self.console.print(f"stopping: {self.limit.failures} run(s) failed or aborted ({self.limit.flag}); no further run starts",
+                               markup=False, soft_wrap=True)
         if run.run_id not in self.reanalyze:  # a re-analysis simulated nothing now
             self.rate["simulated_s"] += record.get("simulated_s", 0.0)
             self.rate["wall_s"] += record.get("timing", {}).get("run_wall_s", 0.0)
@@ -682,54 +381,4 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
 
 # --- the status table ---------------------------------------------------------------------------
 
-STATUS_COLUMNS = (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)
 
-
-def status_tables(result: CampaignResult, title: str = "") -> list[Table]:
-    """Counts per step (and in all), then one row per run that did not finish, with its reason."""
-    counts = Table(title=f"{title} status" if title else "status", title_justify="left")
-    counts.add_column("step")
-    for column in ("runs", *STATUS_COLUMNS, "kept"):
-        counts.add_column(column, justify="right")
-    steps: dict[str, list[Run]] = {}
-    for run in result.runs:
-        steps.setdefault(run.step, []).append(run)
-
-    def row(name: str, runs: list[Run]) -> list[str]:
-        statuses = [result.statuses.get(r.run_id, NOT_RUN) for r in runs]
-        return [name, str(len(runs)), *(str(statuses.count(s)) for s in STATUS_COLUMNS), str(sum(r.run_id in result.kept for r in runs))]
-
-    for name, runs in steps.items():
-        counts.add_row(*row(name, runs))
-    if len(steps) > 1:
-        counts.add_row(*row("all", result.runs), style="bold")  # step names match [a-z0-9_]+: no markup
-    tables = [counts]
-    ended = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) not in (FINISHED, NOT_RUN)]
-    not_run = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) == NOT_RUN]
-    if ended or not_run:
-        detail = Table(title="runs that did not finish", title_justify="left")
-        for column in ("step", "#", "run_id", "status", "reason"):
-            detail.add_column(column, overflow="fold")
-        for run in ended:
-            detail.add_row(run.step, str(run.index), run.run_id, result.statuses[run.run_id], Text(result.reasons.get(run.run_id, "")))
-        for step, runs in itertools.groupby(not_run, key=lambda r: r.step):  # one row per step: there may be hundreds
-            runs = list(runs)
-            which = runs[0].run_id if len(runs) == 1 else f"{len(runs)} runs"
-            indices = str(runs[0].index) if len(runs) == 1 else _ranges([r.index for r in runs])
-            detail.add_row(step, indices, which, NOT_RUN, _not_run_reason(result))
-        tables.append(detail)
-    return tables
-
-
-def _ranges(indices: list[int]) -> str:
-    """``[0, 1, 2, 5]`` -> ``0-2,5``."""
-    parts = []
-    for _, group in itertools.groupby(enumerate(indices), key=lambda p: p[1] - p[0]):
-        values = [v for _, v in group]
-        parts.append(str(values[0]) if len(values) == 1 else f"{values[0]}-{values[-1]}")
-    return ",".join(parts)
-
-
-def _not_run_reason(result: CampaignResult) -> str:
-    return {STOPPED_INTERRUPTED: "the campaign was interrupted first",
-            STOPPED_FAILURES: "the failure limit stopped the campaign first"}.get(result.stopped, "")

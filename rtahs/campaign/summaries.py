@@ -16,8 +16,8 @@ import pandas as pd
 import yaml
 
 from rtahs.procedures import registry
-from rtahs.procedures.steps import step_results
 from rtahs.procedures.base import StepResults
+from rtahs.procedures.steps import step_results
 from rtahs.results.atomic import storage_failure
 from rtahs.results.layout import CAMPAIGN_YAML, RUNS_TABLE, SUMMARY_DIR, summary_file
 from rtahs.results.store import write_runs_parquet, write_table_csv

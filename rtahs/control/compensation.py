@@ -34,12 +34,15 @@ measured alternatives and the stability envelope.
 
 from __future__ import annotations
 
+from typing import get_args
+
 import numba as nb
 import numpy as np
 
-from rtahs.config import CompensationConfig
+from rtahs.config import CompensationConfig, CompensationMethod
 
-METHOD_CODES = {"none": 0, "inverse": 1, "aic": 2, "improved_aic": 3}
+METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3
+NONE, AIC, IMPROVED_AIC = METHOD_CODES["none"], METHOD_CODES["aic"], METHOD_CODES["improved_aic"]
 
 COMPENSATOR_DTYPE = np.dtype(
     [
@@ -104,16 +107,16 @@ def update_indicators(c, target: float, measured: float) -> None:
     amplitude = 0.5 * (c.area_b - c.area_tb)  # Eq. 2.15
     c.ti_integral += tracking * c.dt_s
     c.ai_integral += amplitude * c.dt_s
-    if c.method >= 2:
+    if c.method >= AIC:  # AIC and Improved AIC adapt alpha
         c.d_alpha = c.kp * tracking + c.ki * c.ti_integral  # Eq. 2.12
-    if c.method == 3:
+    if c.method == IMPROVED_AIC:
         c.d_k = -(c.kp_k * amplitude + c.ki_k * c.ai_integral)  # Eq. 2.13
 
 
 @nb.njit(cache=True)
 def compensate(c, target_next: float, target_current: float, measured_current: float) -> float:
     """Command x_c^{i+1} for the target x_t^{i+1}, given x_t^i and the measured x_m^i."""
-    if c.method == 0:
+    if c.method == NONE:
         return target_next
     update_indicators(c, target_current, measured_current)
     alpha = c.alpha_es + c.d_alpha

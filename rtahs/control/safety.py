@@ -37,40 +37,51 @@ from __future__ import annotations
 
 import math
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
 
-RULE_SENSOR_NAN = 1
-RULE_STROKE = 2
-RULE_LOAD_CELL = 3
-RULE_ACCELEROMETER = 4
-RULE_COMMAND_STROKE = 5
-RULE_COMMAND_JUMP = 6
-RULE_TRACKING = 7
-RULE_SENSOR_FROZEN = 8
-RULE_ENCODER_FROZEN = 9
-N_RULES = 10  # rule numbers 1 .. N_RULES - 1 (the operator stop apart)
+class Rule(NamedTuple):
+    """A safety rule as events and run.json name it."""
+
+    name: str
+    description: str
+    unit: str  # of its value and limit
+
+
+# The limits, numbered 1, 2, ... in this order (the codes the compiled state logs); the one table
+# the rule constants below are read from.
+LIMITS = (
+    Rule("sensor_nan", "a sensor channel read NaN or infinity", ""),
+    Rule("stroke", "a motor passed its stroke", "m"),
+    Rule("load_cell_range", "a load cell passed its range", "N"),
+    Rule("accelerometer_range", "the accelerometer passed its range", "m/s^2"),
+    Rule("command_stroke", "a command would drive a motor past its stroke", "m"),
+    Rule("command_jump", "a command jumped more than allowed in one tick", "m"),
+    Rule("tracking_error", "the motors fell behind their target by more than allowed", "m"),
+    Rule("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
+    Rule("encoder_frozen", "a displacement encoder stood still while the command and the accelerometer moved", "m"),
+)
+# Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
+RULE_OPERATOR_STOP = 100
+RULES = {code: rule for code, rule in enumerate(LIMITS, 1)} | {RULE_OPERATOR_STOP: Rule("operator_stop", "interrupted by the operator", "")}
+_CODES = {rule.name: code for code, rule in RULES.items()}
+RULE_SENSOR_NAN = _CODES["sensor_nan"]
+RULE_STROKE = _CODES["stroke"]
+RULE_LOAD_CELL = _CODES["load_cell_range"]
+RULE_ACCELEROMETER = _CODES["accelerometer_range"]
+RULE_COMMAND_STROKE = _CODES["command_stroke"]
+RULE_COMMAND_JUMP = _CODES["command_jump"]
+RULE_TRACKING = _CODES["tracking_error"]
+RULE_SENSOR_FROZEN = _CODES["sensor_frozen"]
+RULE_ENCODER_FROZEN = _CODES["encoder_frozen"]
+N_RULES = len(LIMITS) + 1  # rule numbers 1 .. N_RULES - 1 (the operator stop apart)
 EVENT_CAPACITY = 64  # events kept per run; later ones are counted
 ENCODER_WINDOW_S = 0.5  # longest stretch the frozen-encoder rule watches an unchanged reading
 FROZEN_ENCODER_M = 1e-3  # how far both witnesses must move (at the motors) while the reading stands still
-
-RULES = {
-    RULE_SENSOR_NAN: ("sensor_nan", "a sensor channel read NaN or infinity", ""),
-    RULE_STROKE: ("stroke", "a motor passed its stroke", "m"),
-    RULE_LOAD_CELL: ("load_cell_range", "a load cell passed its range", "N"),
-    RULE_ACCELEROMETER: ("accelerometer_range", "the accelerometer passed its range", "m/s^2"),
-    RULE_COMMAND_STROKE: ("command_stroke", "a command would drive a motor past its stroke", "m"),
-    RULE_COMMAND_JUMP: ("command_jump", "a command jumped more than allowed in one tick", "m"),
-    RULE_TRACKING: ("tracking_error", "the motors fell behind their target by more than allowed", "m"),
-    RULE_SENSOR_FROZEN: ("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
-    RULE_ENCODER_FROZEN: ("encoder_frozen", "a displacement encoder stood still while the command and the accelerometer moved", "m"),
-}
-
-# Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
-RULE_OPERATOR_STOP = 100
-RULES[RULE_OPERATOR_STOP] = ("operator_stop", "interrupted by the operator", "")
 
 SAFETY_DTYPE = np.dtype(
     [

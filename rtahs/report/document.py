@@ -19,15 +19,15 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from rtahs import plots
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.interrupt import kill_pool, worker_pool
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
 from rtahs.procedures.steps import step_results
-from rtahs import plots
 from rtahs.results.atomic import storage_failure
 from rtahs.results.identity import SETTINGS
-from rtahs.results.layout import CAMPAIGN_YAML, REPORT_DIR, RUN_JSON, RUNS_TABLE, TICK_TIMING, run_dir, summary_file
+from rtahs.results.layout import CAMPAIGN_YAML, REPORT_DIR, RUNS_TABLE, RUN_JSON, TICK_TIMING, run_dir, summary_file
 from rtahs.results.store import read_json, read_tick_timing, write_bytes
 
 FLOAT_FORMAT = "{:.4g}".format

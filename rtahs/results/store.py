@@ -25,8 +25,8 @@ import pyarrow.parquet as pq
 import yaml
 
 from rtahs import channels as ch
-from rtahs.results.atomic import claim, naming, write_bytes, write_with
 from rtahs.recording import UNITS, Recording
+from rtahs.results.atomic import claim, naming, write_bytes, write_with
 
 COMPRESSION = "zstd"
 FLOAT_FORMAT = "%.10g"

@@ -35,9 +35,9 @@ from typing import Any
 
 import pandas as pd
 
+from rtahs.results.identity import RUN_INPUTS, run_id_of
 from rtahs.results.journal import PLANNED, read_journal, recorded_run_json
 from rtahs.results.layout import JOURNAL, RUNS_DIR, RUNS_TABLE, RUN_JSON, TICK_TIMING, run_dir
-from rtahs.results.identity import RUN_INPUTS, run_id_of
 from rtahs.results.store import sha256_file
 
 CLOCKED_FILES = (TICK_TIMING,)

@@ -29,19 +29,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import get_args
 
 import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import MAX_FAULTS, ConfigError, RigConfig
+from rtahs.config import MAX_FAULTS, ConfigError, FaultKind, RigConfig
 from rtahs.rig.base import RigLimits
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, WindLoadStream, viv_lift
 from rtahs.runplan import RunPlan
 
-FAULT_CODES = {"sensor_dropout": 1, "sensor_spike": 2, "delay_spike": 3, "motor_saturation": 4, "load_cell_overload": 5}
-DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = 1, 2, 3, 4, 5
+FAULT_CODES = {kind: code for code, kind in enumerate(get_args(FaultKind), 1)}  # config's fault kinds, numbered from 1
+DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = (FAULT_CODES[kind] for kind in (
+    "sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"))
 END_STOP_FREQUENCY_HZ = 250.0  # the stiffest contact mode of the moving mass against its bumpers
 END_STOP_DAMPING_RATIO = 0.5
 END_STOP_BUMPER_M = 1e-3  # how far a bumper compresses before the frame behind it stops the carriage

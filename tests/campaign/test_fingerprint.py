@@ -15,12 +15,13 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from rtahs.campaign import fingerprint, runner
+from rtahs.campaign import fingerprint, one_run
 from rtahs.campaign.compare import differences
 from rtahs.results.journal import read_journal
 from rtahs.results.layout import JOURNAL
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import plan_actions, run_campaign
+from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.actions import plan_actions
 from rtahs.results.store import read_json
 from rtahs.cli import app
 from rtahs.procedures import registry
@@ -163,8 +164,8 @@ def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, f
 
     monkeypatch.setattr(type(registry.PROCEDURES["fake"]), "analyze", doubled)
     simulated = []
-    execute = runner.execute
-    monkeypatch.setattr(runner, "execute", lambda *a, **k: simulated.append(a) or pytest.fail("re-simulated"))
+    execute = one_run.execute
+    monkeypatch.setattr(one_run, "execute", lambda *a, **k: simulated.append(a) or pytest.fail("re-simulated"))
 
     dry = cli.invoke(app, ["campaign", "campaigns/test.yaml", "--out", "results", "--dry-run"])
     assert dry.stdout.splitlines()[-1] == "4 re-analyse (analysis code changed), 1 keep", dry.output
@@ -185,7 +186,7 @@ def test_changed_analysis_code_reanalyses_the_stored_time_series_only(project, f
 
     # the same bytes as a campaign run from scratch with the new analysis (run.json's reanalysis time aside)
     reference = project / "reference" / "basic"
-    monkeypatch.setattr(runner, "execute", execute)
+    monkeypatch.setattr(one_run, "execute", execute)
     assert run_campaign(campaign, runs, reference, progress=False).exit_code == 0
     assert differences(out, reference) == []
 
@@ -241,7 +242,7 @@ def test_editing_a_real_module_changes_the_free_vibration_fingerprints_it_should
 
 
 def test_the_closing_line_counts_the_re_analysed_runs(tmp_path):
-    from rtahs.campaign.runner import CampaignResult
+    from rtahs.campaign.result import CampaignResult
     from rtahs.cli import _summary
 
     result = CampaignResult(out_dir=tmp_path, statuses={"a": "finished", "b": "finished", "c": "finished"}, kept={"c"},

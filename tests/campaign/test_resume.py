@@ -18,12 +18,13 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rtahs.campaign import runner
+from rtahs.campaign import provenance
 from rtahs.results.journal import last_states, read_journal, Journal
 from rtahs.results.layout import JOURNAL
 from rtahs.results.lock import CampaignLock, LockHeld
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import plan_actions, run_campaign, stale_runs
+from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.actions import plan_actions, stale_runs
 from rtahs.results.store import read_json
 from rtahs.cli import app
 
@@ -309,7 +310,7 @@ def test_provenance_in_run_json(project, planned):
 
 
 def test_git_state_outside_a_work_tree(tmp_path):
-    assert runner.git_state(tmp_path) == {"revision": None, "dirty": None}
+    assert provenance.git_state(tmp_path) == {"revision": None, "dirty": None}
 
 
 def test_stale_runs_of_an_empty_folder(tmp_path):

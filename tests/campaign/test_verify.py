@@ -27,7 +27,8 @@ from rtahs.results.journal import read_journal
 from rtahs.results.layout import JOURNAL
 from rtahs.results.lock import CampaignLock
 from rtahs.campaign.plan import Run, load_campaign, plan_runs
-from rtahs.campaign.runner import plan_actions, run_campaign
+from rtahs.campaign.runner import run_campaign
+from rtahs.campaign.actions import plan_actions
 from rtahs.results.store import read_json, sha256_file, write_json
 from rtahs.results.verify import check_folder, file_hashes
 from rtahs.cli import app

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import execute_run
+from rtahs.campaign.one_run import execute_run
 from rtahs.recordings import CAMPAIGN_FILE, provenance
 
 from .golden import GOLDEN

@@ -15,7 +15,7 @@ from __future__ import annotations
 import pandas as pd
 
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import execute_run
+from rtahs.campaign.one_run import execute_run
 from rtahs.results.store import read_json, read_timeseries
 from rtahs.recordings import CAMPAIGN_FILE, generate, provenance, run_folders, stable_record
 
