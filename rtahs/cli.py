@@ -60,7 +60,7 @@ from rtahs.campaign.display import status_tables
 from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, CampaignResult
 from rtahs.campaign.summaries import rebuild_from_store
 from rtahs.results.verify import check_folder, stored_run_ids
-from rtahs.replay import replay_command
+from rtahs.replay.command import replay_command
 from rtahs.report.document import build_report
 
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9

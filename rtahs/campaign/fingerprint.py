@@ -23,8 +23,8 @@ neither: the summaries and the report are rebuilt from stored data at every sess
 ``rtahs report``. A module reached by an import counts whole (a helper of the analysis that the
 planning also imports, like ``analysis.damping`` for ``release.py``, is simulation code too); a
 package's ``__init__`` counts only where it is imported by name. The campaign machinery
-(``rtahs.campaign``: storage, run ids, tables) is in neither: a change there that alters results
-must change the format or the run ids itself.
+(``rtahs.campaign``) and the results folder's (``rtahs.results``: storage, run ids, tables) are in
+neither: a change there that alters results must change the format or the run ids itself.
 
 Each fingerprint is computed once per process and procedure kind (``of_procedure``, cached).
 """

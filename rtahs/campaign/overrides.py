@@ -27,7 +27,7 @@ def apply_overrides(document: Document, entries: Sequence[str]) -> Document:
     data = {} if document.data is None else copy.deepcopy(document.data)
     overrides = dict(document.overrides)
     for entry in entries:
-        parts, value = _parse(entry)
+        parts, value = parse_entry(entry)
         path = _assign(data, parts, value, entry)
         overrides = {key: e for key, e in overrides.items() if key != path and not key.startswith(path + ".")}
         overrides[path] = entry
@@ -38,7 +38,10 @@ def _error(entry: str, field: str, allowed: str) -> CampaignError:
     return CampaignError(SET_FILE, None, field, NO_VALUE, allowed, entry=entry)
 
 
-def _parse(entry: str) -> tuple[list[str], Any]:
+def parse_entry(entry: str) -> tuple[list[str], Any]:
+    """The one ``--set`` grammar (campaign and replay): ``KEY=VALUE``, KEY dotted, VALUE read as
+    YAML the way a campaign file is (``loader.parse_value``); the key's parts and the value, or a
+    ``CampaignError`` naming the entry."""
     key, sep, text = entry.partition("=")
     parts = key.strip().split(".")
     if not sep or not all(parts):

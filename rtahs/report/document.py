@@ -21,6 +21,7 @@ import yaml
 
 from rtahs import plots
 from rtahs.config import ControllerConfig, RigConfig
+from rtahs.dotted import flatten
 from rtahs.interrupt import kill_pool, worker_pool
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
@@ -70,12 +71,8 @@ def _cell(text: str) -> str:
 
 
 def _leaves(tree: dict, prefix: str) -> dict[str, object]:
-    """A nested mapping as ``{"rig.motor.stroke_mm": 40.0, ...}``."""
-    leaves: dict[str, object] = {}
-    for key, value in tree.items():
-        path = f"{prefix}.{key}"
-        leaves.update(_leaves(value, path) if isinstance(value, dict) else {path: value})
-    return leaves
+    """A nested mapping as ``{"rig.motor.stroke_mm": 40.0, ...}`` (an empty mapping sets nothing)."""
+    return flatten(tree, prefix, keep_empty=False)
 
 
 class _InlineDumper(yaml.SafeDumper):

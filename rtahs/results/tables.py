@@ -16,6 +16,7 @@ from typing import Any
 
 import pandas as pd
 
+from rtahs.dotted import flatten
 from rtahs.recording import Recording
 from rtahs.results.identity import canonical_json
 from rtahs.results.layout import RUN_JSON, TIMESERIES, run_dir
@@ -30,14 +31,6 @@ def _cell(value: Any) -> Any:
     return canonical_json(value) if isinstance(value, (list, dict)) else value
 
 
-def _flatten(mapping: dict[str, Any], prefix: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in mapping.items():
-        name = f"{prefix}.{key}"
-        out.update(_flatten(value, name) if isinstance(value, dict) and value else {name: _cell(value)})
-    return out
-
-
 def row_of(record: dict[str, Any]) -> dict[str, Any]:
     """The runs.parquet row of one run.json record."""
     row = {key: record[key] for key in BASE_COLUMNS}
@@ -45,7 +38,7 @@ def row_of(record: dict[str, Any]) -> dict[str, Any]:
     for key in ("time_s", "value", "limit"):
         row[f"trip_{key}"] = (record.get("trip") or {}).get(key, float("nan"))
     row.update({key: _cell(value) for key, value in record["grid"].items() if not key.startswith("params.")})
-    row.update(_flatten(record["params"], "params"))
+    row.update({name: _cell(value) for name, value in flatten(record["params"], "params").items()})
     for name, value in record["metrics"].items():
         row[f"metrics.{name}" if name in row else name] = _cell(value)
     return row

@@ -19,7 +19,7 @@ from rtahs import channels as ch
 from rtahs.results.store import read_timeseries
 from rtahs.procedures.registry import PROCEDURES
 from rtahs.recordings import EXPECTED_STATUS, MAX_TOTAL_BYTES, total_bytes
-from rtahs.replay import replay_run
+from rtahs.replay.run import replay_run
 
 from .golden import ABORTED, CONVENTIONAL, GOLDEN, HYBRID, RECORDS, RUNS, name
 from .tolerance import series_change
@@ -78,7 +78,7 @@ def test_an_interrupted_run_replays_with_the_operator_stop_at_the_same_tick(tmp_
     from rtahs.results.store import read_json, write_json, write_timeseries
     from rtahs.execution import run_stepped
     from rtahs.recording import Recording
-    from rtahs.replay import load_run
+    from rtahs.replay.recorded import load_run
     from rtahs.rig.simulated import SimulatedRig
 
     folder = tmp_path / "interrupted"

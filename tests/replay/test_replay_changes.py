@@ -8,7 +8,9 @@ import pytest
 
 from rtahs import channels as ch
 from rtahs.results.store import read_timeseries
-from rtahs.replay import ReplayError, ReplayMismatch, parse_sets, replay_run
+from rtahs.replay.command import parse_sets
+from rtahs.replay.recorded import ReplayError, ReplayMismatch
+from rtahs.replay.run import replay_run
 
 from .golden import CONVENTIONAL, GOLDEN, RECORDS
 from .tolerance import series_change
@@ -90,5 +92,5 @@ def test_set_entries_become_nested_controller_overrides():
         parse_sets(["controller.compensation.kp=[1, 2"])
     with pytest.raises(ReplayError, match="only controller"):
         parse_sets(["rig.motor.transport_delay_ms=12"])
-    with pytest.raises(ReplayError, match="expected controller.FIELD=VALUE"):
+    with pytest.raises(ReplayError, match="expected KEY=VALUE.*a replay takes controller.FIELD=VALUE"):
         parse_sets(["controller.compensation.kp"])

@@ -10,7 +10,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from rtahs.replay import replay_command
+from rtahs.replay.command import replay_command
 
 from .golden import CONVENTIONAL, GOLDEN
 
