@@ -54,3 +54,16 @@ def test_a_forbidden_import_breaks_its_contract(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert "the real-time core imports nothing of rtahs but channels and config BROKEN" in done.stdout
     assert "rtahs layers, top to bottom BROKEN" in done.stdout
+
+
+def test_validating_a_campaign_imports_no_loop_nor_controller() -> None:
+    """What ``rtahs validate`` does (load, plan every run, check every rig configuration) imports
+    neither the loop nor the controller: the registry imports only the backend whose check runs."""
+    code = ("import sys\nfrom rtahs.campaign.plan import load_campaign, plan_runs\n"
+            "runs = plan_runs(load_campaign('campaigns/thesis.yaml'))\n"
+            "print(len(runs), ' '.join(sorted(m for m in sys.modules if m.startswith('rtahs.'))))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=PACKAGE.parent, capture_output=True, text=True, check=True, timeout=300)
+    count, loaded = done.stdout.split(" ", 1)
+    assert int(count) > 0
+    assert {"rtahs.execution", "rtahs.control.loop", "rtahs.control.compensation", "rtahs.control.safety"}.isdisjoint(loaded.split())
+    assert "rtahs.rig.simulated" in loaded.split()  # its check ran (lazily, by the registry)
