@@ -41,14 +41,18 @@ class RigLimits:
                    experimental_mass_kg=spec.mass_kg, experimental_inertia_kgm2=spec.inertia_kgm2, noisy_channels=noisy_channels)
 
 
-@runtime_checkable
-class Rig(Protocol):
-    """A rig stepped tick by tick (``Backend.stepping == "tick"``): simulated, replay or hardware."""
+class _Backend(Protocol):
+    """What every rig declares: its kind (``rtahs.rig.registry``), tick, channels and limits."""
 
     kind: str
     dt_s: float
     channels: tuple[Channel, ...]
     limits: RigLimits
+
+
+@runtime_checkable
+class Rig(_Backend, Protocol):
+    """A rig stepped tick by tick (``Backend.stepping == "tick"``): simulated, replay or hardware."""
 
     def reset(self, *, seed: int, n_ticks: int, initial_position: np.ndarray) -> None:
         """Bring the rig to rest at ``initial_position`` (heave m, pitch rad) before tick 0.
@@ -64,14 +68,9 @@ class Rig(Protocol):
 
 
 @runtime_checkable
-class PlanRig(Protocol):
+class PlanRig(_Backend, Protocol):
     """A rig that carries out a whole run plan itself, with no controller loop
     (``Backend.stepping == "plan"``): the conventional spring-supported model."""
-
-    kind: str
-    dt_s: float
-    channels: tuple[Channel, ...]
-    limits: RigLimits
 
     def run(self, plan: RunPlan, seed: int) -> RunOutcome:
         """The model's response to ``plan`` (every tick recorded, layout ``rtahs.channels``)."""
