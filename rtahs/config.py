@@ -18,6 +18,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from rtahs.channels import MEAS_ACCEL_PITCH_RADS2, MEASUREMENT_CHANNELS
 from rtahs.rig.registry import CAMPAIGN_KINDS, DEFAULT_KIND
 
 DelayMs = Annotated[float, Field(ge=0, le=1000)]
@@ -163,8 +164,8 @@ class TunnelConfig(Model):
 
 MAX_FAULTS = 8  # the compiled rig holds this many fault slots
 FaultKind = Literal["sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"]
-SensorChannel = Literal["measured_heave_m", "measured_pitch_rad", "force_drag_n", "force_lift_n", "force_moment_nm",
-                        "accel_heave_ms2", "accel_pitch_rads2"]
+# the sensors' own channels (the two range-check channels after them are derived): from the channel table
+SensorChannel = Literal[tuple(c.name for c in MEASUREMENT_CHANNELS[: MEAS_ACCEL_PITCH_RADS2 + 1])]
 
 
 class FaultConfig(Model):
