@@ -25,12 +25,13 @@ from rtahs.campaign.actions import plan_actions
 from rtahs.results.store import read_json
 from rtahs.cli import app
 from rtahs.procedures import registry
-from rtahs.procedures.base import Procedure, RunAnalysis
+from rtahs.procedures.base import RunAnalysis
 
 cli = CliRunner()
 PROBE = '''\
 """A procedure for the fingerprint tests."""
 from rtahs.analysis.sine_fit import fit_sine
+from rtahs.procedures.base import Procedure
 from rtahs.signals import smooth_ramp
 
 
