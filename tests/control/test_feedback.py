@@ -17,11 +17,20 @@ import pytest
 from rtahs import channels as ch
 from rtahs.analysis.damping import log_decrement
 from rtahs.execution import execute
+from rtahs.rig import registry
 from rtahs.rig.base import RigLimits
 
 from .helpers import DT, controller_config, free_vibration_plan, rig_config, run
 
 MASS_KG, FREQUENCY_HZ, ZETA = 15.0, 3.0, 0.005
+
+
+@pytest.fixture(autouse=True)
+def lagging_actuator_backend(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The test double registered as a backend, as any rig is: stepped, hybrid, no compiled kernel."""
+    monkeypatch.setitem(registry.BACKENDS, LaggingActuator.kind, registry.Backend(
+        LaggingActuator.kind, hybrid=True, parallel_safe=True, stepping="tick", compiled=False,
+        rig=f"{__name__}:LaggingActuator", in_campaigns=False))
 
 
 class LaggingActuator:
