@@ -58,12 +58,13 @@ def _child(procedure: str, duration_s: float, out: Path, analyse: bool) -> None:
     """In the measured process: the probe's run, ``duration_s`` long, executed and stored as a
     campaign does, then analysed (``analyse``) or not."""
     from rtahs.campaign.plan import load_campaign, plan_runs
-    from rtahs.campaign.runner import execute_run, execute_streamed
+    from rtahs.campaign.one_run import execute_run, execute_streamed
+    from rtahs.rig.registry import backend
     probe = PROBES[procedure]
     value = round(duration_s / probe.segments, 6)
     runs = plan_runs(load_campaign(PROJECT / "campaigns" / probe.campaign, sets=[f"steps.{probe.step}.params.{probe.parameter}={value}"]))
     step = list(dict.fromkeys(run.step for run in runs))[probe.step]
-    run = next(run for run in runs if run.step == step and run.rig.kind == "simulated")
+    run = next(run for run in runs if run.step == step and backend(run.rig.kind).compiled)  # the simulated rig
     if analyse:
         status = execute_run(run, out / "run", realtime=False, provenance={})["status"]
     else:

@@ -2,7 +2,7 @@
 
 ``rtahs.execution`` runs a simulated rig in blocks of ``BLOCK_TICKS`` ticks (the rig draws its
 noise and wind block by block) and hands each chunk to a sink; the campaign's sink,
-``campaign.store.TimeseriesWriter``, appends it to an Arrow IPC stream and turns the stream into
+``results.store.TimeseriesWriter``, appends it to an Arrow IPC stream and turns the stream into
 Parquet at the end. The block size must change nothing but memory: every test below compares
 bytes against the record made in one piece (a block as long as the run: the old layout).
 """
@@ -22,9 +22,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from rtahs import channels as ch
-from rtahs.campaign import store
+from rtahs.results import store
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.campaign.runner import execute_run
+from rtahs.campaign.one_run import execute_run
 from rtahs.config import FaultConfig
 from rtahs.execution import CHUNK_TICKS, run_free, run_stepped
 from rtahs.procedures import registry
@@ -140,7 +140,7 @@ def test_a_torn_last_chunk_is_left_out_of_the_partial_time_series(tmp_path):
 KILLER = textwrap.dedent("""
     import os, signal, sys
     from pathlib import Path
-    from rtahs.campaign import store
+    from rtahs.results import store
     from rtahs.campaign.plan import load_campaign, plan_runs
     from rtahs.campaign.runner import execute_run
 
@@ -224,13 +224,13 @@ def test_a_3600_s_run_with_its_analysis_peaks_at_most_1_2_times_a_60_s_run(proce
 
 
 def test_a_run_that_raises_keeps_its_partial_time_series(tmp_path, monkeypatch):
-    from rtahs.campaign import runner
+    from rtahs.campaign import one_run
 
     def raising(plan, rig, controller, seed, *, sink, **_):
         sink(np.zeros((10, ch.N_RECORD)))
         raise RuntimeError("the rig's driver fell over")
 
-    monkeypatch.setattr(runner, "execute", raising)
+    monkeypatch.setattr(one_run, "execute", raising)
     run = plan_runs(load_campaign(PROJECT / "campaigns" / "free_vibration.yaml"))[0]
     record = execute_run(run, tmp_path / "run", realtime=False, provenance={})
     assert record["status"] == "failed" and "the rig's driver fell over" in record["reason"]
