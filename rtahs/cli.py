@@ -7,6 +7,7 @@
     rtahs verify DIR
     rtahs procedures
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
+    rtahs rig-server [--host 127.0.0.1] [--port 47800] [--lockstep | --realtime] [--drop-fraction F --seed S]
 
 Exit codes (the README lists them too): 0 all runs finished; 1 some run failed or aborted (or
 did not run: the failure limit stopped the campaign); 2 invalid input (one line on stderr, nothing
@@ -57,6 +58,7 @@ from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPP
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
 from rtahs.campaign.verify import check_folder, stored_run_ids
 from rtahs.replay import replay_command
+from rtahs.rig import server as rig_server
 from rtahs.report import build_report
 
 EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
@@ -399,6 +401,43 @@ def _open_standard_streams() -> bool:
 
 FILE_SYSTEM_HINTS = {errno.ENOSPC: "free some space", errno.EDQUOT: "free some space", errno.EROFS: "make the folder writable (or choose another --out)",
                      errno.EACCES: "make the folder writable (or choose another --out)", errno.ENAMETOOLONG: "choose a shorter path or name"}
+
+
+@app.command("rig-server")
+def rig_server_command(
+    host: Annotated[str, typer.Option(help="Address to listen on (UDP).")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="UDP port, 1 to 65535 (0: any free port, printed).")] = 47_800,
+    realtime: Annotated[bool, typer.Option("--realtime/--lockstep", help="Take the OS's real-time means and ramp at the wall clock, "
+                                           "or step only when told (default).")] = False,
+    drop_fraction: Annotated[float, typer.Option(help="Drop this fraction of tick datagrams, in [0, 0.5] (tests the client's resends).")] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the dropped datagrams' generator.")] = 0,
+    ramp_to_rest_s: Annotated[float, typer.Option(help="The watchdog's ramp of the motors to rest, in (0, 60] s.")] = 1.0,
+) -> None:
+    """Serve the simulated rig over UDP to a campaign with rig.kind: remote (docs/remote-rig.md); Ctrl-C stops."""
+    if not 0 <= port <= 65_535:
+        _invalid(f"--port {port}: must be from 1 to 65535 (0: any free port)")
+    if not 0 <= drop_fraction <= 0.5:
+        _invalid(f"--drop-fraction {drop_fraction:g}: must be in [0, 0.5]")
+    if not 0 < ramp_to_rest_s <= 60:
+        _invalid(f"--ramp-to-rest-s {ramp_to_rest_s:g}: must be in (0, 60] s")
+    if not 0 <= seed < 2**63:
+        _invalid(f"--seed {seed}: must be from 0 to 2**63 - 1")
+    try:
+        sock = rig_server.bind(host, port)
+    except OSError as error:
+        _invalid(f"--host {host} --port {port}: cannot listen there: {error.strerror or error}")
+    rig_server.warm_up("simulated")
+    bound_host, bound_port = sock.getsockname()[:2]
+    mode = "real time" if realtime else "lock-step"
+    console.print(f"rtahs rig-server: serving a simulated rig on udp {bound_host}:{bound_port} ({mode}); Ctrl-C stops", markup=False,
+                  soft_wrap=True)
+    sys.stdout.flush()
+    try:
+        rig_server.RigServer(sock, realtime=realtime, drop_fraction=drop_fraction, seed=seed, ramp_to_rest_s=ramp_to_rest_s).serve()
+    except KeyboardInterrupt:
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    finally:
+        sock.close()
 
 
 def file_system_error(error: OSError) -> str:

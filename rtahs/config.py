@@ -204,16 +204,54 @@ FAULT_MAGNITUDES: dict[str, tuple[float, float, str]] = {
 FAULT_MAGNITUDE_DEFAULT = (-1e6, 1e6, "a magnitude in the fault's units")
 
 
-class RigConfig(Model):
-    """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
+class RemoteConfig(Model):
+    """Where a remote rig (``rig.kind: remote``, docs/remote-rig.md) listens, and how long the
+    controller waits for its replies.
 
-    kind: Literal["simulated", "conventional"] = "simulated"
+    ``timeout_ms``: a tick's measurement that has not arrived this long after its command was
+    first sent trips ``communication_lost`` (the controller ramps to rest). ``resend_ms``: the
+    command of a tick still unanswered is sent again (same sequence number) every ``resend_ms``
+    until the timeout: a lost datagram costs one resend, not the run.
+    """
+
+    host: Annotated[str, Field(min_length=1, max_length=253, pattern=r"^[A-Za-z0-9.:-]+$")] = "127.0.0.1"
+    port: Annotated[int, Field(ge=1, le=65_535)] = 47_800
+    timeout_ms: Annotated[float, Field(gt=0, le=60_000)] = 10.0
+    resend_ms: Annotated[float, Field(gt=0, le=60_000)] = 1.0
+
+    @model_validator(mode="after")
+    def _resend_within_timeout(self) -> "RemoteConfig":
+        if self.resend_ms > self.timeout_ms:
+            raise ValueError(f"resend_ms ({self.resend_ms:g}) must be at most timeout_ms ({self.timeout_ms:g}): a resend after the timeout never happens")
+        return self
+
+
+RIG_KINDS = ("simulated", "conventional", "remote")
+HYBRID_RIG_KINDS = ("simulated", "remote")  # rigs whose loop is the hybrid one (force feedback through the controller)
+
+
+class RigConfig(Model):
+    """Which rig runs the campaign and its physical parameters (DESIGN.md section 4).
+
+    ``remote`` says where a ``kind: remote`` rig is served (``rtahs rig-server``); it is left out
+    of a run's inputs (its ``run_id``) and of run.json's ``rig`` unless set, so that results of
+    the other kinds keep their names.
+    """
+
+    kind: Literal["simulated", "conventional", "remote"] = "simulated"
     motor: MotorConfig = MotorConfig()
     load_cell: LoadCellConfig = LoadCellConfig()
     accelerometer: AccelerometerConfig = AccelerometerConfig()
     specimen: SpecimenConfig = SpecimenConfig()
     tunnel: TunnelConfig = TunnelConfig()
     faults: Annotated[list[FaultConfig], Field(max_length=MAX_FAULTS)] = []
+    remote: Annotated[RemoteConfig | None, Field(exclude_if=lambda remote: remote is None)] = None
+
+    @model_validator(mode="after")
+    def _remote_only_for_remote(self) -> "RigConfig":
+        if self.remote is not None and self.kind != "remote":
+            raise ValueError(f"rig.remote is only for kind: remote (kind is {self.kind!r})")
+        return self
 
 
 CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
@@ -243,18 +281,27 @@ class CompensationConfig(Model):
     indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = 2e-3
 
 
+OVERRUN_MS = 10.0  # default controller.safety.overrun_ms
+
+
 class SafetyConfig(Model):
     """Controller-side interlocks; hardware limits (stroke, sensor ranges) come from the rig.
 
     ``tracking_error_mm``: largest |target - measured| at the motors (an uncompensated 10 mm sine at
     4 Hz lags by 4.5 mm; a saturated or delayed motor goes far beyond). ``frozen_ticks``: a noisy
     sensor channel that repeats its reading exactly this many ticks is dead (0: no check).
+    ``overrun_ms``: a tick of a paced (``--realtime``) run that starts later than this behind
+    its 2 ms schedule trips ``deadline_overrun``: a loop that fell behind the structure it
+    integrates no longer moves the model at the structure's time (the default, five ticks, stays
+    clear of a shared machine's scheduling noise; a dedicated real-time host can go lower). Left
+    out of a run's inputs while at its default, so that earlier results keep their names.
     """
 
     command_jump_mm: Annotated[float, Field(gt=0, le=1000)] = 2.0
     tracking_error_mm: Annotated[float, Field(gt=0, le=1000)] = 10.0
     frozen_ticks: Annotated[int, Field(ge=0, le=100_000)] = 25
     ramp_to_rest_s: Annotated[float, Field(gt=0, le=60)] = 1.0
+    overrun_ms: Annotated[float, Field(gt=0, le=60_000, exclude_if=lambda overrun_ms: overrun_ms == OVERRUN_MS)] = OVERRUN_MS
 
 
 class ControllerConfig(Model):

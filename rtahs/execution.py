@@ -14,12 +14,22 @@ An operator stop (``stop_requested``, polled once per tick by the stepped loop) 
 tick finish and asks the controller for the ramp to rest (``Controller.request_stop``); the run
 ends at rest with status ``interrupted``. The compiled free run cannot be stopped inside: it is
 over in milliseconds, so the caller honours a stop when it returns.
+
+A paced (``realtime``) run first ticks copies of the controller (and of a simulated rig) once, so
+that every compiled path is loaded before the clock starts, then runs inside
+``rtahs.realtime.realtime_means`` (SCHED_FIFO, mlockall, a frozen garbage collector, one CPU:
+what the OS grants, reported in ``timing``). A tick that starts more than
+``controller.safety.overrun_ms`` behind its schedule trips ``deadline_overrun``; a remote rig
+whose reply does not come in time (``CommunicationLost``) trips ``communication_lost``: both ramp
+to rest like any trip.
 """
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import replace
 
 import numba as nb
@@ -29,10 +39,12 @@ from rtahs import channels as ch
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
-from rtahs.control.safety import RULE_OPERATOR_STOP, RULES
+from rtahs.control.safety import RULE_COMMUNICATION_LOST, RULE_DEADLINE_OVERRUN, RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
+from rtahs.realtime import last_cpu, realtime_means
 from rtahs.rig.base import Rig
 from rtahs.rig.conventional import ConventionalRig, check_conventional
+from rtahs.rig.remote import CommunicationLost, RemoteRig
 from rtahs.rig.simulated import BLOCK_TICKS, SimulatedRig, check_rig, send_and_advance, sense
 from rtahs.runplan import RunPlan
 
@@ -40,8 +52,10 @@ from rtahs.runplan import RunPlan
 RecordSink = Callable[[np.ndarray], None]  # takes a chunk of a run's record: ticks x channels.N_RECORD
 CHUNK_TICKS = BLOCK_TICKS  # ticks a stepped run records between two hand-overs to its sink (4 s at 2 ms)
 
-RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig}
-RIG_CHECKS: dict[str, Callable[[RigConfig, float, RunPlan], None]] = {"simulated": check_rig, "conventional": check_conventional}
+RIGS: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig, "conventional": ConventionalRig, "remote": RemoteRig}
+# a remote rig serves a simulated one by default (rtahs rig-server), built from the same configuration
+RIG_CHECKS: dict[str, Callable[[RigConfig, float, RunPlan], None]] = {"simulated": check_rig, "conventional": check_conventional,
+                                                                      "remote": check_rig}
 
 
 def build_rig(config: RigConfig, dt_s: float) -> Rig:
@@ -175,25 +189,62 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
 
 
 def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
-                stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None) -> RunOutcome:
+                stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None,
+                before_tick: Callable[[int], None] | None = None) -> RunOutcome:
     """Tick by tick through the Rig protocol; paced at the wall clock when ``realtime``.
 
     Records each tick's compute time (read to command) and, when paced, its lateness against the
-    2 ms schedule; ``timing`` holds their p50/p99/max (microseconds) and the missed deadlines.
-    ``stop_requested`` is asked before each tick; once it says True the controller ramps to rest
-    and the run ends ``interrupted`` (if the plan ends first, the run ends with it). Every
-    ``CHUNK_TICKS`` ticks, and at the end, the ticks since the last chunk go to ``sink`` (see
-    ``execute``), between two ticks.
+    2 ms schedule; ``timing`` holds their p50/p99/max (microseconds) and the missed deadlines,
+    what the OS granted the paced loop (``rt_*``) and a remote rig's link statistics
+    (``remote_*``). ``stop_requested`` is asked before each tick; once it says True the
+    controller ramps to rest and the run ends ``interrupted`` (if the plan ends first, the run
+    ends with it). Every ``CHUNK_TICKS`` ticks, and at the end, the ticks since the last chunk go
+    to ``sink`` (see ``execute``), between two ticks. ``before_tick`` exists for tests only: it
+    is called with the tick's index before the tick waits for its deadline (a test stalls the
+    loop there).
     """
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
     sink, record = _sink_and_record(sink)
+    applied = plan.applied_force_array()
+    if realtime:
+        _warm_up(rig, controller, plan, applied)
+    with realtime_means(last_cpu()) if realtime else nullcontext({}) as granted:
+        n_done, compute_ns, late_ns = _stepped_loop(plan, rig, controller, applied, realtime, stop_requested, sink, before_tick)
+    dt_ns = int(round(config.dt_s * 1e9))
+    timing = tick_statistics(compute_ns[:n_done], late_ns[:n_done] if realtime else None, dt_ns) | granted
+    if isinstance(rig, RemoteRig):
+        timing |= rig.end_run()
+    return _outcome(controller, record(), n_done, config.dt_s, timing, "realtime" if realtime else "stepped",
+                    compute_ns[:n_done] / 1e3, late_ns[:n_done] / 1e3 if realtime else None)
+
+
+def _warm_up(rig: Rig, controller: Controller, plan: RunPlan, applied: np.ndarray) -> None:
+    """One throwaway tick on copies of the controller and (a simulated) rig: every compiled
+    function of the tick is loaded (a cold one took 434 ms at tick 0) before the clock starts.
+    A remote rig's ``read`` is its last reply (no traffic), and its ``command`` is not called."""
+    spare = copy.deepcopy(controller)
+    spare_rig = copy.deepcopy(rig) if isinstance(rig, SimulatedRig) else None
+    measurement = spare_rig.read() if spare_rig is not None else rig.read()
+    spare.set_structure(np.eye(ch.N_DOF), np.zeros((ch.N_DOF, ch.N_DOF)), np.eye(ch.N_DOF))
+    spare.tick(measurement, plan.prescribed_target[1], applied[0], False)
+    spare.request_stop()
+    if spare_rig is not None:
+        spare_rig.command(spare.command)
+    time.perf_counter_ns()
+
+
+def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.ndarray, realtime: bool,
+                  stop_requested: Callable[[], bool] | None, sink: RecordSink,
+                  before_tick: Callable[[int], None] | None) -> tuple[int, np.ndarray, np.ndarray]:
+    """The ticks of ``run_stepped``: ticks done, and each tick's compute time and lateness (ns)."""
+    config = controller.config
     ticks, lhs, current, previous, scale = _segment_arrays(plan, config.dt_s)
     chunk = np.zeros((CHUNK_TICKS, ch.N_RECORD))
-    applied = plan.applied_force_array()
     compute_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     late_ns = np.zeros(plan.n_ticks, dtype=np.int64)
     dt_ns = int(round(config.dt_s * 1e9))
+    overrun_ns = int(round(config.safety.overrun_ms * 1e6))
     k = filled = 0
     n_done = plan.n_ticks
     stopping = stop_requested is None
@@ -202,18 +253,25 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
         if not stopping and stop_requested():
             stopping = True
             controller.request_stop()
+        if before_tick is not None:
+            before_tick(i)
         if realtime:
             deadline = start + i * dt_ns
             while (now := time.perf_counter_ns()) < deadline:
                 pass
             late_ns[i] = now - deadline
+            if late_ns[i] > overrun_ns:
+                controller.request_stop(RULE_DEADLINE_OVERRUN, late_ns[i] / 1e6, config.safety.overrun_ms)
         began = time.perf_counter_ns()
         while k < len(ticks) and ticks[k] <= i:
             apply_structure(controller.state, lhs[k], current[k], previous[k], scale[k])
             k += 1
         measurement = rig.read()
         out = controller.tick(measurement, plan.prescribed_target[i + 1], applied[i], i + 1 >= plan.release_tick)
-        rig.command(controller.command)
+        try:
+            rig.command(controller.command)
+        except CommunicationLost as lost:
+            controller.request_stop(RULE_COMMUNICATION_LOST, lost.waited_ms, lost.timeout_ms)
         compute_ns[i] = time.perf_counter_ns() - began
         chunk[filled, : ch.N_MEAS] = measurement
         chunk[filled, ch.N_MEAS :] = out
@@ -226,9 +284,7 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
             break
     if filled:
         sink(chunk[:filled])
-    timing = tick_statistics(compute_ns[:n_done], late_ns[:n_done] if realtime else None, dt_ns)
-    return _outcome(controller, record(), n_done, config.dt_s, timing, "realtime" if realtime else "stepped",
-                    compute_ns[:n_done] / 1e3, late_ns[:n_done] / 1e3 if realtime else None)
+    return n_done, compute_ns, late_ns
 
 
 def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: int) -> dict[str, float]:
@@ -251,11 +307,13 @@ def tick_statistics(compute_ns: np.ndarray, late_ns: np.ndarray | None, dt_ns: i
 
 
 def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,
-            stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None) -> RunOutcome:
+            stop_requested: Callable[[], bool] | None = None, sink: RecordSink | None = None,
+            before_tick: Callable[[int], None] | None = None) -> RunOutcome:
     """Run ``plan`` on ``rig``: compiled free run where possible, stepped otherwise.
 
     A rig without a loop (the conventional spring-supported model) solves the plan itself.
-    ``stop_requested`` reaches only the stepped loop (see the module docstring).
+    ``stop_requested`` and ``before_tick`` (tests only) reach only the stepped loop (see the
+    module docstring and ``run_stepped``).
 
     ``sink`` takes the record as the run goes, in chunks of consecutive ticks (ticks x
     ``channels.N_RECORD``, float64; the array is valid only during the call), and the outcome's
@@ -270,4 +328,4 @@ def execute(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, rea
         return replace(outcome, record=outcome.record[:0])
     if isinstance(rig, SimulatedRig) and not realtime:
         return run_free(plan, rig, config, seed, sink)
-    return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested, sink=sink)
+    return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested, sink=sink, before_tick=before_tick)

@@ -157,16 +157,17 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
 
 
 @nb.njit(cache=True)
-def request_stop(controller_state, guard_state) -> bool:
+def request_stop(controller_state, guard_state, rule: int, value: float, limit: float) -> bool:
     """Ask a running loop to stop: from the next tick the same ramp to rest as after a safety trip.
 
-    Recorded as rule ``operator_stop`` at the next tick. Does nothing (False) once a trip or a
+    Recorded as ``rule`` (``safety.RULE_OPERATOR_STOP`` and the other stops from outside the
+    tick) at the next tick, with ``value`` and ``limit``. Does nothing (False) once a trip or a
     stop is under way.
     """
     ctrl = controller_state[0]
     if ctrl.status != STATUS_RUNNING:
         return False
-    safety.operator_stop(guard_state[0], ctrl.tick, ctrl.command)
+    safety.stop_from_outside(guard_state[0], rule, ctrl.tick, value, limit, ctrl.command)
     ctrl.status = STATUS_RAMPING
     return True
 
@@ -232,9 +233,10 @@ class Controller:
         tick(self.state, self.compensators, self.guard, measurement, prescribed_next, applied_force, integrate, self._out)
         return self._out
 
-    def request_stop(self) -> bool:
-        """Operator stop between ticks (``request_stop``): True if it starts the ramp to rest."""
-        return bool(request_stop(self.state, self.guard))
+    def request_stop(self, rule: int = safety.RULE_OPERATOR_STOP, value: float = 0.0, limit: float = 0.0) -> bool:
+        """A stop from outside the tick, between ticks (``request_stop``; an operator stop unless
+        ``rule`` says otherwise): True if it starts the ramp to rest."""
+        return bool(request_stop(self.state, self.guard, rule, value, limit))
 
     @property
     def command(self) -> np.ndarray:

@@ -28,9 +28,12 @@ still. The watch restarts after ``ENCODER_WINDOW_S`` without a change (from rest
 whole window means the motor was still), which keeps the double integral's noise drift far
 below the threshold (~0.03 mm over 0.5 s with the default noise).
 
-An operator stop (the first Ctrl-C of a stepped run, ``operator_stop``) is not a limit but takes
-the same path: it is logged as an event of rule ``operator_stop`` at the tick it takes effect and
-starts the same ramp to rest from the last command sent.
+Three stops come from outside the tick and are not limits on a reading, but take the same path
+(``stop_from_outside``): logged as an event at the tick they take effect, they start the same
+ramp to rest from the last command sent. ``operator_stop``: the first Ctrl-C of a stepped run.
+``communication_lost``: a remote rig's reply did not arrive within ``rig.remote.timeout_ms``
+(value: the milliseconds waited). ``deadline_overrun``: a paced tick started later than
+``controller.safety.overrun_ms`` behind its schedule (value: its lateness in ms).
 """
 
 from __future__ import annotations
@@ -68,9 +71,13 @@ RULES = {
     RULE_ENCODER_FROZEN: ("encoder_frozen", "a displacement encoder stood still while the command and the accelerometer moved", "m"),
 }
 
-# Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
+# Not limits on a reading: stops from outside the tick (``stop_from_outside``), numbered apart from the limits.
 RULE_OPERATOR_STOP = 100
+RULE_COMMUNICATION_LOST = 101
+RULE_DEADLINE_OVERRUN = 102
 RULES[RULE_OPERATOR_STOP] = ("operator_stop", "interrupted by the operator", "")
+RULES[RULE_COMMUNICATION_LOST] = ("communication_lost", "the remote rig's reply did not arrive in time", "ms")
+RULES[RULE_DEADLINE_OVERRUN] = ("deadline_overrun", "a tick started late behind its real-time schedule", "ms")
 
 SAFETY_DTYPE = np.dtype(
     [
@@ -233,9 +240,10 @@ def start_ramp(s, last_safe_command: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
-def operator_stop(s, tick: int, last_safe_command: np.ndarray) -> None:
-    """Log an operator stop taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
-    _log(s, RULE_OPERATOR_STOP, tick, 0.0, 0.0, -1)
+def stop_from_outside(s, rule: int, tick: int, value: float, limit: float, last_safe_command: np.ndarray) -> None:
+    """Log a stop from outside the tick (``rule``: operator stop, communication lost, deadline
+    overrun) taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
+    _log(s, rule, tick, value, limit, -1)
     start_ramp(s, last_safe_command)
 
 

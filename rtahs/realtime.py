@@ -1,0 +1,112 @@
+"""What the operating system offers a paced loop, taken when permitted and reported.
+
+``realtime_means(cpu)`` is a context manager around a paced loop (the ``--realtime`` stepped run,
+``rtahs rig-server --realtime``). On entry it collects and freezes the garbage collector and
+disables it (no collection pause inside the loop; ``gc.freeze``), locks the process's memory
+(``mlockall(MCL_CURRENT | MCL_FUTURE)`` through ctypes: no page fault on a page swapped out),
+pins the process to one CPU (``os.sched_setaffinity``) and asks for the ``SCHED_FIFO`` real-time
+scheduling class (``os.sched_setscheduler``; a ``SCHED_FIFO`` task runs until it blocks, before any
+ordinary one). Each that the OS refuses (no ``CAP_SYS_NICE``/``CAP_IPC_LOCK``, a container's
+limits, another OS) is skipped and reported as not granted; nothing is fatal. On exit everything
+is undone, in reverse. The report is a dict of floats, for run.json's ``timing``:
+``rt_sched_fifo_priority`` (0: not granted), ``rt_mlockall``, ``rt_gc_frozen`` (1/0) and ``rt_cpu``
+(-1: not pinned).
+
+Linux's real-time throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by default) still
+leaves ordinary tasks 5 % of the pinned CPU, so a spinning ``SCHED_FIFO`` loop cannot hang the
+machine.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import gc
+import os
+from collections.abc import Iterator
+
+FIFO_PRIORITY = 49  # of 1..99: just below the kernel's threaded interrupt handlers (50), so the network card's still run
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def _libc() -> ctypes.CDLL | None:
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name, use_errno=True) if name else None
+    except OSError:
+        return None
+
+
+@contextlib.contextmanager
+def _gc_frozen() -> Iterator[bool]:
+    was_enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield True
+    finally:
+        if was_enabled:
+            gc.enable()
+        gc.unfreeze()
+
+
+@contextlib.contextmanager
+def _memory_locked() -> Iterator[bool]:
+    libc = _libc()
+    locked = libc is not None and hasattr(libc, "mlockall") and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0
+    try:
+        yield locked
+    finally:
+        if locked and libc is not None:
+            libc.munlockall()
+
+
+@contextlib.contextmanager
+def _pinned(cpu: int) -> Iterator[int]:
+    if not hasattr(os, "sched_setaffinity"):
+        yield -1
+        return
+    before = os.sched_getaffinity(0)
+    chosen = cpu if cpu in before else max(before)
+    try:
+        os.sched_setaffinity(0, {chosen})
+    except OSError:
+        yield -1
+        return
+    try:
+        yield chosen
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+@contextlib.contextmanager
+def _fifo() -> Iterator[int]:
+    if not hasattr(os, "sched_setscheduler"):
+        yield 0
+        return
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+    except OSError:
+        yield 0
+        return
+    try:
+        yield FIFO_PRIORITY
+    finally:
+        os.sched_setscheduler(0, policy, param)
+
+
+@contextlib.contextmanager
+def realtime_means(cpu: int) -> Iterator[dict[str, float]]:
+    """Take what the OS grants for a paced loop on ``cpu`` (the highest allowed CPU if ``cpu``
+    is not allowed) for the ``with`` block; yields the report (module docstring)."""
+    with _gc_frozen() as frozen, _memory_locked() as locked, _pinned(cpu) as pinned, _fifo() as priority:
+        yield {"rt_sched_fifo_priority": float(priority), "rt_mlockall": float(locked), "rt_gc_frozen": float(frozen),
+               "rt_cpu": float(pinned)}
+
+
+def last_cpu() -> int:
+    """The highest CPU this process may run on (the controller's loop; the rig server takes the lowest)."""
+    return max(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
