@@ -32,7 +32,7 @@ from rtahs.analysis.damping import (
     searchsorted_multiples,
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
-from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.config import HYBRID_RIG_KINDS, CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     DampingPct,
@@ -120,7 +120,7 @@ class FreeVibration(Procedure):
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
-        plan.metadata.update(rig_kind=rig.kind, hybrid=rig.kind == "simulated" and params.force_feedback,
+        plan.metadata.update(rig_kind=rig.kind, hybrid=rig.kind in HYBRID_RIG_KINDS and params.force_feedback,
                              skew_correction_pct=params.damping_pct - structural_pct, experimental_mass_kg=rig.specimen.mass_kg,
                              load_cell_delay_s=rig.load_cell.delay_ms * 1e-3, accelerometer_delay_s=rig.accelerometer.delay_ms * 1e-3)
         return plan
@@ -188,7 +188,7 @@ class FreeVibration(Procedure):
         thesis = step.reference.get("damping_measured_pct", {})
         finished = finished_runs(step, ["run_id", "rig_kind", "params.correct_sensor_skew", "frequency_target_hz",
                                         "damping_measured_pct", "damping_target_pct", "mass_kg"])
-        skewed = (finished["rig_kind"] == "simulated") & (finished["params.correct_sensor_skew"] != True)  # noqa: E712 (NaN-safe)
+        skewed = finished["rig_kind"].isin(HYBRID_RIG_KINDS) & (finished["params.correct_sensor_skew"] != True)  # noqa: E712 (NaN-safe)
         finished = finished[skewed]  # only hybrid runs whose target was not lowered by the prediction
         if finished.empty or not thesis:
             return []

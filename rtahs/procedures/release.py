@@ -15,7 +15,7 @@ import numpy as np
 
 from rtahs import channels as ch
 from rtahs.analysis.damping import equivalent_damping_ratio
-from rtahs.config import RigConfig
+from rtahs.config import HYBRID_RIG_KINDS, RigConfig
 from rtahs.control.integrator import cdm_stability_ratio
 from rtahs.procedures.base import PlanError, check_run_ticks
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
@@ -39,7 +39,7 @@ def skew_damping_pct(frequency_hz: float, mass_kg: float, rig: RigConfig) -> flo
 def structural_damping_pct(damping_pct: float, frequency_hz: float, mass_kg: float, rig: RigConfig, correct_sensor_skew: bool) -> float:
     """The target damping to integrate: the intended one, less Eq. 4.7's skew damping on a hybrid
     rig when ``correct_sensor_skew`` (the thesis's preliminary-test correction, section 4.1.2)."""
-    if not (correct_sensor_skew and rig.kind == "simulated"):
+    if not (correct_sensor_skew and rig.kind in HYBRID_RIG_KINDS):
         return damping_pct
     structural = damping_pct - skew_damping_pct(frequency_hz, mass_kg, rig)
     if structural < 0:

@@ -81,7 +81,7 @@ class RemoteRig:
         assert self._socket is not None
         deadline = time.monotonic() + timeout_s
         while True:
-            self._socket.send(datagram)
+            self._send(datagram)
             try:
                 kind, body = self._receive(min(CONNECT_RESEND_S, max(deadline - time.monotonic(), 1e-4)))
             except TimeoutError:
@@ -92,6 +92,14 @@ class RemoteRig:
                 raise RigUnavailable(f"rig server at udp {self._address()} refused {what}: {wire.unpack_refused(body)}")
             if kind in answers:
                 return kind, body
+
+    def _send(self, datagram: bytes) -> None:
+        """Send one datagram; an earlier one's "port unreachable" (nobody listens) is as silence."""
+        assert self._socket is not None
+        try:
+            self._socket.send(datagram)
+        except ConnectionRefusedError:
+            pass
 
     def _receive(self, timeout_s: float) -> tuple[int, bytes]:
         """The next datagram of this protocol within ``timeout_s`` (``TimeoutError`` otherwise)."""
@@ -150,7 +158,7 @@ class RemoteRig:
         datagram = wire.pack_command(self._run, seq, np.asarray(command, dtype=np.float64))
         resend_ns, timeout_ns = int(self.remote.resend_ms * 1e6), int(self.remote.timeout_ms * 1e6)
         sent = time.perf_counter_ns()
-        self._socket.send(datagram)
+        self._send(datagram)
         next_send = sent + resend_ns
         while True:
             now = time.perf_counter_ns()
@@ -161,7 +169,7 @@ class RemoteRig:
                 kind, body = self._receive(max(min(next_send, sent + timeout_ns) - now, 1000) / 1e9)
             except TimeoutError:
                 if time.perf_counter_ns() >= next_send:
-                    self._socket.send(datagram)
+                    self._send(datagram)
                     self._resends += 1
                     next_send += resend_ns
                 continue

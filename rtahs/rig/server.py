@@ -82,14 +82,15 @@ class RigServer:
         self._run: _Run | None = None
         self._finished: dict[int, bytes] = {}  # the STATS of runs said BYE to (a lost STATS is asked for again)
 
-    def serve(self) -> None:
-        """Serve until ``KeyboardInterrupt``; a run under way then is ramped to rest first."""
+    def serve(self, stop: Callable[[], bool] = lambda: False) -> None:
+        """Serve until ``KeyboardInterrupt`` or ``stop()`` (asked between datagrams, at least every
+        ``IDLE_POLL_S``); a run under way then is ramped to rest first."""
         means = realtime_means(cpu=0) if self.realtime else nullcontext({})
         with means as granted:
             if granted:
                 self._log("rig-server: real-time means " + ", ".join(f"{k}={v:g}" for k, v in granted.items()))
             try:
-                while True:
+                while not stop():
                     self._serve_once()
             finally:
                 if self._run is not None and self._run.watched:
