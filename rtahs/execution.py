@@ -41,7 +41,7 @@ from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
 from rtahs.control.safety import RULE_COMMUNICATION_LOST, RULE_DEADLINE_OVERRUN, RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
-from rtahs.realtime import last_cpu, realtime_means
+from rtahs.realtime import last_cpu, realtime_means, wait_until_ns
 from rtahs.rig.base import Rig
 from rtahs.rig.conventional import ConventionalRig, check_conventional
 from rtahs.rig.remote import CommunicationLost, RemoteRig
@@ -257,9 +257,7 @@ def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.n
             before_tick(i)
         if realtime:
             deadline = start + i * dt_ns
-            while (now := time.perf_counter_ns()) < deadline:
-                pass
-            late_ns[i] = now - deadline
+            late_ns[i] = wait_until_ns(deadline) - deadline
             if late_ns[i] > overrun_ns:
                 controller.request_stop(RULE_DEADLINE_OVERRUN, late_ns[i] / 1e6, config.safety.overrun_ms)
         began = time.perf_counter_ns()

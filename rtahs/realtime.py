@@ -12,9 +12,11 @@ is undone, in reverse. The report is a dict of floats, for run.json's ``timing``
 ``rt_sched_fifo_priority`` (0: not granted), ``rt_mlockall``, ``rt_gc_frozen`` (1/0) and ``rt_cpu``
 (-1: not pinned).
 
-Linux's real-time throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by default) still
-leaves ordinary tasks 5 % of the pinned CPU, so a spinning ``SCHED_FIFO`` loop cannot hang the
-machine.
+Linux's real-time throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by default) leaves
+ordinary tasks 5 % of the CPU: a ``SCHED_FIFO`` loop that spins for the whole of every tick is
+stopped for 50 ms once a second (measured here: a 50 ms stall at 1.7 s). So a paced loop waits
+for its next deadline with ``wait_until_ns``: it sleeps until ``SPIN_NS`` before the deadline (a
+``SCHED_FIFO`` task's timer wakes it with no slack) and spins only the rest.
 """
 
 from __future__ import annotations
@@ -24,10 +26,22 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import time
 from collections.abc import Iterator
 
 FIFO_PRIORITY = 49  # of 1..99: just below the kernel's threaded interrupt handlers (50), so the network card's still run
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
+SPIN_NS = 200_000  # the last stretch before a deadline is spun, not slept: a wake-up can be this late
+
+
+def wait_until_ns(deadline_ns: int) -> int:
+    """Wait until ``time.perf_counter_ns()`` reaches ``deadline_ns`` (module docstring); returns the time then."""
+    now = time.perf_counter_ns()
+    if deadline_ns - now > SPIN_NS:
+        time.sleep((deadline_ns - now - SPIN_NS) / 1e9)
+    while (now := time.perf_counter_ns()) < deadline_ns:
+        pass
+    return now
 
 
 def _libc() -> ctypes.CDLL | None:

@@ -42,7 +42,7 @@ class CommunicationLost(Exception):
         self.timeout_ms = timeout_ms
 
 
-class RigUnavailable(ConnectionError):
+class RigUnavailable(RuntimeError):
     """The rig server did not answer a handshake, refused it, or answered another protocol."""
 
 

@@ -37,7 +37,7 @@ from pydantic import ValidationError
 
 from rtahs import channels as ch
 from rtahs.config import ConfigError, RigConfig
-from rtahs.realtime import realtime_means
+from rtahs.realtime import realtime_means, wait_until_ns
 from rtahs.rig import protocol as wire
 from rtahs.rig.base import Rig
 from rtahs.rig.simulated import SimulatedRig
@@ -157,6 +157,7 @@ class RigServer:
         ready = wire.Ready(reset.run, (limits.stroke_m, limits.load_cell_range_n, limits.accelerometer_range_ms2, limits.support_arm_m,
                                        limits.experimental_mass_kg, limits.experimental_inertia_kgm2), mask, measurement).pack()
         self._run = _Run(reset.run, rig, reset.n_ticks, self._link.dt_s, ready, last_command=np.array(reset.initial_position))
+        self._log(f"rig-server: run {reset.run} from {address[0]}:{address[1]}: {reset.n_ticks} ticks")
         self.sock.sendto(ready, address)
 
     def _dropped(self) -> bool:
@@ -187,6 +188,8 @@ class RigServer:
         run.last_heard_s = time.monotonic()
         if not self._dropped():
             self.sock.sendto(reply, address)
+        if seq == 0 and run.counts["commands"] == 1 and run.counts["duplicates"] == 0:
+            self._log(f"rig-server: run {number}: the first command came; ticking")
 
     def _bye(self, number: int, address: tuple[str, int]) -> None:
         run = self._run
@@ -202,11 +205,10 @@ class RigServer:
         assert run is not None
         n = max(1, round(self.ramp_to_rest_s / run.dt_s))
         self._log(f"rig-server: run {run.number} at tick {run.next_seq}: {why}; ramping the motors to rest over {n * run.dt_s:g} s")
-        start = time.perf_counter()
+        start_ns, dt_ns = time.perf_counter_ns(), round(run.dt_s * 1e9)
         for k in range(1, n + 1):
             if self.realtime:
-                while time.perf_counter() < start + k * run.dt_s:
-                    pass
+                wait_until_ns(start_ns + k * dt_ns)
             run.rig.command(run.last_command * 0.5 * (1.0 + math.cos(math.pi * k / n)))
         run.ended = True
         run.counts["watchdog_ramps"] += 1

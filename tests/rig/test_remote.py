@@ -139,7 +139,7 @@ def test_the_server_ramps_its_motors_to_rest_when_commands_stop(served):
     served_rig = server.server._run.rig
     # heave 10 mm before; the ramp's last set points (0) are still on their way (the motors' ~18 ms delay)
     assert abs(served_rig.state[0]["servo"][0, 0]) < 5e-4
-    assert server.lines == ["rig-server: run 1 at tick 20: no command for 50 ms; ramping the motors to rest over 0.2 s"]
+    assert server.lines[2:] == ["rig-server: run 1 at tick 20: no command for 50 ms; ramping the motors to rest over 0.2 s"]
     with pytest.raises(CommunicationLost):
         rig.command(np.array([0.01, 0.0]))  # the run was ended: answered STATE_ENDED
     assert np.isnan(rig.read()).all()
