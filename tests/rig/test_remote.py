@@ -20,6 +20,7 @@ import struct
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -184,3 +185,26 @@ def test_real_time_reports_round_trip_latency_and_missed_deadlines(served):
         assert outcome.record.tobytes() == run_free(plan, SimulatedRig(rig, DT), controller, seed=2).record.tobytes()
     else:
         assert outcome.trip_rule == "deadline_overrun"
+
+
+def test_rig_remote_fields_are_bounded_in_one_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from rtahs.cli import app
+
+    campaign = tmp_path / "campaigns" / "c.yaml"
+    campaign.parent.mkdir()
+    campaign.write_text("name: c\nseed: 1\nrig: {kind: remote}\nsteps:\n  - {name: s, procedure: free_vibration}\n", encoding="utf-8")
+    procedures = ["--procedures", str(Path(__file__).resolve().parents[2] / "procedures")]
+    runner = CliRunner()
+    port = runner.invoke(app, ["validate", str(campaign), *procedures, "--set", "rig.remote.port=70000"])
+    assert port.exit_code == 2 and port.output.count("\n") == 1
+    assert "rig.remote.port = 70000: must be <= 65535" in port.output
+    resend = runner.invoke(app, ["validate", str(campaign), *procedures, "--set", "rig.remote.timeout_ms=5.0", "--set", "rig.remote.resend_ms=6.0"])
+    assert resend.exit_code == 2 and "resend_ms (6) must be at most timeout_ms (5)" in resend.output
+    simulated = runner.invoke(app, ["validate", str(campaign), *procedures, "--set", "rig.kind=simulated", "--set", "rig.remote.port=5"])
+    assert simulated.exit_code == 2 and "rig.remote is only for kind: remote (kind is 'simulated')" in simulated.output
+    assert runner.invoke(app, ["validate", str(campaign), *procedures]).exit_code == 0
+    drop = runner.invoke(app, ["rig-server", "--drop-fraction", "0.9"])
+    assert (drop.exit_code, drop.output) == (2, "--drop-fraction 0.9: must be in [0, 0.5]\n")
+    assert "remote" not in RigConfig().model_dump()  # unset: not in a run's inputs, run ids of other kinds unchanged
