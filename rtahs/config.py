@@ -281,7 +281,7 @@ class CompensationConfig(Model):
     indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = 2e-3
 
 
-OVERRUN_MS = 10.0  # default controller.safety.overrun_ms
+OVERRUN_MS = 20.0  # default controller.safety.overrun_ms
 
 
 class SafetyConfig(Model):
@@ -292,8 +292,9 @@ class SafetyConfig(Model):
     sensor channel that repeats its reading exactly this many ticks is dead (0: no check).
     ``overrun_ms``: a tick of a paced (``--realtime``) run that starts later than this behind
     its 2 ms schedule trips ``deadline_overrun``: a loop that fell behind the structure it
-    integrates no longer moves the model at the structure's time (the default, five ticks, stays
-    clear of a shared machine's scheduling noise; a dedicated real-time host can go lower). Left
+    integrates no longer moves the model at the structure's time. The default, ten ticks, stays
+    clear of a shared virtual machine's stalls (measured up to 19 ms at SCHED_FIFO: the
+    hypervisor's, not the loop's); a dedicated real-time host can go down to a tick or two. Left
     out of a run's inputs while at its default, so that earlier results keep their names.
     """
 

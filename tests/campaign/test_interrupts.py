@@ -49,7 +49,7 @@ TINY = f"""\
     name: tiny
     seed: 3
     controller:
-      safety: {{ramp_to_rest_s: {RAMP_S}}}
+      safety: {{ramp_to_rest_s: {RAMP_S}, overrun_ms: 1000.0}}  # a shared machine's stalls must not trip deadline_overrun here
     steps:
       - name: free
         procedure: fv

@@ -56,7 +56,7 @@ def test_an_unstalled_short_paced_run_does_not_overrun():
     plan = free_vibration_plan(15.0, 3.0, 0.005, initial_m=0.005, ramp_s=0.2, free_s=0.2)
     outcome = run_stepped(plan, SimulatedRig(rig_config(), DT), controller_config(), seed=1, realtime=True)
     assert outcome.trip_rule in ("", "deadline_overrun")
-    if outcome.trip_rule:  # a 10 ms stall of this process by another: not the loop's doing; say it
+    if outcome.trip_rule:  # the machine stalled this process beyond overrun_ms: not the loop's doing; say so
         pytest.skip(f"the shared machine stalled the loop: {outcome.reason}")
     assert outcome.tick_compute_us[0] < 10_000
 
