@@ -231,7 +231,6 @@ def _warm_up(rig: Rig, controller: Controller, plan: RunPlan, applied: np.ndarra
     spare.request_stop()
     if spare_rig is not None:
         spare_rig.command(spare.command)
-    time.perf_counter_ns()
 
 
 def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.ndarray, realtime: bool,

@@ -1,9 +1,12 @@
 """What the operating system offers a paced loop, taken when permitted and reported.
 
 ``realtime_means(cpu)`` is a context manager around a paced loop (the ``--realtime`` stepped run,
-``rtahs rig-server --realtime``). On entry it collects and freezes the garbage collector and
-disables it (no collection pause inside the loop; ``gc.freeze``), locks the process's memory
-(``mlockall(MCL_CURRENT | MCL_FUTURE)`` through ctypes: no page fault on a page swapped out),
+``rtahs rig-server --realtime``). On entry it freezes the garbage collector and disables it (no
+collection pause inside the loop; ``gc.freeze``, without a collection first: 80 ms), locks the
+process's memory (``mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)`` through ctypes: a locked
+page is never swapped out; with ``MCL_ONFAULT`` the pages are locked as they are touched, not
+all faulted in at once, 45 ms instead of 240 ms for this process, falling back to the plain
+flags on a kernel older than 4.4),
 pins the process to one CPU (``os.sched_setaffinity``) and asks for the ``SCHED_FIFO`` real-time
 scheduling class (``os.sched_setscheduler``; a ``SCHED_FIFO`` task runs until it blocks, before any
 ordinary one). Each that the OS refuses (no ``CAP_SYS_NICE``/``CAP_IPC_LOCK``, a container's
@@ -30,7 +33,7 @@ import time
 from collections.abc import Iterator
 
 FIFO_PRIORITY = 49  # of 1..99: just below the kernel's threaded interrupt handlers (50), so the network card's still run
-_MCL_CURRENT, _MCL_FUTURE = 1, 2
+_MCL_CURRENT, _MCL_FUTURE, _MCL_ONFAULT = 1, 2, 4
 SPIN_NS = 200_000  # the last stretch before a deadline is spun, not slept: a wake-up can be this late
 
 
@@ -55,7 +58,6 @@ def _libc() -> ctypes.CDLL | None:
 @contextlib.contextmanager
 def _gc_frozen() -> Iterator[bool]:
     was_enabled = gc.isenabled()
-    gc.collect()
     gc.freeze()
     gc.disable()
     try:
@@ -69,7 +71,8 @@ def _gc_frozen() -> Iterator[bool]:
 @contextlib.contextmanager
 def _memory_locked() -> Iterator[bool]:
     libc = _libc()
-    locked = libc is not None and hasattr(libc, "mlockall") and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0
+    locked = libc is not None and hasattr(libc, "mlockall") and any(
+        libc.mlockall(flags) == 0 for flags in (_MCL_CURRENT | _MCL_FUTURE | _MCL_ONFAULT, _MCL_CURRENT | _MCL_FUTURE))
     try:
         yield locked
     finally:
