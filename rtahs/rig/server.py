@@ -112,13 +112,12 @@ class RigServer:
             return
         try:
             kind, body = wire.kind_of(datagram)
-        except wire.ProtocolError as exc:
+            if kind == wire.HELLO:
+                self._hello(body, address)
+            elif address == self._client:
+                self._dispatch(kind, body, address)
+        except (wire.ProtocolError, UnicodeDecodeError) as exc:  # a foreign or damaged datagram: refused, the server goes on
             self.sock.sendto(wire.pack_refused(str(exc)), address)
-            return
-        if kind == wire.HELLO:
-            self._hello(body, address)
-        elif address == self._client:
-            self._dispatch(kind, body, address)
 
     def _dispatch(self, kind: int, body: bytes, address: tuple[str, int]) -> None:
         if kind == wire.RESET:

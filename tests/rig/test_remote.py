@@ -119,6 +119,18 @@ def test_another_protocol_version_is_refused_in_one_line(served):
     assert wire.unpack_refused(body) == f"protocol version {wire.VERSION + 1}; this rtahs speaks version {wire.VERSION}"
 
 
+def test_a_damaged_datagram_is_refused_and_the_server_goes_on(served):
+    server = served()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as client:
+        client.settimeout(2)
+        client.sendto(wire.Link(DT, 10.0, wire.layout()).pack(wire.HELLO)[:12], ("127.0.0.1", server.port))
+        kind, body = wire.kind_of(client.recv(wire.MAX_DATAGRAM))
+    assert kind == wire.REFUSED and wire.unpack_refused(body) == "a handshake body of 5 bytes; it takes 20"
+    rig = server.rig(rig_config())
+    rig.reset(seed=0, n_ticks=3, initial_position=np.zeros(2))  # still serving
+    assert rig.end_run()["remote_server_commands"] == 0
+
+
 def test_nobody_listening_is_a_rig_unavailable_error():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         probe.bind(("127.0.0.1", 0))

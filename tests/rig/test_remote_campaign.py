@@ -1,7 +1,8 @@
 """A free-vibration campaign against ``rtahs rig-server`` in another process, through the CLI.
 
-* lock-step: the campaign on ``rig.kind: remote`` gives the same data as on the local simulated
-  rig, bit for bit: every channel of every tick, every metric, every summary value. What differs
+* lock-step, with 1 % of the tick datagrams dropped by the server: the campaign on
+  ``rig.kind: remote`` gives the same data as on the local simulated rig, bit for bit (each loss
+  made up by a resend, counted in run.json): every channel of every tick, every metric, every summary value. What differs
   is what says which rig it was: the run ids (a hash of the inputs, ``rig.kind`` among them), the
   time series' ``rig_kind`` metadata and run.json's ``rig`` block;
 * killing the server mid-run (SIGKILL) trips ``communication_lost`` within the timeout; the run is
@@ -67,11 +68,11 @@ def runs_of(folder: Path) -> pd.DataFrame:
     return pd.read_parquet(folder / "runs.parquet").sort_values("index").reset_index(drop=True)
 
 
-def test_lock_step_over_udp_gives_the_local_campaign_s_data(tmp_path):
+def test_lock_step_over_lossy_udp_gives_the_local_campaign_s_data(tmp_path):
     path = campaign_file(tmp_path, 4.0, [60.0, 15.0])
     local = rtahs("campaign", str(path), "--out", str(tmp_path / "local"), "--procedures", str(REPO / "procedures"))
     assert local.returncode == 0, local.stdout + local.stderr
-    server, port = start_server("--lockstep")
+    server, port = start_server("--lockstep", "--drop-fraction", "0.01", "--seed", "7")
     try:
         served = rtahs("campaign", str(path), "--out", str(tmp_path / "remote"), "--procedures", str(REPO / "procedures"), *remote(port, 5000))
     finally:
@@ -88,7 +89,9 @@ def test_lock_step_over_udp_gives_the_local_campaign_s_data(tmp_path):
         series_a, series_b = (pq.read_table(folder / "runs" / run_id / "timeseries.parquet") for folder, run_id in ((a, id_a), (b, id_b)))
         assert series_a.num_rows == 2750 and series_a.equals(series_b)  # values and column types; the schema metadata apart
         record_b = json.loads((b / "runs" / id_b / "run.json").read_text())
-        assert record_b["timing"]["pacing"] == "stepped" and record_b["timing"]["remote_server_commands"] == 2750
+        timing = record_b["timing"]
+        assert timing["pacing"] == "stepped" and timing["remote_server_commands"] == 2750
+        assert timing["remote_server_dropped"] > 0 and timing["remote_resends"] >= timing["remote_server_dropped"]
         assert record_b["rig"]["remote"]["port"] == port
     for table in sorted((a / "summary").glob("*.csv")):
         left, right = (pd.read_csv(folder / "summary" / table.name) for folder in (a, b))
