@@ -179,7 +179,7 @@ class RemoteRig:
             if run != self._run or answered != seq:
                 self._stale_replies += 1  # a late answer to an earlier resend: already used
                 continue
-            if state == wire.STATE_ENDED:
+            if state == wire.STATE_ENDED:  # the server heard no command for timeout_ms: the gap was at least that
                 waited_ms = (time.perf_counter_ns() - sent) / 1e6
                 self._give_up()
                 raise CommunicationLost(seq, max(waited_ms, self.remote.timeout_ms), self.remote.timeout_ms)
