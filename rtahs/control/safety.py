@@ -28,9 +28,12 @@ still. The watch restarts after ``ENCODER_WINDOW_S`` without a change (from rest
 whole window means the motor was still), which keeps the double integral's noise drift far
 below the threshold (~0.03 mm over 0.5 s with the default noise).
 
-An operator stop (the first Ctrl-C of a stepped run, ``operator_stop``) is not a limit but takes
-the same path: it is logged as an event of rule ``operator_stop`` at the tick it takes effect and
-starts the same ramp to rest from the last command sent.
+Three stops come from outside the tick and are not limits on a reading, but take the same path
+(``stop_from_outside``): logged as an event at the tick they take effect, they start the same
+ramp to rest from the last command sent. ``operator_stop``: the first Ctrl-C of a stepped run.
+``communication_lost``: a remote rig's reply did not arrive within ``rig.remote.timeout_ms``
+(value: the milliseconds waited). ``deadline_overrun``: a paced tick started later than
+``controller.safety.overrun_ms`` behind its schedule (value: its lateness in ms).
 """
 
 from __future__ import annotations
@@ -65,10 +68,17 @@ LIMITS = (
     Rule("sensor_frozen", "a noisy sensor channel repeated its reading", "ticks"),
     Rule("encoder_frozen", "a displacement encoder stood still while the command and the accelerometer moved", "m"),
 )
-# Not a limit: the operator's request to stop (``operator_stop`` below); numbered apart from the limits.
-RULE_OPERATOR_STOP = 100
-RULES = {code: rule for code, rule in enumerate(LIMITS, 1)} | {RULE_OPERATOR_STOP: Rule("operator_stop", "interrupted by the operator", "")}
+# Not limits on a reading: stops from outside the tick (``stop_from_outside``), numbered apart from the limits.
+OUTSIDE_STOPS = {
+    100: Rule("operator_stop", "interrupted by the operator", ""),
+    101: Rule("communication_lost", "the remote rig's reply did not arrive in time", "ms"),
+    102: Rule("deadline_overrun", "a tick started late behind its real-time schedule", "ms"),
+}
+RULES = {code: rule for code, rule in enumerate(LIMITS, 1)} | OUTSIDE_STOPS
 _CODES = {rule.name: code for code, rule in RULES.items()}
+RULE_OPERATOR_STOP = _CODES["operator_stop"]
+RULE_COMMUNICATION_LOST = _CODES["communication_lost"]
+RULE_DEADLINE_OVERRUN = _CODES["deadline_overrun"]
 RULE_SENSOR_NAN = _CODES["sensor_nan"]
 RULE_STROKE = _CODES["stroke"]
 RULE_LOAD_CELL = _CODES["load_cell_range"]
@@ -78,7 +88,7 @@ RULE_COMMAND_JUMP = _CODES["command_jump"]
 RULE_TRACKING = _CODES["tracking_error"]
 RULE_SENSOR_FROZEN = _CODES["sensor_frozen"]
 RULE_ENCODER_FROZEN = _CODES["encoder_frozen"]
-N_RULES = len(LIMITS) + 1  # rule numbers 1 .. N_RULES - 1 (the operator stop apart)
+N_RULES = len(LIMITS) + 1  # limit numbers 1 .. N_RULES - 1 (the outside stops apart)
 EVENT_CAPACITY = 64  # events kept per run; later ones are counted
 ENCODER_WINDOW_S = 0.5  # longest stretch the frozen-encoder rule watches an unchanged reading
 FROZEN_ENCODER_M = 1e-3  # how far both witnesses must move (at the motors) while the reading stands still
@@ -244,9 +254,10 @@ def start_ramp(s, last_safe_command: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
-def operator_stop(s, tick: int, last_safe_command: np.ndarray) -> None:
-    """Log an operator stop taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
-    _log(s, RULE_OPERATOR_STOP, tick, 0.0, 0.0, -1)
+def stop_from_outside(s, rule: int, tick: int, value: float, limit: float, last_safe_command: np.ndarray) -> None:
+    """Log a stop from outside the tick (``rule``: operator stop, communication lost, deadline
+    overrun) taking effect at ``tick`` and start the ramp to rest from ``last_safe_command``."""
+    _log(s, rule, tick, value, limit, -1)
     start_ramp(s, last_safe_command)
 
 

@@ -16,6 +16,8 @@ Capabilities:
   tick), ``"plan"`` for a rig that solves a whole ``RunPlan`` itself (``rig.base.PlanRig.run``).
 - ``compiled``: a stepped rig whose physics is a compiled kernel that the compiled free run
   (``rtahs.execution.run_free``) runs together with the controller when no wall clock paces it.
+- ``networked``: the rig is reached over the network at ``rig.remote`` (host, port, timeouts),
+  which only such a rig may be given.
 - ``in_campaigns``: a ``rig.kind`` a campaign may name (``rtahs.config.RigConfig.kind``); the
   replay rig is built from a run folder instead.
 
@@ -53,6 +55,7 @@ class Backend:
     compiled: bool
     rig: str
     check: str | None = None
+    networked: bool = False
     in_campaigns: bool = True
 
     def build(self, config: RigConfig, dt_s: float) -> Rig | PlanRig:
@@ -71,6 +74,8 @@ BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
             rig="rtahs.rig.simulated:SimulatedRig", check="rtahs.rig.simulated:check_rig"),
     Backend("conventional", hybrid=False, parallel_safe=True, stepping="plan", compiled=False,
             rig="rtahs.rig.conventional:ConventionalRig", check="rtahs.rig.conventional:check_conventional"),
+    Backend("remote", hybrid=True, parallel_safe=False, stepping="tick", compiled=False,  # a rig served by rtahs rig-server
+            rig="rtahs.rig.remote:RemoteRig", check="rtahs.rig.simulated:check_rig", networked=True),  # it serves a simulated rig by default
     Backend("replay", hybrid=True, parallel_safe=True, stepping="tick", compiled=False,
             rig="rtahs.rig.replay:ReplayRig", in_campaigns=False),
 )}
