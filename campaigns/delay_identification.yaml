@@ -6,6 +6,9 @@ seed: 2021
 steps:
   - name: identification
     procedure: delay_identification
+    acceptance:              # the rig's delay as the thesis identified it (Eq. 3.1, "approximately 18 ms")
+      - {name: delay, metric: delay_ms, reference: 18.27, tolerance: 1.0, source: "Eq. 3.1"}
+      - {name: magnitude, metric: magnitude_mean, reference: 1.0, tolerance: 0.05, source: "Fig 3.2: almost 1"}
 reference:
   identification:
     delay_ms: 18.27          # Eq. 3.1: phase = -6.578 f deg

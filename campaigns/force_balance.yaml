@@ -10,6 +10,10 @@ steps:
     grid:
       product:
         attack_angle_deg: [-6.0, -3.0, 0.0, 3.0, 6.0]
+    acceptance:       # the balance recovers the coefficients the virtual tunnel carries (Table 3.3)
+      - {name: cd, metric: cd, against: cd_configured, tolerance: 0.01, source: "Table 3.3 in the tunnel"}
+      - {name: cl, metric: cl, against: cl_configured, tolerance: 0.01, source: "Table 3.3 in the tunnel"}
+      - {name: cm, metric: cm, against: cm_configured, tolerance: 0.01, source: "Table 3.3 in the tunnel"}
 reference:
   force_balance:
     rtahs:            # Table 3.2, measured by the RTAHS system

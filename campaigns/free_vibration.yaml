@@ -15,6 +15,11 @@ steps:
         frequency_hz: [3.0, 4.0, 5.0]
         initial_displacement_mm: [10.0, 10.0, 5.0]
     replicates: 3
+    acceptance:                             # Table 4.1 and Eq. 4.7, means of the replicates
+      - {name: frequency, metric: frequency_measured_hz, against: frequency_target_hz, tolerance: 0.02, per: group,
+         source: "Table 4.1: f_m 3.00-3.01 Hz for f_t 3 Hz"}
+      - {name: damping, metric: damping_measured_pct, against: damping_predicted_pct, tolerance: 0.03, per: group,
+         source: "Eq. 4.7, Fig 4.4: apparent damping as the sensor delays predict"}
 reference:                                  # thesis Table 4.1 (means of three replicates)
   free_vibration:
     damping_measured_pct:

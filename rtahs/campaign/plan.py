@@ -213,7 +213,8 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec) -> dict[str, Any]
         _remove(layers[section].tree, path)
     grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
     return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
-            "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates}
+            "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates,
+            "acceptance": [gate.model_dump(mode="json", exclude_defaults=True) for gate in step.acceptance]}
 
 
 def _remove(tree: dict[str, Any], path: tuple[str, ...]) -> None:

@@ -18,6 +18,8 @@ A campaign (``campaigns/*.yaml``)::
           product: {key: [values]}   # cartesian product, keys in the given order
           zip: {key: [values]}       # equal lengths; combined as product x zip
         replicates: 1                # > 1 adds params.replicate = 0..n-1
+        acceptance:                  # gates on the step's summary (GateSpec; docs/report.md)
+          - {name: delay, metric: max_abs_delay_ms, where: {compensation: improved_aic}, at_most: 1.0}
 
 A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunnel.wind_speed_ms``,
 ``controller.compensation.method``); a key that starts with none of these sections is a parameter
@@ -30,7 +32,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, Field, ValidationError
 
@@ -99,6 +101,38 @@ def _axis(kind: str, key: str, values: list[Any]) -> list[GridValue]:
     return [GridValue(canonical_key(key), section, path, v, join("grid", kind, key, j)) for j, v in enumerate(values)]
 
 
+Bound = Annotated[float, Field(ge=-1e9, le=1e9)]
+Tolerance = Annotated[float, Field(gt=0, le=1e9)]
+ColumnName = Annotated[str, Field(min_length=1, max_length=128)]
+GATE_TESTS = ("at_most", "at_least", "within", "reference", "against")
+
+
+class GateSpec(Model):
+    """One acceptance gate of a step (``rtahs.acceptance`` evaluates it; docs/report.md).
+
+    ``metric`` is a column of the step's summary table (``table``: ``""`` is summary/<step>.csv,
+    ``va`` summary/<step>_va.csv), restricted to the rows ``where`` says (column: value). It is
+    tested by exactly one of: ``at_most`` / ``at_least`` a bound, ``within`` [lo, hi], ``reference``
+    +- ``tolerance``, or ``against`` another column +- ``tolerance``; ``per`` ``run`` tests every row,
+    ``group`` the mean of each group of the step's varied keys (replicates averaged). ``source``
+    says where the criterion comes from (``Table 3.1``).
+    """
+
+    name: Annotated[str, Field(pattern=IDENTIFIER, max_length=MAX_NAME_CHARS)]
+    metric: ColumnName
+    table: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]*$", max_length=MAX_NAME_CHARS)] = ""
+    where: dict[ColumnName, str | float | bool] = {}
+    at_most: Bound | None = None
+    at_least: Bound | None = None
+    within: Annotated[list[Bound], Field(min_length=2, max_length=2)] | None = None
+    reference: Bound | None = None
+    against: ColumnName | None = None
+    tolerance: Tolerance | None = None
+    per: Literal["run", "group"] = "run"
+    source: Annotated[str, Field(max_length=200)] = ""
+
+
+
 class StepSpec(Model):
     name: Annotated[str, Field(pattern=IDENTIFIER, max_length=MAX_NAME_CHARS)]
     procedure: Annotated[str, Field(pattern=IDENTIFIER, max_length=MAX_NAME_CHARS)]
@@ -107,6 +141,7 @@ class StepSpec(Model):
     controller: dict[str, Any] = {}
     grid: GridSpec = GridSpec()
     replicates: Annotated[int, Field(ge=1)] = 1
+    acceptance: list[GateSpec] = []
 
 
 class CampaignSpec(Model):
@@ -150,8 +185,30 @@ def validate_campaign(document: Document) -> CampaignSpec:
         _check_grid(document, f"steps.{i}.grid", step.grid)
         total = _check_run_count(document, f"steps.{i}", step, total)
         _check_set_once(document, f"steps.{i}", step)
+        _check_gates(document, f"steps.{i}.acceptance", step.acceptance)
     _check_sets_reach_runs(document, campaign)
     return campaign
+
+
+def _check_gates(document: Document, path: str, gates: list[GateSpec]) -> None:
+    """Each gate gives exactly one test, a tolerance exactly when its test needs one, a ``within``
+    from low to high, and a name no other gate of the step has (a verdict names its gate)."""
+    first_with: dict[str, int] = {}
+    for j, gate in enumerate(gates):
+        here = f"{path}.{j}"
+        given = [name for name in GATE_TESTS if getattr(gate, name) is not None]
+        if len(given) != 1:
+            raise document.error(here, NO_VALUE, f"gives {', '.join(given) or 'no test'}; give exactly one of {', '.join(GATE_TESTS)}")
+        needs_tolerance = given[0] in ("reference", "against")
+        if needs_tolerance and gate.tolerance is None:
+            raise document.error(f"{here}.{given[0]}", getattr(gate, given[0]), "needs a tolerance (the allowed difference)")
+        if not needs_tolerance and gate.tolerance is not None:
+            raise document.error(f"{here}.tolerance", gate.tolerance, f"{given[0]} takes no tolerance (only reference and against do)")
+        if gate.within is not None and not gate.within[0] < gate.within[1]:
+            raise document.error(f"{here}.within", gate.within, "must be [lo, hi] with lo < hi")
+        if gate.name in first_with:
+            raise document.error(f"{here}.name", gate.name, f"duplicate gate name (gate {first_with[gate.name]} of this step has it)")
+        first_with[gate.name] = j
 
 
 def _check_run_count(document: Document, path: str, step: StepSpec, before: int) -> int:

@@ -22,7 +22,7 @@ from rtahs.atomic import storage_failure
 from rtahs.campaign.plan import canonical_json
 from rtahs.campaign.store import read_json, read_table_csv, read_timeseries, write_runs_parquet, write_table_csv
 from rtahs.procedures import registry
-from rtahs.procedures.base import StepResults
+from rtahs.procedures.base import RIG_LABELS, Procedure, StepResults
 from rtahs.recording import Recording
 
 RUNS_DIR = "runs"
@@ -34,6 +34,9 @@ SUMMARY_DIR = "summary"
 CAMPAIGN_YAML = "campaign.yaml"
 TABLE_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 _BASE_COLUMNS = ("run_id", "step", "index", "procedure", "status", "reason", "seed")
+_GRID_SECTIONS = ("rig.", "controller.")  # runs.parquet holds a column of these only for a key some grid varies
+REPLICATE_KEY = "params.replicate"
+RIG_KIND = "rig.kind"
 
 
 def run_dir(out_dir: Path, run_id: str) -> Path:
@@ -94,6 +97,34 @@ def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any], *,
     return problems
 
 
+def varied_keys(step_runs: pd.DataFrame) -> list[str]:
+    """The inputs a step's runs differ in, as runs.parquet columns, replicates left out (they are
+    averaged, as the thesis's tables do): every rig/controller key a grid gives them, and every
+    parameter with more than one value among them, but for one zipped to another (the free
+    vibration's initial displacement, one per frequency): it adds no group of its own."""
+    keys = [c for c in step_runs.columns if c.startswith(_GRID_SECTIONS) and step_runs[c].notna().any()]
+    keys += [c for c in step_runs.columns if c.startswith("params.") and c != REPLICATE_KEY and step_runs[c].nunique(dropna=False) > 1]
+    values = step_runs[keys].astype(str)  # NaN as a value of its own
+
+    def determines(a: str, b: str) -> bool:
+        return bool((values.groupby(a)[b].nunique() <= 1).all())
+
+    return [k for i, k in enumerate(keys) if not any(determines(j, k) and (not determines(k, j) or keys.index(j) < i)
+                                                     for j in keys if j != k)]
+
+
+def input_column(key: str, procedure: Procedure) -> str:
+    """The summary column of a varied input: the procedure's metric that holds it, else the key
+    itself (``rig.kind`` as ``rig``, which names the rigs as the thesis does: hybrid, conventional)."""
+    return procedure.INPUT_COLUMNS.get(key, "rig" if key == RIG_KIND else key)
+
+
+def input_columns(step_runs: pd.DataFrame, procedure: Procedure) -> list[str]:
+    """The summary columns of every input the step varies (``varied_keys``): what its gates and
+    comparisons group by."""
+    return [input_column(key, procedure) for key in varied_keys(step_runs)]
+
+
 def step_results(out_dir: Path, step: str, runs: pd.DataFrame, reference: dict[str, Any]) -> StepResults:
     """What a procedure's summary, comparison and figures may use of a step, from stored data only.
 
@@ -101,10 +132,14 @@ def step_results(out_dir: Path, step: str, runs: pd.DataFrame, reference: dict[s
     sweep takes its Scruton numbers from the pre-test); ``reference`` the campaign's reference block.
     """
     group = runs[runs["step"] == step].reset_index(drop=True)
+    procedure = registry.PROCEDURES[str(group["procedure"].iloc[0])]
+    extra = [key for key in varied_keys(group) if key not in procedure.INPUT_COLUMNS]
+    group = group.assign(**{input_column(key, procedure): group[key].map(RIG_LABELS) if key == RIG_KIND else group[key] for key in extra})
     records = stored_records(out_dir, list(group["run_id"]))
     tables = {r["run_id"]: {name: read_table_csv(run_dir(out_dir, r["run_id"]) / f"{name}.csv") for name in r["tables"]}
               for r in records}
-    return StepResults(step, group, tables, lambda run_id: load_recording(out_dir, run_id), reference.get(step, {}), campaign_runs=runs)
+    return StepResults(step, group, tables, lambda run_id: load_recording(out_dir, run_id), reference.get(step, {}), campaign_runs=runs,
+                       varied=[input_column(key, procedure) for key in extra])
 
 
 def _summarize(out_dir: Path, results: StepResults) -> set[Path]:

@@ -17,11 +17,12 @@ from typing import Annotated, Any, ClassVar
 import pandas as pd
 from pydantic import AfterValidator, Field
 
+from rtahs.procedures.comparison import COMPARISON_COLUMNS
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
 
-COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
+RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}  # rig.kind as the thesis names the rigs
 MAX_RUN_TICKS = 2**24
 """The longest run a plan may hold: 16,777,216 ticks (9.3 h at 2 ms, 68 min at 4096 Hz). A plan
 holds about 32 bytes a tick (target and holding force per DOF), so this bounds one run's plan
@@ -140,23 +141,40 @@ class StepResults:
     load_recording: Any  # callable run_id -> Recording
     reference: dict[str, Any] = field(default_factory=dict)  # the thesis's values, if given
     campaign_runs: pd.DataFrame | None = None  # every run of the campaign, for tables that join steps
+    varied: list[str] = field(default_factory=list)  # columns of ``runs`` of the inputs the step varies that no metric holds
+
+
+def input_label(row: Any, columns: list[str]) -> str:
+    """A run's or group's varied inputs as a legend label: ``compensation none, transport_delay_ms 30``
+    (the last part of a dotted key; numbers as %g)."""
+    parts = []
+    for column in columns:
+        value = row[column]
+        parts.append(f"{column.rsplit('.', 1)[-1]} {value:g}" if isinstance(value, float) else f"{column.rsplit('.', 1)[-1]} {value}")
+    return ", ".join(parts)
 
 
 def finished_runs(step: "StepResults", columns: list[str]) -> pd.DataFrame:
-    """The step's finished runs with these columns (a metric no finished run has is NaN).
+    """The step's finished runs with the step's ``varied`` inputs first, then these columns (a
+    metric no finished run has is NaN): a table never hides what its runs differ in.
 
     Aborted and interrupted runs are stored and listed in runs.parquet, but never enter a table
     shaped like the thesis's.
     """
     runs = step.runs[step.runs["status"] == "finished"] if "status" in step.runs else step.runs.iloc[0:0]
-    return runs.reindex(columns=columns).reset_index(drop=True)
+    return runs.reindex(columns=[c for c in step.varied if c not in columns] + columns).reset_index(drop=True)
 
 
 def run_tables(step: "StepResults", name: str, columns: list[str]) -> pd.DataFrame:
-    """The per-run table ``name`` of every finished run, stacked, with its run_id (empty: the columns)."""
-    keep = set(finished_runs(step, ["run_id"])["run_id"])
+    """The per-run table ``name`` of every finished run, stacked, with its run_id and the step's
+    ``varied`` inputs first (empty: the columns)."""
+    runs = finished_runs(step, ["run_id"]).set_index("run_id")
+    keep = set(runs.index)
     parts = [tables[name].assign(run_id=run_id) for run_id, tables in step.tables.items() if name in tables and run_id in keep]
-    return pd.concat(parts, ignore_index=True).reindex(columns=columns) if parts else pd.DataFrame(columns=columns)
+    stacked = pd.concat(parts, ignore_index=True).reindex(columns=columns) if parts else pd.DataFrame(columns=columns)
+    for k, column in enumerate(c for c in step.varied if c not in columns):
+        stacked.insert(k, column, stacked["run_id"].map(runs[column]))
+    return stacked
 
 
 @dataclass(frozen=True)
@@ -172,6 +190,7 @@ class Procedure(ABC):
     description: ClassVar[str]
     Params: ClassVar[type[Model]]
     Reference: ClassVar[type[Model]] = NoReference  # what ``compare`` reads from the campaign's reference for a step
+    INPUT_COLUMNS: ClassVar[dict[str, str]] = {}  # a varied input (params.mass_kg) -> the metric column that holds it (mass_kg)
 
     def rig_for_run(self, params: Model, rig: RigConfig) -> RigConfig:
         """The rig configuration this run needs (e.g. the tunnel's wind speed); default unchanged."""
@@ -197,7 +216,7 @@ class Procedure(ABC):
         """Tables of a step: the key ``""`` is ``summary/<step>.csv``; others ``<step>_<key>.csv``."""
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        """Ours beside the thesis: rows of (quantity, condition, ours, thesis) from ``step.reference``."""
+        """Ours beside the thesis from ``step.reference``: ``rtahs.procedures.comparison`` rows."""
         return pd.DataFrame(columns=COMPARISON_COLUMNS)
 
     def notes(self, step: StepResults) -> list[str]:

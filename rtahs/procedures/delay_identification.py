@@ -20,7 +20,7 @@ from rtahs import channels as ch
 from rtahs.analysis.frf import delay_from_phase, frequency_response
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import (
-    COMPARISON_COLUMNS,
+    input_label,
     Figure,
     PlanError,
     Procedure,
@@ -33,11 +33,17 @@ from rtahs.procedures.base import (
     finished_runs,
     run_tables,
 )
+from rtahs.procedures import comparison
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
 from rtahs.signals import band_limited_random
 
+
+QUANTITIES = {"delay_ms": "delay (ms)", "phase_slope_deg_per_hz": "phase slope (deg/Hz)", "magnitude_mean": "mean magnitude ratio"}
+AGREEMENT = {"delay_ms": 1.0, "phase_slope_deg_per_hz": 0.36, "magnitude_mean": 0.05}
+"""Ours agrees with the thesis's within: 1 ms of delay (the thesis's "approximately 18 ms"), the
+same 1 ms as a phase slope (0.36 deg/Hz), 5 % of magnitude ("almost 1")."""
 
 class DelayIdentificationParams(ProcedureParams):
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the random-signal record")] = 60.0
@@ -109,10 +115,13 @@ class DelayIdentification(Procedure):
         return {"": finished_runs(step, columns), "frf": run_tables(step, "frf", ["frequency_hz", "magnitude", "phase_deg", "coherence", "run_id"])}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        finished = step.runs[step.runs["status"] == "finished"]
-        rows = [(quantity, "random signal, no compensation", float(finished[quantity].mean()), step.reference[quantity])
-                for quantity in ("delay_ms", "phase_slope_deg_per_hz", "magnitude_mean") if quantity in step.reference and not finished.empty]
-        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+        """Eq. 3.1 and Fig 3.2: each quantity per group of the step's varied inputs, within ``AGREEMENT``."""
+        finished = finished_runs(step, ["delay_ms", "phase_slope_deg_per_hz", "magnitude_mean"])
+        groups = finished.groupby(step.varied, sort=False) if step.varied else [((), finished)]
+        rows = [comparison.value_row("Eq. 3.1 and Fig 3.2", input_label(group.iloc[0], step.varied), label, "random signal, no compensation",
+                                     float(group[quantity].mean()), step.reference[quantity], AGREEMENT[quantity])
+                for _, group in groups for quantity, label in QUANTITIES.items() if quantity in step.reference and not group.empty]
+        return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         finished = step.runs[step.runs["status"] == "finished"]

@@ -18,8 +18,9 @@ from pydantic import Field, ValidationInfo, field_validator
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
 from rtahs.config import Coefficient, ControllerConfig, Model, RigConfig
+from rtahs.procedures import comparison
 from rtahs.procedures.base import (
-    COMPARISON_COLUMNS,
+    input_label,
     Figure,
     Procedure,
     ProcedureParams,
@@ -37,6 +38,10 @@ from rtahs.runplan import RunPlan
 
 COEFFICIENTS = ("cd", "cl", "cm")
 
+
+COEFFICIENT_AGREEMENT = 0.05
+"""Ours agrees with a thesis coefficient within 0.05: the thesis's own two systems (Tables 3.2 and
+3.3) differ by up to 0.045 (C_L at 6 deg), which it calls "similar"."""
 
 class ForceBalanceParams(ProcedureParams):
     wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
@@ -74,6 +79,7 @@ class ForceBalance(Procedure):
     description = "Force balance: mean aerodynamic coefficients of the held model (Tables 3.2-3.3, Fig 3.9)"
     Params = ForceBalanceParams
     Reference = ForceBalanceReference
+    INPUT_COLUMNS = {"params.attack_angle_deg": "attack_angle_deg", "params.wind_speed_ms": "wind_speed_ms"}
 
     def rig_for_run(self, params: ForceBalanceParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms, attack_angle_deg=params.attack_angle_deg)
@@ -108,18 +114,22 @@ class ForceBalance(Procedure):
         return {"": finished_runs(step, columns).sort_values(["wind_speed_ms", "attack_angle_deg"]).reset_index(drop=True)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
+        """Tables 3.2 and 3.3 cell by cell (angle x coefficient), per group of the step's other varied
+        inputs, each within ``COEFFICIENT_AGREEMENT``."""
         rows = []
-        table = self.summarize(step)[""]
-        for source in ("rtahs", "conventional"):
-            thesis = step.reference.get(source, {})
-            angles = thesis.get("attack_angle_deg", [])
-            for name in COEFFICIENTS:
-                for angle, value in zip(angles, thesis.get(name, [])):
-                    ours = table.loc[np.isclose(table["attack_angle_deg"], angle), name]
-                    if not ours.empty:
-                        label = "Table 3.2 (RTAHS)" if source == "rtahs" else "Table 3.3 (conventional)"
-                        rows.append((name.upper().replace("C", "C_", 1), f"{angle:g} deg vs {label}", float(ours.iloc[0]), value))
-        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+        summary = self.summarize(step)[""]
+        groups = summary.groupby(step.varied, sort=False) if step.varied else [((), summary)]
+        for _, table in groups:
+            inputs = input_label(table.iloc[0], step.varied)
+            for source, title in (("rtahs", "Table 3.2 (RTAHS, hybrid rig)"), ("conventional", "Table 3.3 (conventional rig)")):
+                thesis = step.reference.get(source, {})
+                for name in COEFFICIENTS:
+                    for angle, value in zip(thesis.get("attack_angle_deg", []), thesis.get(name, [])):
+                        ours = table.loc[np.isclose(table["attack_angle_deg"], angle), name]
+                        if not ours.empty:
+                            rows.append(comparison.value_row(title, inputs, f"{angle:g}°", name.upper().replace("C", "C_", 1),
+                                                             float(ours.mean()), value, COEFFICIENT_AGREEMENT))
+        return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
         table = self.summarize(step)[""]

@@ -33,8 +33,9 @@ from rtahs.analysis.damping import (
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.procedures import comparison
 from rtahs.procedures.base import (
-    COMPARISON_COLUMNS,
+    input_label,
     DampingPct,
     DisplacementMm,
     Figure,
@@ -103,6 +104,8 @@ class FreeVibrationReference(Model):
     frequency_measured_hz: dict[Annotated[str, condition_key("Hz", "kg")], Annotated[float, Field(gt=0, le=1000)]] = {}
 
 
+DAMPING_AGREEMENT_PCT = 0.05  # zeta_m agrees with Table 4.1's within 0.05 points (its values vary 0.01-0.08 between masses)
+FREQUENCY_AGREEMENT_HZ = 0.02  # f_m within 0.02 Hz (Table 4.1 gives 3.00-3.01)
 RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
 
 
@@ -111,6 +114,8 @@ class FreeVibration(Procedure):
     description = "Free vibration with force feedback and inertial-force removal (Table 4.1, Figs 4.2-4.4)"
     Params = FreeVibrationParams
     Reference = FreeVibrationReference
+    INPUT_COLUMNS = {"params.mass_kg": "mass_kg", "params.frequency_hz": "frequency_target_hz", "params.damping_pct": "damping_target_pct",
+                     "params.replicate": "replicate"}
 
     def prepare(self, params: FreeVibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
@@ -160,28 +165,33 @@ class FreeVibration(Procedure):
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         columns = ["mass_kg", "frequency_target_hz", "damping_target_pct", "replicate", "frequency_measured_hz",
                    "damping_measured_pct", "damping_predicted_pct", "damping_additional_pct", "run_id"]
-        rows = finished_runs(step, columns).sort_values(columns[:4], ascending=[False, True, True, True])
-        means = (rows.groupby(["frequency_target_hz", "damping_target_pct", "mass_kg"], as_index=False)
-                 [["frequency_measured_hz", "damping_measured_pct", "damping_predicted_pct"]].mean())
-        return {"": rows.reset_index(drop=True), "table_4_1": means.sort_values(["frequency_target_hz", "damping_target_pct", "mass_kg"],
-                                                                                  ascending=[True, True, False]).reset_index(drop=True)}
+        rows = finished_runs(step, columns).sort_values([*columns[:4], *step.varied], ascending=[False, True, True, True, *(True for _ in step.varied)])
+        cell = ["frequency_target_hz", "damping_target_pct", "mass_kg"]  # a cell of Table 4.1: replicates averaged, nothing else
+        means = rows.groupby([*step.varied, *cell], as_index=False)[["frequency_measured_hz", "damping_measured_pct", "damping_predicted_pct"]].mean()
+        return {"": rows.reset_index(drop=True),
+                "table_4_1": means.sort_values([*cell, *step.varied], ascending=[True, True, False, *(True for _ in step.varied)]).reset_index(drop=True)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        """Table 4.1 cell by cell: zeta_m per (f_t, zeta_t, M) and f_m per (f_t, M), means of replicates."""
+        """Table 4.1 in its shape: zeta_m per target damping (rows) and (f_t, M) (columns), f_m per
+        (f_t, M), means of replicates, per group of the step's other varied inputs."""
         damping = step.reference.get("damping_measured_pct", {})
         frequency = step.reference.get("frequency_measured_hz", {})
         means = self.summarize(step)["table_4_1"]
         rows = []
         for _, row in means.iterrows():
             f_t, zeta_t, mass = row["frequency_target_hz"], row["damping_target_pct"], row["mass_kg"]
-            key = f"{f_t:g}Hz_{zeta_t:g}pct_{mass:g}kg"
+            key, inputs, column = f"{f_t:g}Hz_{zeta_t:g}pct_{mass:g}kg", input_label(row, step.varied), f"{f_t:g} Hz, {mass:g} kg"
             if key in damping:
-                rows.append(("zeta_m (%)", f"f_t {f_t:g} Hz, zeta_t {zeta_t:g} %, M {mass:g} kg", row["damping_measured_pct"], damping[key]))
-        for (f_t, mass), group in means.groupby(["frequency_target_hz", "mass_kg"], sort=False):
+                rows.append(comparison.value_row("Table 4.1: ζ_m (%)", inputs, f"ζ_t {zeta_t:g} %", column, row["damping_measured_pct"],
+                                                 damping[key], DAMPING_AGREEMENT_PCT))
+        for _, group in means.groupby([*step.varied, "frequency_target_hz", "mass_kg"], sort=False):
+            f_t, mass = group["frequency_target_hz"].iloc[0], group["mass_kg"].iloc[0]
             key = f"{f_t:g}Hz_{mass:g}kg"
             if key in frequency:
-                rows.append(("f_m (Hz)", f"f_t {f_t:g} Hz, M {mass:g} kg", group["frequency_measured_hz"].mean(), frequency[key]))
-        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+                rows.append(comparison.value_row("Table 4.1: f_m (Hz)", input_label(group.iloc[0], step.varied), "f_m (Hz)",
+                                                 f"{f_t:g} Hz, {mass:g} kg", group["frequency_measured_hz"].mean(), frequency[key],
+                                                 FREQUENCY_AGREEMENT_HZ))
+        return comparison.frame(rows)
 
     def notes(self, step: StepResults) -> list[str]:
         """The sensor skew each frequency's added damping implies, ours against the thesis's (Eq. 4.7 inverted)."""

@@ -29,8 +29,10 @@ from rtahs.config import (
     SpecimenConfig,
     TunnelConfig,
 )
+from rtahs.procedures import comparison
 from rtahs.procedures.base import (
-    COMPARISON_COLUMNS,
+    input_label,
+    RIG_LABELS,
     DampingPct,
     DisplacementMm,
     Figure,
@@ -56,8 +58,11 @@ from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
 
-RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
 
+
+SCRUTON_AGREEMENT = 0.05  # Sc within 5 % of Table 4.2's (it follows the identified damping)
+LOCK_IN_AGREEMENT_MS = 0.1  # the spacing of the sweep's wind speeds near lock-in
+RIG_AMPLITUDE_AGREEMENT = 0.1  # hybrid and conventional peak amplitudes within 10 % of each other
 
 class VivParams(ProcedureParams):
     mass_kg: TargetMassKg = 15.0
@@ -92,6 +97,7 @@ class Viv(Procedure):
     description = "Vortex-induced vibration: wind-speed sweep and VA curve, hybrid and conventional (Fig 4.7, Table 4.2)"
     Params = VivParams
     Reference = VivReference
+    INPUT_COLUMNS = {"rig.kind": "rig", "params.damping_pct": "damping_target_pct", "params.wind_speed_ms": "wind_speed_ms"}
 
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms)
@@ -163,24 +169,30 @@ class Viv(Procedure):
         return {"": table, "va": pd.DataFrame(curves, columns=va_columns)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
+        """Table 4.2 (Sc per damping and rig), the lock-in range of section 4.2.2, and the two rigs
+        against each other (the thesis: the same range, amplitudes alike)."""
         va = self.summarize(step)["va"]
         rows = []
+        lock_in = step.reference.get("lock_in_ms")
         for _, row in va.iterrows():
-            condition = f"{row['rig']}, zeta {row['damping_target_pct']:g} %"
+            damping = f"ζ {row['damping_target_pct']:g} %"
             thesis_sc = step.reference.get("scruton", {}).get(f"{row['damping_target_pct']:g}pct")
             if thesis_sc is not None:
-                rows.append(("Sc (Table 4.2)", condition, row["scruton"], thesis_sc))
-            lock_in = step.reference.get("lock_in_ms")
+                rows.append(comparison.value_row("Table 4.2: Scruton number", "", damping, row["rig"], row["scruton"], thesis_sc,
+                                                 SCRUTON_AGREEMENT * thesis_sc))
             if lock_in:
-                rows.append(("lock-in range (m/s)", condition, f"{row['lock_in_lower_ms']:.2f}-{row['lock_in_upper_ms']:.2f}", f"{lock_in[0]}-{lock_in[1]}"))
+                rows.append(comparison.range_row("Lock-in range (m/s), section 4.2.2", "", damping, row["rig"],
+                                                 (row["lock_in_lower_ms"], row["lock_in_upper_ms"]), tuple(lock_in), LOCK_IN_AGREEMENT_MS))
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
             if {"hybrid", "conventional"} <= set(by_rig.index):
                 h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
-                rows.append(("peak amplitude hybrid/conventional", f"zeta {damping:g} %", h["peak_amplitude_mm"] / c["peak_amplitude_mm"], "~1"))
-                rows.append(("lock-in edges hybrid - conventional (m/s)", f"zeta {damping:g} %",
-                             f"{h['lock_in_lower_ms'] - c['lock_in_lower_ms']:+.2f} / {h['lock_in_upper_ms'] - c['lock_in_upper_ms']:+.2f}", "same range"))
-        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+                rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "peak amplitude ratio",
+                                                 h["peak_amplitude_mm"] / c["peak_amplitude_mm"], 1.0, RIG_AMPLITUDE_AGREEMENT))
+                edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
+                rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "lock-in edges apart (m/s)",
+                                                 edges, 0.0, LOCK_IN_AGREEMENT_MS))
+        return comparison.frame(rows)
 
     def notes(self, step: StepResults) -> list[str]:
         """Where the hybrid and the conventional rig differ, by how much, and what it is due to."""

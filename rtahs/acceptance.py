@@ -1,0 +1,216 @@
+"""Acceptance gates: a step's summary table against the criteria its campaign states (docs/report.md).
+
+A gate (``rtahs.campaign.schema.GateSpec``) tests one metric column of a step's summary table,
+per run (each row) or per group of the step's varied inputs (the mean over the rows of a group:
+replicates averaged, never an average across a varied input), against a bound, a reference
+value with a tolerance, or another column with a tolerance. Each test is one ``Check`` with the
+numbers; the gate's verdict is its worst check's.
+
+Verdicts, with ``MARGINAL_FRACTION`` = 0.1 (the allowed band is the tolerance for ``reference`` and
+``against``, ``|bound|`` for ``at_most``/``at_least``, ``hi - lo`` for ``within``):
+
+- ``fail``: outside the allowed band, or nothing to test (no row, a missing column, NaN);
+- ``marginal``: inside, but within 10 % of the band's width of its edge;
+- ``pass``: inside, farther from the edge than that.
+
+``evaluate`` is a pure function of the table; ``folder_gates`` reads a results folder's
+campaign.yaml, runs.parquet and summary/*.csv and evaluates every step's gates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+import pandas as pd
+import yaml
+
+if TYPE_CHECKING:
+    from rtahs.campaign.schema import GateSpec
+
+MARGINAL_FRACTION = 0.1
+PASS, MARGINAL, FAIL = "pass", "marginal", "fail"
+SEVERITY = {PASS: 0, MARGINAL: 1, FAIL: 2}
+ALL_ROWS = "all runs"
+
+
+class Criterion(Protocol):
+    """What ``check`` reads of a gate: exactly one test set, and the tolerance it needs."""
+
+    at_most: float | None
+    at_least: float | None
+    within: list[float] | None
+    reference: float | None
+    against: str | None
+    tolerance: float | None
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A criterion that is not a campaign's gate: a comparison row's (``rtahs.procedures.comparison``)."""
+
+    at_most: float | None = None
+    at_least: float | None = None
+    within: list[float] | None = None
+    reference: float | None = None
+    against: str | None = None
+    tolerance: float | None = None
+
+
+@dataclass(frozen=True)
+class Check:
+    """One test of a gate: the ``condition`` (a run's or group's varied inputs), our ``value``,
+    what it is held to (``allowed``: ``≤ 1``, ``18 ± 1``), the ``difference`` from the reference
+    or the other column (NaN for a bound), the ``room`` left to the band's nearest edge (negative:
+    outside it; NaN: nothing to test) and the verdict."""
+
+    condition: str
+    value: float
+    allowed: str
+    difference: float
+    room: float
+    verdict: str
+
+
+@dataclass(frozen=True)
+class GateResult:
+    step: str
+    gate: GateSpec
+    checks: tuple[Check, ...]
+    problem: str = ""  # why nothing could be tested ("" when there are checks)
+
+    @property
+    def worst(self) -> Check | None:
+        """The check of the worst verdict, and of those the one with the least room (NaN first)."""
+        return min(self.checks, key=lambda c: (-SEVERITY[c.verdict], c.room if c.room == c.room else -math.inf), default=None)
+
+    @property
+    def verdict(self) -> str:
+        """The worst of the checks; ``fail`` when there is none."""
+        return self.worst.verdict if self.checks else FAIL
+
+    @property
+    def criterion(self) -> str:
+        """What the gate asks, in words: ``max_abs_delay_ms ≤ 1 (compensation improved_aic), per run``."""
+        where = ", ".join(f"{key} {value}" for key, value in self.gate.where.items())
+        return f"{self.gate.metric} {allowed_text(self.gate)}" + (f" ({where})" if where else "") + f", per {self.gate.per}"
+
+
+def _g(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def allowed_text(gate: Criterion, other: float = math.nan) -> str:
+    """The gate's test as text; a bound is written as a bound (``≤ 1``), never as a value."""
+    if gate.at_most is not None:
+        return f"≤ {_g(gate.at_most)}"
+    if gate.at_least is not None:
+        return f"≥ {_g(gate.at_least)}"
+    if gate.within is not None:
+        return f"within [{_g(gate.within[0])}, {_g(gate.within[1])}]"
+    if gate.reference is not None:
+        return f"{_g(gate.reference)} ± {_g(gate.tolerance)}"
+    centre = f" = {_g(other)}" if not math.isnan(other) else ""
+    return f"{gate.against}{centre} ± {_g(gate.tolerance)}"
+
+
+def check(gate: Criterion, value: float, other: float = math.nan, condition: str = ALL_ROWS) -> Check:
+    """``value`` under ``gate`` (``other``: the ``against`` column's value) as a ``Check``."""
+    difference = math.nan
+    if gate.at_most is not None or gate.at_least is not None:
+        bound = gate.at_most if gate.at_most is not None else gate.at_least
+        room = (bound - value) if gate.at_most is not None else (value - bound)
+        margin = MARGINAL_FRACTION * abs(bound)
+    elif gate.within is not None:
+        low, high = gate.within
+        room, margin = min(value - low, high - value), MARGINAL_FRACTION * (high - low)
+    else:
+        difference = value - (gate.reference if gate.reference is not None else other)
+        room, margin = gate.tolerance - abs(difference), MARGINAL_FRACTION * gate.tolerance
+    outcome = FAIL if not room >= 0 else PASS if room > margin else MARGINAL  # NaN: nothing to test, a fail
+    return Check(condition, value, allowed_text(gate, other), difference, room, outcome)
+
+
+def _selected(gate: GateSpec, table: pd.DataFrame) -> pd.DataFrame:
+    """The rows ``gate.where`` selects (a number matches to float precision, a text exactly)."""
+    keep = np.ones(len(table), dtype=bool)
+    for column, wanted in gate.where.items():
+        values = table[column]
+        if isinstance(wanted, str):
+            keep &= values.astype(str).to_numpy() == wanted
+        else:
+            keep &= np.isclose(pd.to_numeric(values, errors="coerce").to_numpy(dtype=float), float(wanted))
+    return table[keep]
+
+
+def _condition(row: pd.Series, columns: Sequence[str]) -> str:
+    parts = [f"{c} {_g(row[c]) if isinstance(row[c], (float, np.floating)) else row[c]}" for c in columns]
+    return ", ".join(parts) or ALL_ROWS
+
+
+def evaluate(step: str, gate: GateSpec, table: pd.DataFrame, group_by: Sequence[str]) -> GateResult:
+    """``gate`` on ``table`` (the step's summary table it names), per run or per group of the
+    ``group_by`` columns (the step's varied inputs) that the table has."""
+    needed = [gate.metric, *([gate.against] if gate.against else []), *gate.where]
+    absent = [column for column in needed if column not in table.columns]
+    if absent:
+        return GateResult(step, gate, (), f"the table has no column {', '.join(absent)}")
+    rows = _selected(gate, table)
+    if rows.empty:
+        return GateResult(step, gate, (), "no row to test (no finished run matches)")
+    keys = [c for c in group_by if c in rows.columns and c not in gate.where]
+    columns = [gate.metric, *([gate.against] if gate.against else [])]
+    if gate.per == "group":
+        numeric = rows[columns].apply(pd.to_numeric, errors="coerce")
+        rows = (numeric.groupby([rows[k] for k in keys], sort=False).mean().reset_index() if keys
+                else numeric.mean().to_frame().T)
+    checks = []
+    for _, row in rows.iterrows():
+        value = float(pd.to_numeric(row[gate.metric], errors="coerce"))
+        other = float(pd.to_numeric(row[gate.against], errors="coerce")) if gate.against else math.nan
+        checks.append(check(gate, value, other, _condition(row, keys)))
+    return GateResult(step, gate, tuple(checks))
+
+
+def summary_path(results_dir: Path, step: str, table: str) -> Path:
+    return results_dir / "summary" / (f"{step}_{table}.csv" if table else f"{step}.csv")
+
+
+def folder_gates(results_dir: Path) -> list[GateResult]:
+    """Every gate of a results folder's campaign, evaluated on its stored summaries."""
+    from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, input_columns  # late: tables imports the procedures
+    from rtahs.procedures.registry import get_procedure
+
+    from rtahs.campaign.schema import GateSpec
+
+    campaign = yaml.safe_load((results_dir / CAMPAIGN_YAML).read_text(encoding="utf-8")) or {}
+    steps = [step for step in campaign.get("steps", []) if step.get("acceptance")]
+    if not steps:
+        return []
+    runs = pd.read_parquet(results_dir / RUNS_TABLE)
+    results = []
+    for step in steps:
+        step_runs = runs[runs["step"] == step["name"]] if "step" in runs else runs.iloc[0:0]
+        group_by = input_columns(step_runs, get_procedure(step["procedure"])) if not step_runs.empty else []
+        for spec in step["acceptance"]:
+            gate = GateSpec.model_validate(spec)
+            path = summary_path(results_dir, step["name"], gate.table)
+            if not path.is_file():
+                results.append(GateResult(step["name"], gate, (), f"no summary/{path.name} (no finished run)"))
+                continue
+            results.append(evaluate(step["name"], gate, pd.read_csv(path), group_by))
+    return results
+
+
+def verdict_lines(results: Sequence[GateResult]) -> list[str]:
+    """One line per gate for the terminal: ``pass  sweep/delay_compensated: max_abs_delay_ms ≤ 1 ... (worst: 0.04424)``."""
+    lines = []
+    for result in results:
+        worst = result.worst
+        detail = result.problem if worst is None else f"{len(result.checks)} checked, closest to the edge: {_g(worst.value)} ({worst.condition})"
+        lines.append(f"{result.verdict:<8} {result.step}/{result.gate.name}: {result.criterion}; {detail}")
+    return lines
