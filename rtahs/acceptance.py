@@ -113,9 +113,9 @@ def allowed_text(gate: Criterion, other: float = math.nan) -> str:
     if gate.within is not None:
         return f"within [{_g(gate.within[0])}, {_g(gate.within[1])}]"
     if gate.reference is not None:
-        return f"{_g(gate.reference)} ± {_g(gate.tolerance)}"
-    centre = f" = {_g(other)}" if not math.isnan(other) else ""
-    return f"{gate.against}{centre} ± {_g(gate.tolerance)}"
+        return f"= {_g(gate.reference)} ± {_g(gate.tolerance)}"
+    centre = f" ({_g(other)})" if not math.isnan(other) else ""
+    return f"= {gate.against}{centre} ± {_g(gate.tolerance)}"
 
 
 def check(gate: Criterion, value: float, other: float = math.nan, condition: str = ALL_ROWS) -> Check:
@@ -163,16 +163,12 @@ def evaluate(step: str, gate: GateSpec, table: pd.DataFrame, group_by: Sequence[
     if rows.empty:
         return GateResult(step, gate, (), "no row to test (no finished run matches)")
     keys = [c for c in group_by if c in rows.columns and c not in gate.where]
-    columns = [gate.metric, *([gate.against] if gate.against else [])]
+    numbers = pd.DataFrame({"value": pd.to_numeric(rows[gate.metric], errors="coerce"),
+                            "other": pd.to_numeric(rows[gate.against], errors="coerce") if gate.against else math.nan})
+    tested = pd.concat([rows[keys], numbers], axis=1)
     if gate.per == "group":
-        numeric = rows[columns].apply(pd.to_numeric, errors="coerce")
-        rows = (numeric.groupby([rows[k] for k in keys], sort=False).mean().reset_index() if keys
-                else numeric.mean().to_frame().T)
-    checks = []
-    for _, row in rows.iterrows():
-        value = float(pd.to_numeric(row[gate.metric], errors="coerce"))
-        other = float(pd.to_numeric(row[gate.against], errors="coerce")) if gate.against else math.nan
-        checks.append(check(gate, value, other, _condition(row, keys)))
+        tested = tested.groupby(keys, sort=False)[["value", "other"]].mean().reset_index() if keys else numbers.mean().to_frame().T
+    checks = [check(gate, float(row["value"]), float(row["other"]), _condition(row, keys)) for _, row in tested.iterrows()]
     return GateResult(step, gate, tuple(checks))
 
 
@@ -206,11 +202,17 @@ def folder_gates(results_dir: Path) -> list[GateResult]:
     return results
 
 
+def closest(check: Check) -> str:
+    """A check as a gate's worst: the value (and its difference, if it has one) and where."""
+    difference = f", {check.difference:+.3g} off" if not math.isnan(check.difference) else ""
+    return f"{_g(check.value)}{difference} ({check.condition})"
+
+
 def verdict_lines(results: Sequence[GateResult]) -> list[str]:
     """One line per gate for the terminal: ``pass  sweep/delay_compensated: max_abs_delay_ms ≤ 1 ... (worst: 0.04424)``."""
     lines = []
     for result in results:
         worst = result.worst
-        detail = result.problem if worst is None else f"{len(result.checks)} checked, closest to the edge: {_g(worst.value)} ({worst.condition})"
+        detail = result.problem if worst is None else f"{len(result.checks)} checked, closest to the edge: {closest(worst)}"
         lines.append(f"{result.verdict:<8} {result.step}/{result.gate.name}: {result.criterion}; {detail}")
     return lines

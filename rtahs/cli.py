@@ -45,6 +45,7 @@ from rich.table import Table
 import rtahs
 from typer.core import TyperGroup
 
+from rtahs.acceptance import FAIL, folder_gates, verdict_lines
 from rtahs.campaign import manifest
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
 from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
@@ -99,6 +100,7 @@ console = OutputConsole(highlight=False)
 
 Sets = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
                                                    help="Override a campaign field by dotted path (repeatable), e.g. rig.motor.stroke_mm=30.")]
+Strict = Annotated[bool, typer.Option("--strict", help="Exit 1 when an acceptance gate of the campaign fails (docs/report.md).")]
 ProceduresDir = Annotated[Path | None, typer.Option("--procedures", help="Procedures directory (default: <campaign dir>/../procedures, else ./procedures).")]
 
 
@@ -203,6 +205,14 @@ def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: 
     return shlex.join(args)
 
 
+def _gates(out_dir: Path) -> bool:
+    """One line per acceptance gate of the results in ``out_dir`` (its verdict and numbers); whether one failed."""
+    results = folder_gates(out_dir)
+    for line in verdict_lines(results):
+        console.print(line, markup=False, soft_wrap=True)
+    return any(result.verdict == FAIL for result in results)
+
+
 def _summary(name: str, result: CampaignResult) -> str:
     """One line: the counts, why it stopped early (if it did), where the results are."""
     again = f", {len(result.reanalysed)} re-analysed" if result.reanalysed else ""
@@ -233,6 +243,7 @@ def campaign_command(
                                              help="Go on after a failed or aborted run (default), or stop at the first one (exit 1).")] = True,
     max_failures: Annotated[int | None, typer.Option("--max-failures", min=1, metavar="N",
                                                      help="Stop after N failed or aborted runs (exit 1).")] = None,
+    strict: Strict = False,
 ) -> None:
     """Run a campaign: every run validated first, then run, stored, analyzed, summarized, reported; resumable."""
     if not keep_going and max_failures not in (None, 1):
@@ -259,9 +270,13 @@ def campaign_command(
     for table in status_tables(result, campaign.spec.name):
         console.print(table)
     console.print(_summary(campaign.spec.name, result), markup=False, soft_wrap=True)
+    gate_failed = False
+    if not result.stopped and (out_dir / RUNS_TABLE).is_file():  # the session ended with its tables and report
+        console.print(f"report: {out_dir / 'report' / 'index.html'}", markup=False, soft_wrap=True)
+        gate_failed = _gates(out_dir)
     if result.stopped or any(status != FINISHED for status in result.statuses.values()):
         console.print(f"resume with: {command}", markup=False, soft_wrap=True)
-    raise typer.Exit(result.exit_code)
+    raise typer.Exit(EXIT_FAILED if strict and gate_failed and result.exit_code == 0 else result.exit_code)
 
 
 @app.command()
@@ -278,12 +293,14 @@ def validate(
 def report(
     directory: Annotated[Path, typer.Argument(help="A campaign's results folder, e.g. results/sine_sweep.")],
     jobs: Annotated[int, typer.Option(callback=_jobs_in_range, metavar="N", help="Draw the figures in N processes, 1 to 256. Same bytes as 1.")] = 1,
+    strict: Strict = False,
 ) -> None:
     """Rebuild the summary tables and the report of a results folder from its stored data.
 
     Takes the folder's lock like a campaign: a folder a live campaign is writing is refused (exit 2).
 
     A run that is not intact (rtahs verify) is left out of the summaries and the report, which lists it and why; exit 1.
+    With --strict, exit 1 as well when an acceptance gate fails.
     """
     _results_folder(directory)
     try:
@@ -298,9 +315,10 @@ def report(
         for problem in problems:
             typer.echo(problem, err=True)
         console.print(str(build_report(directory, jobs, missing=check.missing)))
+        gate_failed = _gates(directory)
     finally:
         lock.release()
-    if problems:
+    if problems or (strict and gate_failed):
         raise typer.Exit(EXIT_FAILED)
 
 

@@ -39,6 +39,9 @@ from rtahs.runplan import RunPlan
 COEFFICIENTS = ("cd", "cl", "cm")
 
 
+FIG_3_9_STYLES = ({"color": "black", "lw": 1.0, "marker": "o", "ms": 3, "zorder": 3},
+                  {"color": "tab:red", "lw": 1.0, "ls": "--", "marker": "^", "ms": 6},
+                  {"color": "tab:blue", "lw": 1.0, "ls": ":", "marker": "s", "ms": 9, "mfc": "none", "mew": 1.2})
 COEFFICIENT_AGREEMENT = 0.05
 """Ours agrees with a thesis coefficient within 0.05: the thesis's own two systems (Tables 3.2 and
 3.3) differ by up to 0.045 (C_L at 6 deg), which it calls "similar"."""
@@ -137,15 +140,17 @@ class ForceBalance(Procedure):
             return []
         panels = []
         for name in COEFFICIENTS:
-            lines = {"ours (simulated RTAHS)": (table["attack_angle_deg"].to_numpy(), table[name].to_numpy())}
+            lines = {"ours (simulated hybrid rig)": (table["attack_angle_deg"].to_numpy(), table[name].to_numpy())}
             for source, label in (("rtahs", "thesis RTAHS (Table 3.2)"), ("conventional", "thesis conventional (Table 3.3)")):
                 thesis = step.reference.get(source, {})
                 if name in thesis:
                     lines[label] = (np.asarray(thesis["attack_angle_deg"], dtype=float), np.asarray(thesis[name], dtype=float))
             panels.append((name.upper().replace("C", "C_", 1), lines))
         path = plots.line_panels(out_dir / f"{step.name}_coefficients.png", panels, "attack angle (deg)",
-                                 "Aerodynamic coefficients (cf. thesis Fig 3.9)", markers=True)
-        return [Figure(path, "Measured aerodynamic coefficients against the thesis's (cf. Fig 3.9)")]
+                                 "Aerodynamic coefficients (cf. thesis Fig 3.9)", markers=True, styles=FIG_3_9_STYLES)
+        return [Figure(path, "Measured aerodynamic coefficients against the thesis's (cf. Fig 3.9). The virtual tunnel carries the "
+                             "thesis's conventional coefficients (Table 3.3; rig.tunnel.coefficients), so ours should fall on Table 3.3: "
+                             "ours is the black line with dots, Table 3.3 the hollow blue squares, Table 3.2 the red triangles")]
 
 
 def _configured(rig: RigConfig, attack_angle_deg: float) -> tuple[float, float, float]:

@@ -106,6 +106,7 @@ class FreeVibrationReference(Model):
 
 DAMPING_AGREEMENT_PCT = 0.05  # zeta_m agrees with Table 4.1's within 0.05 points (its values vary 0.01-0.08 between masses)
 FREQUENCY_AGREEMENT_HZ = 0.02  # f_m within 0.02 Hz (Table 4.1 gives 3.00-3.01)
+ENVELOPE_WINDOW_S = 0.5  # Fig 4.2 (a): the decay's envelope over half-second windows, not 30 000 samples
 RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
 
 
@@ -220,7 +221,7 @@ class FreeVibration(Procedure):
         return lines
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
-        finished = step.runs[step.runs["status"] == "finished"]
+        finished = finished_runs(step, [*step.runs.columns])
         if finished.empty:
             return []
         figures = []
@@ -230,22 +231,26 @@ class FreeVibration(Procedure):
         replicate = f", replicate {int(pick['replicate']) + 1} of {replicates}" if replicates > 1 else ""
         t = recording.time_s - recording.metadata["release_time_s"]
         path = plots.timeseries_with_zooms(out_dir / f"{step.name}_timeseries.png", t,
-                                           {"target": recording["target_heave_m"] * 1e3, "measured": recording["measured_heave_m"] * 1e3},
+                                           {"target": recording["target_heave_m"] * 1e3,
+                                            "measured" + (f", {input_label(pick, step.varied)}" if step.varied else ""): recording["measured_heave_m"] * 1e3},
                                            [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, ζ_t = {pick['damping_target_pct']:g} %, "
                                            f"f_t = {pick['frequency_target_hz']:g} Hz{replicate} (cf. thesis Fig 4.2)",
-                                           "heave (mm)")
+                                           "heave (mm)", envelope_s=ENVELOPE_WINDOW_S)
         figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2); time from the release: before it the model is ramped "
                                     "to the initial displacement and held"))
         means = self.summarize(step)["table_4_1"]
         lowest = means[means["frequency_target_hz"] == means["frequency_target_hz"].min()]
         if not lowest.empty:
-            lines = {f"M = {m:g} kg": (g["damping_target_pct"].to_numpy(), (g["damping_measured_pct"] - g["damping_target_pct"]).to_numpy())
-                     for m, g in lowest.groupby("mass_kg")}
+            lines = {input_label(g.iloc[0], step.varied + ["mass_kg"]): (g["damping_target_pct"].to_numpy(),
+                                                                         (g["damping_measured_pct"] - g["damping_target_pct"]).to_numpy())
+                     for _, g in lowest.groupby([*step.varied, "mass_kg"], sort=False)}
             f_low = lowest["frequency_target_hz"].iloc[0]
             path = plots.line_panels(out_dir / f"{step.name}_additional_damping.png", [("additional damping (%)", lines)],
                                      "target damping ratio (%)", f"Additional damping at {f_low:g} Hz (cf. thesis Fig 4.3)", markers=True,
                                      y_from_zero=True)
             figures.append(Figure(path, f"Additional damping ratio of the {f_low:g} Hz tests (cf. Fig 4.3)"))
+        if finished["params.correct_sensor_skew"].eq(True).all():  # the prediction was subtracted: Fig 4.4 would be one point at 0
+            return figures
         measured = (finished["damping_measured_pct"] - finished["damping_target_pct"]).to_numpy()
         predicted = (finished["damping_predicted_pct"] - finished["damping_target_pct"]).to_numpy()
         top = float(max(measured.max(), predicted.max(), 0.01)) * 1.1

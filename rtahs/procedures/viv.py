@@ -220,6 +220,9 @@ class Viv(Procedure):
             lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             colour = colours[sorted(table["damping_target_pct"].unique()).index(damping) % len(colours)]
             styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == "conventional" else "--"})
+        lock_in = step.reference.get("lock_in_ms")
+        bands = [(lock_in[0], lock_in[1], f"thesis lock-in {lock_in[0]:g}-{lock_in[1]:g} m/s")] if lock_in else []
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
-                                 "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles)
-        return [Figure(path, "Maximum amplitude against wind speed, hybrid and conventional rigs (cf. Fig 4.7)")]
+                                 "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles, bands=bands)
+        return [Figure(path, "Maximum amplitude against wind speed, hybrid (dashed) and conventional (solid) rigs, one colour a Scruton number, "
+                                  "the thesis's lock-in range shaded (cf. Fig 4.7)")]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import html
+import struct
 from collections.abc import Iterator, Mapping
 from concurrent.futures import Executor
 from contextlib import contextmanager, nullcontext
@@ -27,13 +28,17 @@ from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
-from rtahs.report import plots
+from rtahs.acceptance import GateResult, folder_gates
+from rtahs.report import parts, plots
 
-FLOAT_FORMAT = "{:.4g}".format
+CONTENTS_MARK = "<!--contents-->"
+GATES_NOTE = ("Each gate holds a metric of the step's summary to the campaign's criterion; pass: inside the allowed band, farther than "
+              "10 % of its width from the edge; marginal: inside, but within that 10 %; fail: outside, or nothing to test.")
+CELL_NOTE = "Each cell: ours (bold), the thesis's value or bound, the difference (ours - thesis) and the verdict."
 NO_DEFAULT = "—"
-DEFAULT_RIG = "Rig and controller: the defaults (the thesis's rig, DESIGN.md section 5)."
+DEFAULT_RIG = "The defaults: the thesis's hybrid rig and controller (docs/architecture.md)."
 DEPARTURES_TITLE = "Rig and controller settings that differ from the defaults or that a grid varies"
-DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig, DESIGN.md section 5), "
+DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig), "
                    "or a grid varies it: read the thesis's values beside ours with that in mind.")
 MISSING_TITLE = "Runs missing from this report"
 MISSING_NOTE = ("These runs' stored files are not what their run.json and the journal recorded (rtahs verify): they are left out "
@@ -61,11 +66,6 @@ def _realtime(results_dir: Path, step: str, runs: pd.DataFrame, out: Path) -> tu
     path = plots.histograms(out / f"{step}_realtime.png", [("compute time per tick (us)", compute), ("lateness against the 2 ms schedule (us)", late)],
                             "Tick compute time and lateness (this machine is not a real-time system)")
     return pd.DataFrame(rows), Figure(path, "Distribution of each tick's compute time and lateness; a tick whose lateness plus compute time exceeds dt missed its deadline")
-
-
-def _cell(text: str) -> str:
-    """A markdown table cell: a ``|`` in it (``max |delay|``) would end the cell, a line break the row."""
-    return " ".join(text.splitlines()).replace("|", "\\|")
 
 
 def _leaves(tree: dict, prefix: str) -> dict[str, object]:
@@ -112,29 +112,45 @@ def _departures(campaign: dict) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["step", "setting", "value", "default"])
 
 
-def _markdown_table(df: pd.DataFrame) -> str:
-    if df.empty:
-        return "_(no rows)_\n"
-    cells = [[_cell(FLOAT_FORMAT(v) if isinstance(v, float) else str(v)) for v in row] for row in df.itertuples(index=False)]
-    lines = ["| " + " | ".join(_cell(str(c)) for c in df.columns) + " |", "|" + "---|" * len(df.columns)]
-    lines += ["| " + " | ".join(row) + " |" for row in cells]
-    return "\n".join(lines) + "\n"
+def _anchor(name: str) -> str:
+    return f"step-{name}"
 
 
-def _html_table(df: pd.DataFrame) -> str:
-    return df.to_html(index=False, float_format=FLOAT_FORMAT, border=0, classes="t") if not df.empty else "<p><em>(no rows)</em></p>"
+def _gates_part(results: list[GateResult], title: str, *, with_step: bool) -> tuple[list[str], list[str]]:
+    """A gates section: one row per gate, then (collapsed) every check with its numbers."""
+    if not results:
+        return [], []
+    md_table, html_gates = parts.table(parts.gates_table(results, with_step=with_step))
+    checks = parts.checks_table(results)
+    return ([f"### {title}\n", GATES_NOTE + "\n", md_table],
+            [f"<h3>{html.escape(title)}</h3>", f"<p>{html.escape(GATES_NOTE)}</p>", html_gates,
+             parts.details(f"Every check ({len(checks)})", parts.html_table(checks))])
 
 
 def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: pd.DataFrame, reference: dict, procedure: Procedure,
-                  out: Path) -> tuple[list[str], list[str], list[Figure]]:
-    """Markdown and HTML of one step (ours beside the thesis, notes, its summary tables) and its figures."""
+                  gates: list[GateResult], out: Path) -> tuple[list[str], list[str], list[Figure], list[str], list[str]]:
+    """One step: its gates, the thesis's tables in their shape with ours, notes; its figures; then
+    (collapsed) every comparison row and its summary tables. (markdown, HTML, figures, markdown
+    and HTML after the figures.)"""
     results = step_results(results_dir, name, runs, reference)
-    md = [f"## Step `{name}`: {procedure.description}\n"]
-    body = [f"<h2>Step <code>{html.escape(name)}</code>: {html.escape(procedure.description)}</h2>"]
+    heading = f"Step {name}: {procedure.description}"
+    md = [f"## {heading}\n"]
+    body = [f'<h2 id="{_anchor(name)}">{html.escape(heading)}</h2>']
+    if results.varied:
+        varied = f"Varied inputs (a column of every table, a label in every figure): {', '.join(results.varied)}."
+        md.append(varied + "\n")
+        body.append(f"<p>{html.escape(varied)}</p>")
+    gates_md, gates_html = _gates_part(gates, "Acceptance gates", with_step=False)
+    md, body = md + gates_md, body + gates_html
     comparison = procedure.compare(results)
+    after_md, after_html = [], []
     if not comparison.empty:
-        md += ["### Ours beside the thesis\n", _markdown_table(comparison)]
-        body += ["<h3>Ours beside the thesis</h3>", _html_table(comparison)]
+        for title, (table_md, table_html) in parts.thesis_tables(comparison):
+            md += [f"### {title}: ours / thesis / difference\n", table_md]
+            body += [f"<h3>{html.escape(title)}</h3>", f"<p>{html.escape(CELL_NOTE)}</p>", table_html]
+        listing = parts.comparison_list(comparison)
+        after_md += ["### Every comparison row\n", parts.markdown_table(listing)]
+        after_html.append(parts.details(f"Every comparison row ({len(listing)})", parts.html_table(listing)))
     notes = procedure.notes(results)
     if notes:
         md += [f"- {note}" for note in notes] + [""]
@@ -143,28 +159,33 @@ def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: p
         csv = results_dir / "summary" / (f"{name}_{key}.csv" if key else f"{name}.csv")
         if csv.is_file():
             table = pd.read_csv(csv)
-            md += [f"### summary/{csv.name}\n", _markdown_table(table.head(200))]
-            body += [f"<h3>summary/{html.escape(csv.name)}</h3>", _html_table(table.head(200))]
+            after_md += [f"### summary/{csv.name} ({len(table)} rows)\n", parts.markdown_table(parts.without_run_ids(table))]
+            link = f'<p><a href="../summary/{html.escape(csv.name)}">summary/{html.escape(csv.name)}</a> (CSV, {len(table)} rows)</p>'
+            after_html.append(parts.details(f"summary/{csv.name}: {len(table)} rows", link + parts.html_table(table)))
     figures = procedure.figures(results, out)
     timing_table, timing_figure = _realtime(results_dir, name, step_runs, out)
     if timing_figure is not None:
-        md += ["### Real-time performance (runs paced at the wall clock)\n", _markdown_table(timing_table)]
-        body += ["<h3>Real-time performance (runs paced at the wall clock)</h3>", _html_table(timing_table)]
+        after_md += ["### Real-time performance (runs paced at the wall clock)\n", parts.markdown_table(timing_table)]
+        after_html.append(parts.details("Real-time performance (runs paced at the wall clock)", parts.html_table(timing_table)))
         figures.append(timing_figure)
-    return md, body, figures
+    return md, body, figures, after_md, after_html
 
 
 def _figure_parts(figure: Figure) -> tuple[str, str]:
-    """The markdown and the HTML (PNG embedded) of a drawn figure."""
-    encoded = base64.b64encode(figure.path.read_bytes()).decode()
+    """The markdown and the HTML (PNG embedded, drawn at twice the dots it is shown at: sharp on
+    a high-DPI screen) of a drawn figure."""
+    data = figure.path.read_bytes()
+    width_px = struct.unpack(">I", data[16:20])[0] // plots.PIXEL_DENSITY  # the PNG's IHDR width
+    encoded = base64.b64encode(data).decode()
     return (f"![{figure.caption}]({figure.path.name})\n\n_{figure.caption}_\n",
-            f'<figure><img src="data:image/png;base64,{encoded}" alt="{html.escape(figure.caption)}">'
+            f'<figure><img src="data:image/png;base64,{encoded}" width="{width_px}" alt="{html.escape(figure.caption)}">'
             f"<figcaption>{html.escape(figure.caption)}</figcaption></figure>")
 
 
 def _failed_step(name: str, exc: BaseException) -> tuple[list[str], list[str]]:
     problem = f"the report of step {name!r} failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
-    return [f"## Step `{name}`\n", f"**{problem}**\n"], [f"<h2>Step <code>{html.escape(name)}</code></h2><p><strong>{html.escape(problem)}</strong></p>"]
+    return ([f"## Step {name}\n", f"**{problem}**\n"],
+            [f'<h2 id="{_anchor(name)}">Step {html.escape(name)}</h2><p><strong>{html.escape(problem)}</strong></p>'])
 
 
 @contextmanager
@@ -209,62 +230,72 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
     title = f"rtahs campaign: {campaign['name']}"
     counts = runs["status"].value_counts().to_dict()
     status_line = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
+    gates = folder_gates(results_dir)
+    steps = [step["name"] for step in campaign["steps"] if (runs["step"] == step["name"]).any()]
+    contents = ([("gates", "Acceptance gates")] if gates else []) + [("settings", "Rig and controller")]
     md = [f"# {title}\n", f"{campaign.get('description', '')}\n", f"Runs: {len(runs)} ({status_line}).\n"]
     body = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(campaign.get('description', ''))}</p>",
-            f"<p>Runs: {len(runs)} ({html.escape(status_line)}).</p>"]
+            f"<p>Runs: {len(runs)} ({html.escape(status_line)}).</p>", CONTENTS_MARK]
+    if gates:
+        gates_md, gates_html = _gates_part(gates, "Acceptance gates", with_step=True)
+        md += ["## " + gates_md[0].removeprefix("### "), *gates_md[1:]]
+        body += ['<h2 id="gates">Acceptance gates</h2>', *gates_html[1:]]
 
     departures = _departures(campaign)
+    body.append('<h2 id="settings">Rig and controller</h2>')
+    md.append("## Rig and controller\n")
     if departures.empty:
         md.append(f"{DEFAULT_RIG}\n")
         body.append(f"<p>{html.escape(DEFAULT_RIG)}</p>")
     else:
-        md += [f"## {DEPARTURES_TITLE}\n", f"{DEPARTURES_NOTE}\n", _markdown_table(departures)]
-        body += [f"<h2>{html.escape(DEPARTURES_TITLE)}</h2>", f"<p>{html.escape(DEPARTURES_NOTE)}</p>", _html_table(departures)]
+        md += [f"{DEPARTURES_TITLE}. {DEPARTURES_NOTE}\n", parts.markdown_table(departures)]
+        body += [f"<p>{html.escape(DEPARTURES_TITLE)}. {html.escape(DEPARTURES_NOTE)}</p>", parts.html_table(departures)]
 
     if absent.any():
         table = tabled.loc[absent, ["step", "index", "run_id"]].assign(why=[missing[i] for i in tabled.loc[absent, "run_id"]])
-        md += [f"## {MISSING_TITLE}\n", f"{MISSING_NOTE}\n", _markdown_table(table)]
-        body += [f"<h2>{html.escape(MISSING_TITLE)}</h2>", f"<p>{html.escape(MISSING_NOTE)}</p>", _html_table(table)]
+        contents.append(("missing", MISSING_TITLE))
+        md += [f"## {MISSING_TITLE}\n", f"{MISSING_NOTE}\n", parts.markdown_table(table)]
+        body += [f'<h2 id="missing">{html.escape(MISSING_TITLE)}</h2>', f"<p>{html.escape(MISSING_NOTE)}</p>", parts.html_table(table)]
 
     failed = runs[runs["status"] != "finished"]
     if not failed.empty:
         table = failed[["step", "run_id", "status", "reason"]]
-        md += ["## Runs that did not finish\n", _markdown_table(table)]
-        body += ["<h2>Runs that did not finish</h2>", _html_table(table)]
+        contents.append(("unfinished", "Runs that did not finish"))
+        md += ["## Runs that did not finish\n", parts.markdown_table(table)]
+        body += ['<h2 id="unfinished">Runs that did not finish</h2>', parts.html_table(table)]
 
-    sections: list[tuple[str, list[str], list[str], list[Figure], plots.FigureQueue | None]] = []
+    sections: list[tuple[str, list[str], list[str], list[Figure], list[str], list[str], plots.FigureQueue | None]] = []
     with _figure_workers(jobs) as executor:
-        for step in campaign["steps"]:
-            name = step["name"]
+        for name in steps:
             step_runs = runs[runs["step"] == name]
-            if step_runs.empty:
-                continue
             procedure = get_procedure(str(step_runs["procedure"].iloc[0]))
+            step_gates = [g for g in gates if g.step == name]
+            contents.append((_anchor(name), f"Step {name}"))
             with plots.drawn_by(executor) if executor else nullcontext() as drawing:  # every figure the step queues
                 try:
-                    sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, out), drawing))
+                    sections.append((name, *_step_section(results_dir, name, step_runs, runs, reference, procedure, step_gates, out), drawing))
                 except Exception as exc:  # one procedure's bug must not cost the other steps their report
                     if storage_failure(exc):  # the folder's failure (full, read-only), not the procedure's: no report
                         raise
-                    sections.append((name, *_failed_step(name, exc), [], None))
-        for name, step_md, step_body, figures, drawing in sections:
+                    sections.append((name, *_failed_step(name, exc), [], [], [], None))
+        for name, step_md, step_body, figures, after_md, after_html, drawing in sections:
             # a figure the step had drawn in a worker that failed (returned or not) counts as if the step's figures had raised here
             error = drawing.first_error() if drawing else None
             try:
-                parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
+                figure_parts = [] if error is not None else [_figure_parts(figure) for figure in figures]
             except Exception as exc:  # e.g. a PNG that never reached the disk
                 error = exc
             if storage_failure(error):  # the folder's failure (full, read-only), not the step's: no report
                 raise error
             if error is not None:  # one step's figures must not cost the other steps their report
-                step_md, step_body, parts = *_failed_step(name, error), []
-            md += step_md + [figure_md for figure_md, _ in parts]
-            body += step_body + [figure_html for _, figure_html in parts]
+                (step_md, step_body), figure_parts, after_md, after_html = _failed_step(name, error), [], [], []
+            md += step_md + [figure_md for figure_md, _ in figure_parts] + after_md
+            body += step_body + [figure_html for _, figure_html in figure_parts] + after_html
 
-    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
-             "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-             "img{max-width:100%}figcaption{font-size:90%;color:#444}")
-    page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body>{''.join(body)}</body></html>"
+    nav = "<nav><h2>Contents</h2><ul>" + "".join(f'<li><a href="#{key}">{html.escape(text)}</a></li>' for key, text in contents) + "</ul></nav>"
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><meta name='viewport' content='width=device-width, initial-scale=1'>"
+            f"<title>{html.escape(title)}</title><style>{parts.STYLE}</style></head><body>"
+            f"{''.join(body).replace(CONTENTS_MARK, nav, 1)}</body></html>")
     write_bytes(out / "report.md", "\n".join(md).encode())
     index = out / "index.html"
     write_bytes(index, page.encode())

@@ -26,6 +26,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 PNG_METADATA = {"Software": None}
+DPI = 110  # dots per inch at which a figure is shown
+PIXEL_DENSITY = 2  # PNGs hold twice the dots they are shown at: sharp on a high-DPI screen (the report sets the width)
 STYLES = ({"color": "black", "lw": 1.0}, {"color": "tab:red", "lw": 1.0, "ls": "--"}, {"color": "tab:blue", "lw": 1.0, "ls": ":"},
           {"color": "tab:green", "lw": 1.0, "ls": "-."}, {"color": "tab:orange", "lw": 1.0}, {"color": "tab:purple", "lw": 1.0, "ls": "--"})
 
@@ -141,7 +143,7 @@ def _panel_letter(ax: Axes, k: int, n_panels: int) -> None:
 def save(fig, path: Path) -> Path:
     """Render to memory, then write atomically: a report folder never holds half a PNG."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110, metadata=PNG_METADATA)
+    fig.savefig(buffer, format="png", dpi=DPI * PIXEL_DENSITY, metadata=PNG_METADATA)
     _pyplot().close(fig)
     write_bytes(path, buffer.getvalue())
     return path
@@ -149,8 +151,11 @@ def save(fig, path: Path) -> Path:
 
 @_figure
 def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, np.ndarray], zooms: Sequence[tuple[float, float]],
-                          title: str, ylabel: str) -> Path:
-    """Panel (a): the whole record; panels (b), (c)...: the zoom windows (thesis Figs 3.1, 3.4, 3.5)."""
+                          title: str, ylabel: str, envelope_s: float | None = None) -> Path:
+    """Panel (a): the whole record; panels (b), (c)...: the zoom windows (thesis Figs 3.1, 3.4, 3.5).
+
+    ``envelope_s``: panel (a) shows each series' upper and lower envelope over windows of that
+    length instead of every sample (a 60 s record of a 3 Hz decay would be a solid band)."""
     plt = _pyplot()
     n = 1 + len(zooms)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), squeeze=False)
@@ -158,10 +163,14 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
     for k, (ax, (t0, t1)) in enumerate(zip(axes[:, 0], windows)):
         sel = (time_s >= t0) & (time_s <= t1)
         for (label, values), style in zip(series.items(), STYLES):
-            ax.plot(*_envelope(time_s[sel], np.asarray(values)[sel]), label=label, **style)
+            if k == 0 and envelope_s is not None:
+                _plot_envelope(ax, time_s[sel], np.asarray(values)[sel], envelope_s, label, style)
+            else:
+                ax.plot(*_envelope(time_s[sel], np.asarray(values)[sel]), label=label, **style)
         ax.set_xlim(t0, t1)
         ax.set_ylabel(ylabel)
-        ax.set_title(f"({chr(97 + k)}) {t0:.4g} s to {t1:.4g} s", fontsize=9, loc="left")
+        what = f", envelope over {envelope_s:g} s windows" if k == 0 and envelope_s is not None else ""
+        ax.set_title(f"({chr(97 + k)}) {t0:.4g} s to {t1:.4g} s{what}", fontsize=9, loc="left")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
@@ -170,17 +179,35 @@ def timeseries_with_zooms(path: Path, time_s: np.ndarray, series: Mapping[str, n
     return save(fig, path)
 
 
+def _plot_envelope(ax: Axes, t: np.ndarray, y: np.ndarray, window_s: float, label: str, style: Mapping) -> None:
+    """The upper and lower envelope of ``y``: its maximum and minimum over windows of ``window_s``."""
+    dt = float(t[1] - t[0]) if t.size > 1 else window_s
+    per = max(1, int(round(window_s / dt)))
+    n = y.size // per
+    if n < 2:
+        ax.plot(t, y, label=label, **style)
+        return
+    blocks = y[: n * per].reshape(n, per)
+    centres = t[: n * per].reshape(n, per).mean(axis=1)
+    ax.plot(centres, blocks.max(axis=1), label=label, **style)
+    ax.plot(centres, blocks.min(axis=1), **style)
+
+
 @_figure
 def line_panels(path: Path, panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]], xlabel: str, title: str,
-                markers: bool = False, styles: Sequence[Mapping] = STYLES, y_from_zero: bool = False) -> Path:
+                markers: bool = False, styles: Sequence[Mapping] = STYLES, y_from_zero: bool = False,
+                bands: Sequence[tuple[float, float, str]] = ()) -> Path:
     """Stacked panels of labelled (x, y) lines; ``panels`` = [(ylabel, {label: (x, y)})], drawn in
-    ``styles`` order (matplotlib keyword sets); ``y_from_zero``: every y axis starts at 0 (where
-    the ratio between lines is the point)."""
+    ``styles`` order (matplotlib keyword sets; a style's own ``marker`` wins over ``markers``);
+    ``y_from_zero``: every y axis starts at 0 (where the ratio between lines is the point);
+    ``bands``: shaded x ranges (x0, x1, label) on every panel (the thesis's lock-in range)."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(8.5, 2.8 * len(panels)), squeeze=False)  # the legend is beside the axes
     for k, (ax, (ylabel, lines)) in enumerate(zip(axes[:, 0], panels)):
+        for x0, x1, label in bands:
+            ax.axvspan(x0, x1, color="0.85", zorder=0, label=label)
         for (label, (x, y)), style in zip(lines.items(), styles):
-            ax.plot(x, y, label=label, marker="o" if markers else None, ms=4, **style)
+            ax.plot(x, y, label=label, **({"marker": "o" if markers else None, "ms": 4} | dict(style)))
         ax.set_ylabel(ylabel)
         if y_from_zero:
             ax.set_ylim(bottom=0.0)
