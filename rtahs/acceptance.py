@@ -95,9 +95,11 @@ class GateResult:
 
     @property
     def criterion(self) -> str:
-        """What the gate asks, in words: ``max_abs_delay_ms ≤ 1 (compensation improved_aic), per run``."""
+        """What the gate asks, in words: ``max_abs_delay_ms ≤ 1 (compensation improved_aic)`` (every run
+        or, with ``per: group``, each group's mean)."""
         where = ", ".join(f"{key} {value}" for key, value in self.gate.where.items())
-        return f"{self.gate.metric} {allowed_text(self.gate)}" + (f" ({where})" if where else "") + f", per {self.gate.per}"
+        return (f"{self.gate.metric} {allowed_text(self.gate)}" + (f" ({where})" if where else "")
+                + (", mean per group" if self.gate.per == "group" else ""))
 
 
 def _g(value: float) -> str:

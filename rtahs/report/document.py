@@ -36,7 +36,7 @@ GATES_NOTE = ("Each gate holds a metric of the step's summary to the campaign's 
               "10 % of its width from the edge; marginal: inside, but within that 10 %; fail: outside, or nothing to test.")
 CELL_NOTE = "Each cell: ours (bold), the thesis's value or bound, the difference (ours - thesis) and the verdict."
 NO_DEFAULT = "—"
-DEFAULT_RIG = "The defaults: the thesis's hybrid rig and controller (docs/architecture.md)."
+DEFAULT_RIG = "Rig and controller: the defaults (the thesis's hybrid rig and controller, docs/architecture.md)."
 DEPARTURES_TITLE = "Rig and controller settings that differ from the defaults or that a grid varies"
 DEPARTURES_NOTE = ("Where these runs' rig or controller is not the default one (the thesis's hybrid rig), "
                    "or a grid varies it: read the thesis's values beside ours with that in mind.")
@@ -239,7 +239,7 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
     if gates:
         gates_md, gates_html = _gates_part(gates, "Acceptance gates", with_step=True)
         md += ["## " + gates_md[0].removeprefix("### "), *gates_md[1:]]
-        body += ['<h2 id="gates">Acceptance gates</h2>', *gates_html[1:]]
+        body += ['<h2 id="gates">Acceptance gates</h2>', *gates_html[2:], gates_html[1]]
 
     departures = _departures(campaign)
     body.append('<h2 id="settings">Rig and controller</h2>')
@@ -292,7 +292,7 @@ def build_report(results_dir: Path, jobs: int = 1, missing: Mapping[str, str] | 
             md += step_md + [figure_md for figure_md, _ in figure_parts] + after_md
             body += step_body + [figure_html for _, figure_html in figure_parts] + after_html
 
-    nav = "<nav><h2>Contents</h2><ul>" + "".join(f'<li><a href="#{key}">{html.escape(text)}</a></li>' for key, text in contents) + "</ul></nav>"
+    nav = "<nav><b>Contents</b><ul>" + "".join(f'<li><a href="#{key}">{html.escape(text)}</a></li>' for key, text in contents) + "</ul></nav>"
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><meta name='viewport' content='width=device-width, initial-scale=1'>"
             f"<title>{html.escape(title)}</title><style>{parts.STYLE}</style></head><body>"
             f"{''.join(body).replace(CONTENTS_MARK, nav, 1)}</body></html>")

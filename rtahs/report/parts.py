@@ -16,14 +16,15 @@ from rtahs.acceptance import GateResult, closest
 
 FLOAT_FORMAT = "{:.4g}".format
 Part = tuple[str, str]  # (markdown, HTML)
-STYLE = ("body{font-family:sans-serif;max-width:64em;margin:2em auto;padding:0 1em;line-height:1.4}"
+STYLE = ("body{font-family:sans-serif;max-width:72em;margin:1em auto;padding:0 1em;line-height:1.35}"
          ".scroll{overflow-x:auto;max-width:100%}"
-         "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:right;"
-         "vertical-align:top}table.t th{background:#f4f4f4}"
+         "table.t{border-collapse:collapse;margin:0.5em 0}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px;text-align:left;"
+         "vertical-align:top;font-size:95%}td.n{text-align:right}table.t th{background:#f4f4f4}"
          "img{max-width:100%;height:auto}figure{margin:1em 0}figcaption{font-size:90%;color:#444}"
          ".pass{color:#176c1d}.marginal{color:#8a5a00}.fail{color:#b00020;font-weight:bold}"
          "td small{color:#555}details{margin:0.5em 0}summary{cursor:pointer}"
-         "nav ul{columns:2 16em}code{overflow-wrap:anywhere}")
+         "nav ul{list-style:none;padding:0;margin:0.3em 0}nav li{display:inline;margin-right:1.2em}"
+         "h1{margin:0.3em 0;font-size:1.6em}code{overflow-wrap:anywhere}")
 
 
 def _cell(text: str) -> str:
@@ -61,8 +62,11 @@ def html_table(df: pd.DataFrame, *, raw: bool = False) -> str:
     if df.empty:
         return "<p><em>(no rows)</em></p>"
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
-    rows = "".join("<tr>" + "".join(f"<td>{value if raw else _html_cell(str(c), value)}</td>" for c, value in zip(df.columns, row)) + "</tr>"
-                   for row in df.itertuples(index=False))
+    def td(column: object, value: object) -> str:
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return f"<td{' class=n' if number else ''}>{value if raw else _html_cell(str(column), value)}</td>"
+
+    rows = "".join("<tr>" + "".join(td(c, value) for c, value in zip(df.columns, row)) + "</tr>" for row in df.itertuples(index=False))
     return f'<div class="scroll"><table class="t"><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table></div>'
 
 
@@ -114,7 +118,7 @@ def gates_table(results: Sequence[GateResult], *, with_step: bool) -> pd.DataFra
     rows = []
     for result in results:
         worst = result.worst
-        rows.append({"verdict": result.verdict, **({"step": result.step} if with_step else {}), "gate": result.gate.name,
+        rows.append({"verdict": result.verdict, "gate": f"{result.step}/{result.gate.name}" if with_step else result.gate.name,
                      "criterion": result.criterion, "checks": len(result.checks),
                      "closest to the edge": result.problem if worst is None else closest(worst),
                      "source": result.gate.source})
