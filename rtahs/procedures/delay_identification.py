@@ -40,11 +40,6 @@ from rtahs.runplan import RunPlan
 from rtahs.signals import band_limited_random
 
 
-QUANTITIES = {"delay_ms": "delay (ms)", "phase_slope_deg_per_hz": "phase slope (deg/Hz)", "magnitude_mean": "mean magnitude ratio"}
-AGREEMENT = {"delay_ms": 1.0, "phase_slope_deg_per_hz": 0.36, "magnitude_mean": 0.05}
-"""Ours agrees with the thesis's within: 1 ms of delay (the thesis's "approximately 18 ms"), the
-same 1 ms as a phase slope (0.36 deg/Hz), 5 % of magnitude ("almost 1")."""
-
 class DelayIdentificationParams(ProcedureParams):
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the random-signal record")] = 60.0
     f_min_hz: Annotated[float, Field(gt=0, le=1000, description="lowest frequency of the signal and of the phase fit")] = 0.1
@@ -115,12 +110,16 @@ class DelayIdentification(Procedure):
         return {"": finished_runs(step, columns), "frf": run_tables(step, "frf", ["frequency_hz", "magnitude", "phase_deg", "coherence", "run_id"])}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        """Eq. 3.1 and Fig 3.2: each quantity per group of the step's varied inputs, within ``AGREEMENT``."""
+        """Eq. 3.1 and Fig 3.2: each quantity per group of the step's varied inputs, within the agreement stated below."""
+        quantities = {"delay_ms": "delay (ms)", "phase_slope_deg_per_hz": "phase slope (deg/Hz)", "magnitude_mean": "mean magnitude ratio"}
+        agreement = {"delay_ms": 1.0, "phase_slope_deg_per_hz": 0.36, "magnitude_mean": 0.05}
+        # ours agrees with the thesis's within 1 ms of delay (its "approximately 18 ms"), the same 1 ms as a
+        # phase slope (0.36 deg/Hz), 5 % of magnitude ("almost 1")
         finished = finished_runs(step, ["delay_ms", "phase_slope_deg_per_hz", "magnitude_mean"])
         groups = finished.groupby(step.varied, sort=False) if step.varied else [((), finished)]
         rows = [comparison.value_row("Eq. 3.1 and Fig 3.2", input_label(group.iloc[0], step.varied), label, "random signal, no compensation",
-                                     float(group[quantity].mean()), step.reference[quantity], AGREEMENT[quantity])
-                for _, group in groups for quantity, label in QUANTITIES.items() if quantity in step.reference and not group.empty]
+                                     float(group[quantity].mean()), step.reference[quantity], agreement[quantity])
+                for _, group in groups for quantity, label in quantities.items() if quantity in step.reference and not group.empty]
         return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:

@@ -39,12 +39,6 @@ from rtahs.runplan import RunPlan
 COEFFICIENTS = ("cd", "cl", "cm")
 
 
-FIG_3_9_STYLES = ({"color": "black", "lw": 1.0, "marker": "o", "ms": 3, "zorder": 3},
-                  {"color": "tab:red", "lw": 1.0, "ls": "--", "marker": "^", "ms": 6},
-                  {"color": "tab:blue", "lw": 1.0, "ls": ":", "marker": "s", "ms": 9, "mfc": "none", "mew": 1.2})
-COEFFICIENT_AGREEMENT = 0.05
-"""Ours agrees with a thesis coefficient within 0.05: the thesis's own two systems (Tables 3.2 and
-3.3) differ by up to 0.045 (C_L at 6 deg), which it calls "similar"."""
 
 class ForceBalanceParams(ProcedureParams):
     wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
@@ -118,7 +112,9 @@ class ForceBalance(Procedure):
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Tables 3.2 and 3.3 cell by cell (angle x coefficient), per group of the step's other varied
-        inputs, each within ``COEFFICIENT_AGREEMENT``."""
+        inputs, each within the agreement stated below."""
+        agreement = 0.05
+        # the thesis's own two systems (Tables 3.2 and 3.3) differ by up to 0.045 (C_L at 6 deg), "similar"
         rows = []
         summary = self.summarize(step)[""]
         groups = summary.groupby(step.varied, sort=False) if step.varied else [((), summary)]
@@ -131,10 +127,13 @@ class ForceBalance(Procedure):
                         ours = table.loc[np.isclose(table["attack_angle_deg"], angle), name]
                         if not ours.empty:
                             rows.append(comparison.value_row(title, inputs, f"{angle:g}°", name.upper().replace("C", "C_", 1),
-                                                             float(ours.mean()), value, COEFFICIENT_AGREEMENT))
+                                                             float(ours.mean()), value, agreement))
         return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        styles = ({"color": "black", "lw": 1.0, "marker": "o", "ms": 3, "zorder": 3},
+                          {"color": "tab:red", "lw": 1.0, "ls": "--", "marker": "^", "ms": 6},
+                          {"color": "tab:blue", "lw": 1.0, "ls": ":", "marker": "s", "ms": 9, "mfc": "none", "mew": 1.2})
         table = self.summarize(step)[""]
         if table.empty:
             return []
@@ -147,7 +146,7 @@ class ForceBalance(Procedure):
                     lines[label] = (np.asarray(thesis["attack_angle_deg"], dtype=float), np.asarray(thesis[name], dtype=float))
             panels.append((name.upper().replace("C", "C_", 1), lines))
         path = plots.line_panels(out_dir / f"{step.name}_coefficients.png", panels, "attack angle (deg)",
-                                 "Aerodynamic coefficients (cf. thesis Fig 3.9)", markers=True, styles=FIG_3_9_STYLES)
+                                 "Aerodynamic coefficients (cf. thesis Fig 3.9)", markers=True, styles=styles)
         return [Figure(path, "Measured aerodynamic coefficients against the thesis's (cf. Fig 3.9). The virtual tunnel carries the "
                              "thesis's conventional coefficients (Table 3.3; rig.tunnel.coefficients), so ours should fall on Table 3.3: "
                              "ours is the black line with dots, Table 3.3 the hollow blue squares, Table 3.2 the red triangles")]

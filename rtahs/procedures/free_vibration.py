@@ -104,9 +104,6 @@ class FreeVibrationReference(Model):
     frequency_measured_hz: dict[Annotated[str, condition_key("Hz", "kg")], Annotated[float, Field(gt=0, le=1000)]] = {}
 
 
-DAMPING_AGREEMENT_PCT = 0.05  # zeta_m agrees with Table 4.1's within 0.05 points (its values vary 0.01-0.08 between masses)
-FREQUENCY_AGREEMENT_HZ = 0.02  # f_m within 0.02 Hz (Table 4.1 gives 3.00-3.01)
-ENVELOPE_WINDOW_S = 0.5  # Fig 4.2 (a): the decay's envelope over half-second windows, not 30 000 samples
 RESIDUAL_WINDOW_S = (0.2, 5.0)  # after release: where the motors' residual lag behind the target is fitted
 
 
@@ -175,6 +172,8 @@ class FreeVibration(Procedure):
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Table 4.1 in its shape: zeta_m per target damping (rows) and (f_t, M) (columns), f_m per
         (f_t, M), means of replicates, per group of the step's other varied inputs."""
+        damping_agreement_pct = 0.05  # zeta_m agrees with Table 4.1's within 0.05 points (its values vary 0.01-0.08 between masses)
+        frequency_agreement_hz = 0.02  # f_m within 0.02 Hz (Table 4.1 gives 3.00-3.01)
         damping = step.reference.get("damping_measured_pct", {})
         frequency = step.reference.get("frequency_measured_hz", {})
         means = self.summarize(step)["table_4_1"]
@@ -184,14 +183,14 @@ class FreeVibration(Procedure):
             key, inputs, column = f"{f_t:g}Hz_{zeta_t:g}pct_{mass:g}kg", input_label(row, step.varied), f"{f_t:g} Hz, {mass:g} kg"
             if key in damping:
                 rows.append(comparison.value_row("Table 4.1: ζ_m (%)", inputs, f"ζ_t {zeta_t:g} %", column, row["damping_measured_pct"],
-                                                 damping[key], DAMPING_AGREEMENT_PCT))
+                                                 damping[key], damping_agreement_pct))
         for _, group in means.groupby([*step.varied, "frequency_target_hz", "mass_kg"], sort=False):
             f_t, mass = group["frequency_target_hz"].iloc[0], group["mass_kg"].iloc[0]
             key = f"{f_t:g}Hz_{mass:g}kg"
             if key in frequency:
                 rows.append(comparison.value_row("Table 4.1: f_m (Hz)", input_label(group.iloc[0], step.varied), "f_m (Hz)",
                                                  f"{f_t:g} Hz, {mass:g} kg", group["frequency_measured_hz"].mean(), frequency[key],
-                                                 FREQUENCY_AGREEMENT_HZ))
+                                                 frequency_agreement_hz))
         return comparison.frame(rows)
 
     def notes(self, step: StepResults) -> list[str]:
@@ -221,6 +220,7 @@ class FreeVibration(Procedure):
         return lines
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        envelope_s = 0.5  # Fig 4.2 (a): the decay's envelope over half-second windows, not 30 000 samples
         finished = finished_runs(step, [*step.runs.columns])
         if finished.empty:
             return []
@@ -235,9 +235,11 @@ class FreeVibration(Procedure):
                                             "measured" + (f", {input_label(pick, step.varied)}" if step.varied else ""): recording["measured_heave_m"] * 1e3},
                                            [(0.0, 2.0)], f"Free vibration, M = {pick['mass_kg']:g} kg, ζ_t = {pick['damping_target_pct']:g} %, "
                                            f"f_t = {pick['frequency_target_hz']:g} Hz{replicate} (cf. thesis Fig 4.2)",
-                                           "heave (mm)", envelope_s=ENVELOPE_WINDOW_S)
+                                           "heave (mm)", envelope_s=envelope_s)
         figures.append(Figure(path, "Free-vibration time series (cf. Fig 4.2); time from the release: before it the model is ramped "
                                     "to the initial displacement and held"))
+        if finished["params.correct_sensor_skew"].eq(True).all():  # the prediction was subtracted: Figs 4.3, 4.4 would sit at 0
+            return figures
         means = self.summarize(step)["table_4_1"]
         lowest = means[means["frequency_target_hz"] == means["frequency_target_hz"].min()]
         if not lowest.empty:
@@ -249,8 +251,6 @@ class FreeVibration(Procedure):
                                      "target damping ratio (%)", f"Additional damping at {f_low:g} Hz (cf. thesis Fig 4.3)", markers=True,
                                      y_from_zero=True)
             figures.append(Figure(path, f"Additional damping ratio of the {f_low:g} Hz tests (cf. Fig 4.3)"))
-        if finished["params.correct_sensor_skew"].eq(True).all():  # the prediction was subtracted: Fig 4.4 would be one point at 0
-            return figures
         measured = (finished["damping_measured_pct"] - finished["damping_target_pct"]).to_numpy()
         predicted = (finished["damping_predicted_pct"] - finished["damping_target_pct"]).to_numpy()
         top = float(max(measured.max(), predicted.max(), 0.01)) * 1.1

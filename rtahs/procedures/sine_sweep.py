@@ -51,10 +51,6 @@ from rtahs.signals import smooth_ramp
 
 
 MAX_SWEEP_S = 3600.0
-NRMS_AGREEMENT_PCT = 3.0  # uncompensated NRMS agrees with Table 3.1's within 3 points (a tenth of it)
-DELAY_AGREEMENT_MS = 1.0  # uncompensated delay agrees with Fig 3.6's ~18 ms within 1 ms
-QUANTITIES = (("nrms_pct", "NRMS (%)", "Table 3.1"), ("max_abs_delay_ms", "max |delay| (ms)", "Fig 3.6 (a)"),
-              ("max_abs_magnitude_error", "max |magnitude - 1|", "Fig 3.6 (b)"))
 
 
 class SineSweepParams(ProcedureParams):
@@ -151,17 +147,21 @@ class SineSweep(Procedure):
         inputs (the mean over its runs, if several). With compensation the thesis's NRMS is the
         value to beat and its delay and magnitude are bounds ("within 1 ms", "below 1.4 %");
         without, its NRMS and delay are values ours should reproduce."""
+        nrms_agreement_pct = 3.0  # uncompensated NRMS agrees with Table 3.1's within 3 points (a tenth of it)
+        delay_agreement_ms = 1.0  # uncompensated delay agrees with Fig 3.6's ~18 ms within 1 ms
+        quantities = (("nrms_pct", "NRMS (%)", "Table 3.1"), ("max_abs_delay_ms", "max |delay| (ms)", "Fig 3.6 (a)"),
+                      ("max_abs_magnitude_error", "max |magnitude - 1|", "Fig 3.6 (b)"))
         runs = self.summarize(step)[""]
         means = runs.groupby([*step.varied, "compensation"], sort=False).mean(numeric_only=True).reset_index()
         rows = []
-        for column, label, table in QUANTITIES:
+        for column, label, table in quantities:
             for compensation, thesis in step.reference.get(column, {}).items():
                 for _, group in means[means["compensation"] == compensation].iterrows():
                     args = (table, input_label(group, step.varied), label, compensation, float(group[column]))
                     if compensation != "none":
                         rows.append(comparison.at_most_row(*args, thesis, thesis_value=column == "nrms_pct"))
                     elif column != "max_abs_magnitude_error":
-                        rows.append(comparison.value_row(*args, thesis, NRMS_AGREEMENT_PCT if column == "nrms_pct" else DELAY_AGREEMENT_MS))
+                        rows.append(comparison.value_row(*args, thesis, nrms_agreement_pct if column == "nrms_pct" else delay_agreement_ms))
         return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:

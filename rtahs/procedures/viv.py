@@ -60,10 +60,6 @@ from rtahs.runplan import RunPlan
 
 
 
-SCRUTON_AGREEMENT = 0.05  # Sc within 5 % of Table 4.2's (it follows the identified damping)
-LOCK_IN_AGREEMENT_MS = 0.1  # the spacing of the sweep's wind speeds near lock-in
-RIG_AMPLITUDE_AGREEMENT = 0.1  # hybrid and conventional peak amplitudes within 10 % of each other
-
 class VivParams(ProcedureParams):
     mass_kg: TargetMassKg = 15.0
     frequency_hz: Annotated[TargetFrequencyHz, Field(description="target heave frequency")] = 3.0
@@ -171,6 +167,9 @@ class Viv(Procedure):
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Table 4.2 (Sc per damping and rig), the lock-in range of section 4.2.2, and the two rigs
         against each other (the thesis: the same range, amplitudes alike)."""
+        scruton_agreement = 0.05  # Sc within 5 % of Table 4.2's (it follows the identified damping)
+        lock_in_agreement_ms = 0.1  # the spacing of the sweep's wind speeds near lock-in
+        rig_amplitude_agreement = 0.1  # hybrid and conventional peak amplitudes within 10 % of each other
         va = self.summarize(step)["va"]
         rows = []
         lock_in = step.reference.get("lock_in_ms")
@@ -179,19 +178,19 @@ class Viv(Procedure):
             thesis_sc = step.reference.get("scruton", {}).get(f"{row['damping_target_pct']:g}pct")
             if thesis_sc is not None:
                 rows.append(comparison.value_row("Table 4.2: Scruton number", "", damping, row["rig"], row["scruton"], thesis_sc,
-                                                 SCRUTON_AGREEMENT * thesis_sc))
+                                                 scruton_agreement * thesis_sc))
             if lock_in:
                 rows.append(comparison.range_row("Lock-in range (m/s), section 4.2.2", "", damping, row["rig"],
-                                                 (row["lock_in_lower_ms"], row["lock_in_upper_ms"]), tuple(lock_in), LOCK_IN_AGREEMENT_MS))
+                                                 (row["lock_in_lower_ms"], row["lock_in_upper_ms"]), tuple(lock_in), lock_in_agreement_ms))
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
             if {"hybrid", "conventional"} <= set(by_rig.index):
                 h, c = by_rig.loc["hybrid"], by_rig.loc["conventional"]
                 rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "peak amplitude ratio",
-                                                 h["peak_amplitude_mm"] / c["peak_amplitude_mm"], 1.0, RIG_AMPLITUDE_AGREEMENT))
+                                                 h["peak_amplitude_mm"] / c["peak_amplitude_mm"], 1.0, rig_amplitude_agreement))
                 edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
                 rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "lock-in edges apart (m/s)",
-                                                 edges, 0.0, LOCK_IN_AGREEMENT_MS))
+                                                 edges, 0.0, lock_in_agreement_ms))
         return comparison.frame(rows)
 
     def notes(self, step: StepResults) -> list[str]:

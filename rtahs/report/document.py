@@ -133,7 +133,9 @@ def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: p
     (collapsed) every comparison row and its summary tables. (markdown, HTML, figures, markdown
     and HTML after the figures.)"""
     results = step_results(results_dir, name, runs, reference)
-    heading = f"Step {name}: {procedure.description}"
+    pretest_of = sorted(set(runs.loc[runs["params.pretest_step"] == name, "step"])) if "params.pretest_step" in runs else []  # VIV
+    heading = (f"Step {name}: the pre-test of step {', '.join(pretest_of)} (free vibration: the damping its Scruton numbers use)"
+               if pretest_of else f"Step {name}: {procedure.description}")
     md = [f"## {heading}\n"]
     body = [f'<h2 id="{_anchor(name)}">{html.escape(heading)}</h2>']
     if results.varied:

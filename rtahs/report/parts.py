@@ -86,10 +86,10 @@ def _difference(value: object) -> str:
 def thesis_tables(comparison: pd.DataFrame) -> list[tuple[str, Part]]:
     """Each thesis table of a comparison (``rtahs.procedures.comparison`` rows) in its shape: its
     rows and columns, each cell ours, the thesis's value (or bound) and the difference with the
-    verdict; one table per group of the step's other varied inputs. (title, part) each."""
+    verdict; the step's other varied inputs lead each row's name (one row per delay, say). (title, part) each."""
     tables = []
-    for (title, inputs), rows in comparison.groupby(["table", "inputs"], sort=False):
-        heading = f"{title} — {inputs}" if inputs else str(title)
+    for heading, rows in comparison.groupby("table", sort=False):
+        rows = rows.assign(row=[f"{i}: {r}" if i else r for i, r in zip(rows["inputs"], rows["row"])])
         row_names, column_names = list(dict.fromkeys(rows["row"])), list(dict.fromkeys(rows["column"]))
         md_cells = pd.DataFrame("", index=row_names, columns=column_names)
         html_cells = pd.DataFrame("", index=row_names, columns=column_names)
@@ -102,7 +102,7 @@ def thesis_tables(comparison: pd.DataFrame) -> list[tuple[str, Part]]:
         md = md_cells.reset_index(names="").pipe(markdown_table)
         body = html_cells.reset_index(names="").pipe(lambda df: html_table(df.assign(**{"": [f"<b>{html.escape(str(v))}</b>" for v in df[""]]}),
                                                                         raw=True))
-        tables.append((heading, (md, body)))
+        tables.append((str(heading), (md, body)))
     return tables
 
 

@@ -2,7 +2,7 @@ import re
 
 import pandas as pd
 
-from rtahs.report.document import _markdown_table
+from rtahs.report.parts import markdown_table as _markdown_table
 
 
 def test_markdown_table_escapes_pipes_inside_cells():
