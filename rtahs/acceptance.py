@@ -13,8 +13,8 @@ Verdicts, with ``MARGINAL_FRACTION`` = 0.1 (the allowed band is the tolerance fo
 - ``marginal``: inside, but within 10 % of the band's width of its edge;
 - ``pass``: inside, farther from the edge than that.
 
-``evaluate`` is a pure function of the table; ``folder_gates`` reads a results folder's
-campaign.yaml, runs.parquet and summary/*.csv and evaluates every step's gates.
+``evaluate`` is a pure function of the table (``rtahs.report.gates`` reads a results folder and
+evaluates every step's gates on its summary/*.csv).
 """
 
 from __future__ import annotations
@@ -22,12 +22,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pandas as pd
-import yaml
 
 if TYPE_CHECKING:
     from rtahs.campaign.schema import GateSpec
@@ -172,36 +170,6 @@ def evaluate(step: str, gate: GateSpec, table: pd.DataFrame, group_by: Sequence[
         tested = tested.groupby(keys, sort=False)[["value", "other"]].mean().reset_index() if keys else numbers.mean().to_frame().T
     checks = [check(gate, float(row["value"]), float(row["other"]), _condition(row, keys)) for _, row in tested.iterrows()]
     return GateResult(step, gate, tuple(checks))
-
-
-def summary_path(results_dir: Path, step: str, table: str) -> Path:
-    return results_dir / "summary" / (f"{step}_{table}.csv" if table else f"{step}.csv")
-
-
-def folder_gates(results_dir: Path) -> list[GateResult]:
-    """Every gate of a results folder's campaign, evaluated on its stored summaries."""
-    from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, input_columns  # late: tables imports the procedures
-    from rtahs.procedures.registry import get_procedure
-
-    from rtahs.campaign.schema import GateSpec
-
-    campaign = yaml.safe_load((results_dir / CAMPAIGN_YAML).read_text(encoding="utf-8")) or {}
-    steps = [step for step in campaign.get("steps", []) if step.get("acceptance")]
-    if not steps:
-        return []
-    runs = pd.read_parquet(results_dir / RUNS_TABLE)
-    results = []
-    for step in steps:
-        step_runs = runs[runs["step"] == step["name"]] if "step" in runs else runs.iloc[0:0]
-        group_by = input_columns(step_runs, get_procedure(step["procedure"])) if not step_runs.empty else []
-        for spec in step["acceptance"]:
-            gate = GateSpec.model_validate(spec)
-            path = summary_path(results_dir, step["name"], gate.table)
-            if not path.is_file():
-                results.append(GateResult(step["name"], gate, (), f"no summary/{path.name} (no finished run)"))
-                continue
-            results.append(evaluate(step["name"], gate, pd.read_csv(path), group_by))
-    return results
 
 
 def closest(check: Check) -> str:

@@ -45,7 +45,7 @@ from rich.table import Table
 import rtahs
 from typer.core import TyperGroup
 
-from rtahs.acceptance import FAIL, folder_gates, verdict_lines
+from rtahs.acceptance import FAIL, verdict_lines
 from rtahs.campaign import manifest
 from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
 from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
@@ -59,6 +59,7 @@ from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
 from rtahs.campaign.verify import check_folder, stored_run_ids
 from rtahs.replay import replay_command
 from rtahs.report import build_report
+from rtahs.report.gates import folder_gates
 
 EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9

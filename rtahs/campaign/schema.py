@@ -108,7 +108,7 @@ GATE_TESTS = ("at_most", "at_least", "within", "reference", "against")
 
 
 class GateSpec(Model):
-    """One acceptance gate of a step (``rtahs.acceptance`` evaluates it; docs/report.md).
+    """One acceptance gate of a step (``rtahs.acceptance`` evaluates it, docs/report.md).
 
     ``metric`` is a column of the step's summary table (``table``: ``""`` is summary/<step>.csv,
     ``va`` summary/<step>_va.csv), restricted to the rows ``where`` says (column: value). It is

@@ -17,7 +17,6 @@ from typing import Annotated, Any, ClassVar
 import pandas as pd
 from pydantic import AfterValidator, Field
 
-from rtahs.procedures.comparison import COMPARISON_COLUMNS
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
@@ -216,8 +215,8 @@ class Procedure(ABC):
         """Tables of a step: the key ``""`` is ``summary/<step>.csv``; others ``<step>_<key>.csv``."""
 
     def compare(self, step: StepResults) -> pd.DataFrame:
-        """Ours beside the thesis from ``step.reference``: ``rtahs.procedures.comparison`` rows."""
-        return pd.DataFrame(columns=COMPARISON_COLUMNS)
+        """Ours beside the thesis from ``step.reference``: ``rtahs.procedures.comparison`` rows (none by default)."""
+        return pd.DataFrame()
 
     def notes(self, step: StepResults) -> list[str]:
         """Sentences for the report: where ours and the thesis's differ, and why, with the numbers."""

@@ -28,8 +28,9 @@ from rtahs.campaign.tables import TICK_TIMING, step_results
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.procedures.base import Figure, Procedure
 from rtahs.procedures.registry import get_procedure
-from rtahs.acceptance import GateResult, folder_gates
+from rtahs.acceptance import GateResult
 from rtahs.report import parts, plots
+from rtahs.report.gates import folder_gates
 
 CONTENTS_MARK = "<!--contents-->"
 GATES_NOTE = ("Each gate holds a metric of the step's summary to the campaign's criterion; pass: inside the allowed band, farther than "

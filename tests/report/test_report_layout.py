@@ -15,11 +15,12 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rtahs.acceptance import FAIL, PASS, folder_gates
+from rtahs.acceptance import FAIL, PASS
 from rtahs.campaign.tables import step_results
 from rtahs.cli import app
 from rtahs.procedures.registry import get_procedure
 from rtahs.report import plots
+from rtahs.report.gates import folder_gates
 
 from tests.report.browser import Chromium, chromium_path, page_problems
 
