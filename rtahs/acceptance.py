@@ -179,7 +179,9 @@ def closest(check: Check) -> str:
 
 
 def verdict_lines(results: Sequence[GateResult]) -> list[str]:
-    """One line per gate for the terminal: ``pass  sweep/delay_compensated: max_abs_delay_ms ≤ 1 ... (worst: 0.04424)``."""
+    """One line per gate for the terminal: its verdict, step/name, criterion and the check closest
+    to the edge (``pass     sweep/delay_compensated: max_abs_delay_ms ≤ 1 (compensation improved_aic);
+    1 checked, closest to the edge: 0.04424 (all runs)``), or why nothing was tested."""
     lines = []
     for result in results:
         worst = result.worst

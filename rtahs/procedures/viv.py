@@ -31,7 +31,6 @@ from rtahs.config import (
 )
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
-    input_label,
     RIG_LABELS,
     DampingPct,
     DisplacementMm,
