@@ -45,6 +45,10 @@ class Model(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
+IDENTIFIER = r"^[a-z0-9_]+$"  # a name in a campaign file: a step, a procedure, a gate
+MAX_NAME_CHARS = 64  # a campaign's or step's name (a folder name and a column of every table)
+
+
 class MotorConfig(Model):
     """Linear motors and their drivers: a cascaded servo on a moving mass plus a transport delay.
 

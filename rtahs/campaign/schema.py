@@ -18,6 +18,8 @@ A campaign (``campaigns/*.yaml``)::
           product: {key: [values]}   # cartesian product, keys in the given order
           zip: {key: [values]}       # equal lengths; combined as product x zip
         replicates: 1                # > 1 adds params.replicate = 0..n-1
+        acceptance:                  # gates on the step's summary (GateSpec; docs/report.md)
+          - {name: delay, metric: max_abs_delay_ms, where: {compensation: improved_aic}, at_most: 1.0}
 
 A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunnel.wind_speed_ms``,
 ``controller.compensation.method``); a key that starts with none of these sections is a parameter
@@ -30,18 +32,17 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, Field, ValidationError
 
 from rtahs.campaign.errors import NO_VALUE, from_validation
 from rtahs.campaign.loader import Document, join
-from rtahs.config import Model
+from rtahs.acceptance import GATE_TESTS, GateSpec
+from rtahs.config import IDENTIFIER, MAX_NAME_CHARS, Model
 from rtahs.results.identity import SETTINGS
 
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
-IDENTIFIER = r"^[a-z0-9_]+$"
-MAX_NAME_CHARS = 64  # a campaign's or step's name (a folder name and a column of every table)
 MAX_RUNS = 10_000  # runs in one campaign (each is planned and prepared before any runs)
 MAX_SEED = 2**63 - 1
 SECTIONS = ("params", "rig", "controller")
@@ -107,6 +108,7 @@ class StepSpec(Model):
     controller: dict[str, Any] = {}
     grid: GridSpec = GridSpec()
     replicates: Annotated[int, Field(ge=1)] = 1
+    acceptance: list[GateSpec] = []
 
 
 class CampaignSpec(Model):
@@ -150,8 +152,30 @@ def validate_campaign(document: Document) -> CampaignSpec:
         _check_grid(document, f"steps.{i}.grid", step.grid)
         total = _check_run_count(document, f"steps.{i}", step, total)
         _check_set_once(document, f"steps.{i}", step)
+        _check_gates(document, f"steps.{i}.acceptance", step.acceptance)
     _check_sets_reach_runs(document, campaign)
     return campaign
+
+
+def _check_gates(document: Document, path: str, gates: list[GateSpec]) -> None:
+    """Each gate gives exactly one test, a tolerance exactly when its test needs one, a ``within``
+    from low to high, and a name no other gate of the step has (a verdict names its gate)."""
+    first_with: dict[str, int] = {}
+    for j, gate in enumerate(gates):
+        here = f"{path}.{j}"
+        given = [name for name in GATE_TESTS if getattr(gate, name) is not None]
+        if len(given) != 1:
+            raise document.error(here, NO_VALUE, f"gives {', '.join(given) or 'no test'}; give exactly one of {', '.join(GATE_TESTS)}")
+        needs_tolerance = given[0] in ("reference", "against")
+        if needs_tolerance and gate.tolerance is None:
+            raise document.error(f"{here}.{given[0]}", getattr(gate, given[0]), "needs a tolerance (the allowed difference)")
+        if not needs_tolerance and gate.tolerance is not None:
+            raise document.error(f"{here}.tolerance", gate.tolerance, f"{given[0]} takes no tolerance (only reference and against do)")
+        if gate.within is not None and not gate.within[0] < gate.within[1]:
+            raise document.error(f"{here}.within", gate.within, "must be [lo, hi] with lo < hi")
+        if gate.name in first_with:
+            raise document.error(f"{here}.name", gate.name, f"duplicate gate name (gate {first_with[gate.name]} of this step has it)")
+        first_with[gate.name] = j
 
 
 def _check_run_count(document: Document, path: str, step: StepSpec, before: int) -> int:

@@ -29,8 +29,10 @@ from rtahs.config import (
     SpecimenConfig,
     TunnelConfig,
 )
+from rtahs.procedures import comparison
 from rtahs.procedures.base import (
-    COMPARISON_COLUMNS,
+    CONVENTIONAL,
+    HYBRID,
     DampingPct,
     DisplacementMm,
     Figure,
@@ -46,6 +48,7 @@ from rtahs.procedures.base import (
     condition_key,
     finished_runs,
     in_the_wind,
+    rig_label,
 )
 from rtahs.procedures.release import (
     check_stability,
@@ -54,15 +57,8 @@ from rtahs.procedures.release import (
 )
 from rtahs.recording import Recording
 from rtahs import plots
-from rtahs.rig.registry import is_hybrid
 from rtahs.runplan import RunPlan
 
-HYBRID, CONVENTIONAL = "hybrid", "conventional"  # the metric ``rig``: the two rigs the thesis compares
-
-
-def rig_label(kind: str) -> str:
-    """A run's ``rig`` label: hybrid for a rig kind with a controller loop, conventional otherwise."""
-    return HYBRID if is_hybrid(kind) else CONVENTIONAL
 
 
 class VivParams(ProcedureParams):
@@ -98,6 +94,7 @@ class Viv(Procedure):
     description = "Vortex-induced vibration: wind-speed sweep and VA curve, hybrid and conventional (Fig 4.7, Table 4.2)"
     Params = VivParams
     Reference = VivReference
+    INPUT_COLUMNS = {"rig.kind": "rig", "params.damping_pct": "damping_target_pct", "params.wind_speed_ms": "wind_speed_ms"}
 
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms)
@@ -169,24 +166,33 @@ class Viv(Procedure):
         return {"": table, "va": pd.DataFrame(curves, columns=va_columns)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
+        """Table 4.2 (Sc per damping and rig), the lock-in range of section 4.2.2, and the two rigs
+        against each other (the thesis: the same range, amplitudes alike)."""
+        scruton_agreement = 0.05  # Sc within 5 % of Table 4.2's (it follows the identified damping)
+        lock_in_agreement_ms = 0.1  # the spacing of the sweep's wind speeds near lock-in
+        rig_amplitude_agreement = 0.1  # hybrid and conventional peak amplitudes within 10 % of each other
         va = self.summarize(step)["va"]
         rows = []
+        lock_in = step.reference.get("lock_in_ms")
         for _, row in va.iterrows():
-            condition = f"{row['rig']}, zeta {row['damping_target_pct']:g} %"
+            damping = f"ζ {row['damping_target_pct']:g} %"
             thesis_sc = step.reference.get("scruton", {}).get(f"{row['damping_target_pct']:g}pct")
             if thesis_sc is not None:
-                rows.append(("Sc (Table 4.2)", condition, row["scruton"], thesis_sc))
-            lock_in = step.reference.get("lock_in_ms")
+                rows.append(comparison.value_row("Table 4.2: Scruton number", "", damping, row["rig"], row["scruton"], thesis_sc,
+                                                 scruton_agreement * thesis_sc))
             if lock_in:
-                rows.append(("lock-in range (m/s)", condition, f"{row['lock_in_lower_ms']:.2f}-{row['lock_in_upper_ms']:.2f}", f"{lock_in[0]}-{lock_in[1]}"))
+                rows.append(comparison.range_row("Lock-in range (m/s), section 4.2.2", "", damping, row["rig"],
+                                                 (row["lock_in_lower_ms"], row["lock_in_upper_ms"]), tuple(lock_in), lock_in_agreement_ms))
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
             if {HYBRID, CONVENTIONAL} <= set(by_rig.index):
                 h, c = by_rig.loc[HYBRID], by_rig.loc[CONVENTIONAL]
-                rows.append(("peak amplitude hybrid/conventional", f"zeta {damping:g} %", h["peak_amplitude_mm"] / c["peak_amplitude_mm"], "~1"))
-                rows.append(("lock-in edges hybrid - conventional (m/s)", f"zeta {damping:g} %",
-                             f"{h['lock_in_lower_ms'] - c['lock_in_lower_ms']:+.2f} / {h['lock_in_upper_ms'] - c['lock_in_upper_ms']:+.2f}", "same range"))
-        return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
+                rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "peak amplitude ratio",
+                                                 h["peak_amplitude_mm"] / c["peak_amplitude_mm"], 1.0, rig_amplitude_agreement))
+                edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
+                rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "lock-in edges apart (m/s)",
+                                                 edges, 0.0, lock_in_agreement_ms))
+        return comparison.frame(rows)
 
     def notes(self, step: StepResults) -> list[str]:
         """Where the hybrid and the conventional rig differ, by how much, and what it is due to."""
@@ -214,6 +220,9 @@ class Viv(Procedure):
             lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             colour = colours[sorted(table["damping_target_pct"].unique()).index(damping) % len(colours)]
             styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == CONVENTIONAL else "--"})
+        lock_in = step.reference.get("lock_in_ms")
+        bands = [(lock_in[0], lock_in[1], f"thesis lock-in {lock_in[0]:g}-{lock_in[1]:g} m/s")] if lock_in else []
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
-                                 "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles)
-        return [Figure(path, "Maximum amplitude against wind speed, hybrid and conventional rigs (cf. Fig 4.7)")]
+                                 "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles, bands=bands)
+        return [Figure(path, "Maximum amplitude against wind speed, hybrid (dashed) and conventional (solid) rigs, one colour a Scruton number, "
+                                  "the thesis's lock-in range shaded (cf. Fig 4.7)")]
