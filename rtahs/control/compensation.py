@@ -41,8 +41,9 @@ from rtahs.config import CompensationConfig
 
 METHOD_CODES = {"none": 0, "inverse": 1, "aic": 2, "improved_aic": 3}
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 COMPENSATOR_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("method", np.int64),
         ("alpha_es", np.float64),
         ("k_est", np.float64),
@@ -63,7 +64,7 @@ COMPENSATOR_DTYPE = np.dtype(
         ("ai_integral", np.float64),
         ("d_alpha", np.float64),
         ("d_k", np.float64),
-    ]
+    ])
 )
 
 

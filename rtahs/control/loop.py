@@ -40,8 +40,9 @@ from rtahs.control.integrator import cdm_matrices, cdm_step
 
 STATUS_RUNNING, STATUS_RAMPING, STATUS_STOPPED = 0, 1, 2
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 CONTROLLER_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("dt_s", np.float64),
         ("feedback_measured", np.bool_),
         ("force_feedback", np.bool_),
@@ -58,7 +59,7 @@ CONTROLLER_DTYPE = np.dtype(
         ("command", np.float64, (ch.N_DOF,)),
         ("wind_force", np.float64, (ch.N_DOF,)),
         ("work", np.float64, (8, ch.N_DOF)),  # the tick's scratch vectors: no allocation per tick
-    ]
+    ])
 )
 W_TARGET_NOW, W_NEXT, W_FORCE, W_FED_NOW, W_FED_BEFORE, W_INTEGRATED, W_RHS, W_COMMAND = range(8)
 
@@ -238,11 +239,11 @@ class Controller:
 
     @property
     def command(self) -> np.ndarray:
-        return self.state[0]["command"].copy()
+        return self.state["command"][0].copy()  # field first: ndarray indexing, not np.record's Python-level __getitem__ (per tick)
 
     @property
     def status(self) -> int:
-        return int(self.state[0]["status"])
+        return int(self.state["status"][0])
 
     def safety_events(self) -> list[dict[str, object]]:
         """Every safety event so far, in order (the first is the trip): rule, time_s, value, limit, description."""

@@ -72,8 +72,9 @@ RULES = {
 RULE_OPERATOR_STOP = 100
 RULES[RULE_OPERATOR_STOP] = ("operator_stop", "interrupted by the operator", "")
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 SAFETY_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("stroke_m", np.float64),
         ("load_cell_range_n", np.float64),
         ("accelerometer_range_ms2", np.float64),
@@ -102,7 +103,7 @@ SAFETY_DTYPE = np.dtype(
         ("event_value", np.float64, (EVENT_CAPACITY,)),
         ("event_limit", np.float64, (EVENT_CAPACITY,)),
         ("event_channel", np.int64, (EVENT_CAPACITY,)),  # measurement channel, -1 if none
-    ]
+    ])
 )
 
 

@@ -53,8 +53,9 @@ BLOCK_TICKS = 2048  # ticks of noise and wind drawn at a time (4 s at 2 ms); a c
 N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
 TRUE_DRAG, TRUE_LIFT, TRUE_MOMENT, TRUE_ACCEL_HEAVE, TRUE_ACCEL_PITCH = range(N_TRUE)
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 RIG_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("dt_s", np.float64),
         ("tick", np.int64),
         ("delay_ticks", np.int64),
@@ -94,7 +95,7 @@ RIG_DTYPE = np.dtype(
         ("stop_stiffness_n_per_m", np.float64),
         ("stop_damping_ns_per_m", np.float64),
         ("work", np.float64, (8,)),  # scratch: no allocation per tick
-    ]
+    ])
 )
 
 
@@ -591,7 +592,7 @@ class SimulatedRig:
 
     @property
     def tick(self) -> int:
-        return int(self.state[0]["tick"])
+        return int(self.state["tick"][0])  # field first: ndarray indexing, not np.record's Python-level __getitem__ (per tick)
 
     def read(self) -> np.ndarray:
         i = self.tick

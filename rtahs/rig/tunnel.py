@@ -29,8 +29,9 @@ import numpy as np
 from rtahs.analysis.aero import interpolate_coefficients
 from rtahs.config import SpecimenConfig, TunnelConfig
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 VIV_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("enabled", np.bool_),
         ("half_rho_d_span", np.float64),  # rho D span / 2: q D span = this * U^2
         ("depth_m", np.float64),
@@ -42,7 +43,7 @@ VIV_DTYPE = np.dtype(
         ("mean_displacement", np.float64),
         ("mean_square_displacement", np.float64),
         ("mean_square_velocity", np.float64),
-    ]
+    ])
 )
 SKIP_BLOCK = 65_536  # normals drawn at a time to move a generator past a long run's draws
 
