@@ -6,16 +6,17 @@ kernels"). What made them fail as Python: their state is one-element structured 
 element numba reads as a record with attribute access (``state[0].tick``), while numpy's element of
 a plain structured dtype is a ``numpy.void`` without it. The state dtypes are therefore declared
 with ``numpy.record`` as their type: numpy's element is then a ``numpy.record`` (attribute access,
-a view into the array) and numba types the array exactly as before (same signature, same machine
-code, same cache entries).
+a view into the array) and numba types the array exactly as before (the same ``Record`` type and
+signature, so the same compiled code).
 
 **Tolerance.** The compiled and the Python kernels do the same float64 operations in the same
 order: numba compiles without ``fastmath`` (LLVM neither contracts a*b+c into an FMA nor reorders a
 sum), and ``math.exp``/``math.cos`` are the same C library's functions in both. What may still
-differ is the last bit of an operation the two lower differently (``x ** 2`` is a multiplication
-compiled and ``pow()`` in CPython, exact to 0.52 ulp in glibc, not 0.5). Such a difference is the
-same kind as a CPU's last-bit difference in the rig's set-up, so the results are held to the
-tolerances the golden recordings are held to across machines (``replay.tolerance``): each recorded
+differ is the last bit of an operation the two lower differently (``x ** 2`` in ``viv_lift`` is
+``pow()`` in CPython, correctly rounded in nearly every case but not guaranteed to equal the
+product numba may compile). Such a difference is the same kind as a CPU's last-bit difference
+in the rig's set-up, so the results are held to the tolerances the golden recordings are held to
+across machines (``replay.tolerance``): each recorded
 channel within ``SERIES_FLOAT32_ULPS`` float32 spacings of its peak, metrics and summary tables
 within ``REGENERATED_RTOL``, statuses, reasons and safety events' rules and ticks exactly.
 Measured on the development machine: no difference at all (``campaign.compare.differences`` of the
