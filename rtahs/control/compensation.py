@@ -44,8 +44,9 @@ from rtahs.config import CompensationConfig, CompensationMethod
 METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3
 NONE, AIC, IMPROVED_AIC = METHOD_CODES["none"], METHOD_CODES["aic"], METHOD_CODES["improved_aic"]
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 COMPENSATOR_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("method", np.int64),
         ("alpha_es", np.float64),
         ("k_est", np.float64),
@@ -66,7 +67,7 @@ COMPENSATOR_DTYPE = np.dtype(
         ("ai_integral", np.float64),
         ("d_alpha", np.float64),
         ("d_k", np.float64),
-    ]
+    ])
 )
 
 

@@ -93,8 +93,9 @@ EVENT_CAPACITY = 64  # events kept per run; later ones are counted
 ENCODER_WINDOW_S = 0.5  # longest stretch the frozen-encoder rule watches an unchanged reading
 FROZEN_ENCODER_M = 1e-3  # how far both witnesses must move (at the motors) while the reading stands still
 
+# np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 SAFETY_DTYPE = np.dtype(
-    [
+    (np.record, [
         ("stroke_m", np.float64),
         ("load_cell_range_n", np.float64),
         ("accelerometer_range_ms2", np.float64),
@@ -123,7 +124,7 @@ SAFETY_DTYPE = np.dtype(
         ("event_value", np.float64, (EVENT_CAPACITY,)),
         ("event_limit", np.float64, (EVENT_CAPACITY,)),
         ("event_channel", np.int64, (EVENT_CAPACITY,)),  # measurement channel, -1 if none
-    ]
+    ])
 )
 
 
