@@ -1,11 +1,13 @@
 """rtahs: real-time aeroelastic hybrid simulation of bridge-deck section models.
 
-Importing the package sets up two things before anything else of rtahs is imported:
+Importing the package sets up two things before anything else of rtahs is imported, and
+imports nothing heavy itself (no numba: the command line's help and ``validate`` start at once):
 
 * numba's compile cache: a directory keyed by the source of every module that compiles code, and
-  every cache file sealed with the sha256 of its contents (``_SealedCacheFile``), so that a
+  every cache file sealed with the sha256 of its contents (``rtahs.numba_cache``), so that a
   corrupted file (truncated, edited, bit rot) is detected, compiled again and rewritten instead
-  of crashing the process or running wrong machine code;
+  of crashing the process or running wrong machine code. The seal is put on numba when
+  ``numba.core.caching`` is first imported (``_SealOnImport``), whoever imports it;
 * for the ``rtahs`` command line only: a Ctrl-C while it is still importing exits 130 without a
   traceback and without running anything (``rtahs.cli.main`` restores Python's own handler when
   the command starts). The handler leaves at once rather than raise ``KeyboardInterrupt``: a
@@ -15,15 +17,25 @@ Importing the package sets up two things before anything else of rtahs is import
 """
 
 import hashlib
+import importlib.abc
+import importlib.machinery
 import os
-import pickle
 import signal
 import sys
 from pathlib import Path
-from types import TracebackType
+from types import ModuleType, TracebackType
 from typing import Any
 
 EXIT_INTERRUPTED = 130
+CACHE_FORMAT = "numba_cache.py"  # the module that defines the cache files' format (their seal)
+
+
+def stderr_line(line: str) -> None:
+    """One line on stderr, unbuffered (numba may be called from a forked worker), if stderr can take it."""
+    try:
+        os.write(2, (line + "\n").encode(errors="replace"))
+    except OSError:
+        pass
 
 
 def _numba_cache_dir() -> Path:
@@ -31,14 +43,15 @@ def _numba_cache_dir() -> Path:
 
     numba's ``cache=True`` invalidates a function's cache only when its own file changes, not
     when a compiled function it calls (in another module) does: a stale kernel would run silently.
-    Keying the cache directory by a hash of every module that compiles code (this one included:
-    it defines the cache's file format) makes any change to them recompile everything.
+    Keying the cache directory by a hash of every module that compiles code (and of
+    ``CACHE_FORMAT``, which defines the cache's file format) makes any change to them recompile
+    everything.
     """
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parent
     for path in sorted(package.rglob("*.py")):
         source = path.read_bytes()
-        if b"import numba" in source:
+        if b"import numba" in source or path.relative_to(package).as_posix() == CACHE_FORMAT:
             digest.update(path.relative_to(package).as_posix().encode())
             digest.update(source)
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
@@ -72,87 +85,44 @@ if _is_command_line():
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(_numba_cache_dir()))
 
-import numba.core.caching  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
 
-SEAL = b"rtahs-sha256\n"
-_SEAL_LENGTH = len(SEAL) + hashlib.sha256().digest_size
-_CORRUPT: set[str] = set()  # the cache files found corrupt in this process
-_UNWRITABLE: set[str] = set()  # the cache folders this process could not write to
+class _SealOnImport(importlib.abc.MetaPathFinder):
+    """Seals numba's cache (``rtahs.numba_cache.seal``) the moment ``numba.core.caching`` is imported.
 
-
-def _unseal(data: bytes, path: str) -> bytes | None:
-    """The payload of a sealed cache file, or None (and one line on stderr) when it does not match its seal."""
-    payload = data[_SEAL_LENGTH:]
-    if data[:len(SEAL)] == SEAL and data[len(SEAL):_SEAL_LENGTH] == hashlib.sha256(payload).digest():
-        return payload
-    _corrupt(path)
-    return None
-
-
-def _corrupt(path: str) -> None:
-    """Say once per process that the cache file ``path`` is corrupt (numba reads an index twice: to load, then to save)."""
-    if path not in _CORRUPT:
-        _CORRUPT.add(path)
-        stderr_line(f"rtahs: compiled-code cache file {path} is corrupt: compiling it again")
-
-
-def stderr_line(line: str) -> None:
-    """One line on stderr, unbuffered (numba may be called from a forked worker), if stderr can take it."""
-    try:
-        os.write(2, (line + "\n").encode(errors="replace"))
-    except OSError:
-        pass
-
-
-class _SealedCacheFile(numba.core.caching.IndexDataCacheFile):
-    """numba's index and data files with a seal (``SEAL`` and the payload's sha256) before the payload.
-
-    A file whose seal does not match is a cache miss: numba compiles the function again and
-    overwrites the file (numba itself would raise from ``pickle``, abort in LLVM or run damaged
-    code). The index is numba's format (its version, pickled, then the payload) with the payload
-    sealed; the loaders repeat numba's own checks (version, source stamp).
+    Importing rtahs imports no numba (``rtahs --help`` or ``rtahs validate`` need none): whichever
+    module first compiles code imports numba, and with it ``numba.core.caching``, whose loader
+    this finder wraps, so the seal is in place before any function's cache exists.
     """
 
-    def save(self, key: Any, data: Any) -> None:
-        """numba's ``save``; a cache that cannot be written (a full or read-only disk) costs a
-        compilation next time, not this process: one line on stderr, and on."""
-        try:
-            super().save(key, data)
-        except OSError as error:
-            if self._cache_path not in _UNWRITABLE:
-                _UNWRITABLE.add(self._cache_path)
-                stderr_line(f"rtahs: cannot write the compiled-code cache in {self._cache_path} ({error.strerror or error}): "
-                      "it is compiled again next time")
-
-    def _dump(self, obj: Any) -> bytes:
-        payload = super()._dump(obj)
-        return SEAL + hashlib.sha256(payload).digest() + payload
-
-    def _load_index(self) -> dict[Any, str]:
-        try:
-            with open(self._index_path, "rb") as file:
-                version = pickle.load(file)
-                data = file.read()
-        except FileNotFoundError:
-            return {}
-        except Exception:  # noqa: BLE001 -- whatever pickle raises on damaged bytes: the version before the seal is corrupt
-            _corrupt(self._index_path)
-            return {}
-        if version != self._version:
-            return {}
-        payload = _unseal(data, self._index_path)
-        if payload is None:
-            return {}
-        stamp, overloads = pickle.loads(payload)
-        return overloads if stamp == self._source_stamp else {}
-
-    def _load_data(self, name: str) -> Any:
-        path = self._data_path(name)
-        with open(path, "rb") as file:
-            payload = _unseal(file.read(), path)
-        if payload is None:
-            raise FileNotFoundError(path)  # what numba's ``load`` takes for a miss
-        return pickle.loads(payload)
+    def find_spec(self, name: str, path: Any, target: Any = None) -> importlib.machinery.ModuleSpec | None:
+        if name != NUMBA_CACHING:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _SealingLoader(spec.loader)
+        return spec
 
 
-numba.core.caching.IndexDataCacheFile = _SealedCacheFile  # type: ignore[misc]  (read when a function's cache is made)
+class _SealingLoader(importlib.abc.Loader):
+    """numba's own loader of ``numba.core.caching``, then the seal on the module it made."""
+
+    def __init__(self, loader: importlib.abc.Loader) -> None:
+        self.loader = loader
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self.loader.exec_module(module)
+        from rtahs.numba_cache import seal
+
+        seal(module)
+
+
+NUMBA_CACHING = "numba.core.caching"
+if NUMBA_CACHING in sys.modules:  # numba was imported before rtahs (a notebook, a test runner's plugin)
+    from rtahs.numba_cache import seal
+
+    seal(sys.modules[NUMBA_CACHING])
+else:
+    sys.meta_path.insert(0, _SealOnImport())

@@ -30,6 +30,7 @@ problem; ``rtahs.campaign.verify``).
 from __future__ import annotations
 
 import errno
+import importlib
 import os
 import shlex
 import signal
@@ -37,27 +38,23 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, NoReturn
 
 import typer
-from rich.table import Table
+import typer.main
+import typer.models
+from typer.core import TyperCommand, TyperGroup
 
 import rtahs
-from typer.core import TyperGroup
-
 from rtahs.campaign import manifest
-from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
 from rtahs.campaign.interrupt import EXIT_OUTPUT_CLOSED, OutputClosed, OutputConsole
-from rtahs.campaign.errors import CampaignError, format_value
-from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
 from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
 from rtahs.campaign.lock import LOCK, CampaignLock, LockHeld, holder_may_run, read_lock
-from rtahs.campaign.runner import (EXIT_FAILED, EXIT_INTERRUPTED, NOT_RUN, STOPPED_FAILURES, CampaignResult, plan_actions, run_campaign,
-                                   stale_runs, status_tables)
-from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE, rebuild_from_store
-from rtahs.campaign.verify import check_folder, stored_run_ids
-from rtahs.replay import replay_command
-from rtahs.report import build_report
+
+if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.plan import Campaign, Run
+    from rtahs.campaign.runner import CampaignResult
 
 EXIT_INVALID, EXIT_FILESYSTEM = 2, 3
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
@@ -71,7 +68,31 @@ CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "Click
 class _Commands(TyperGroup):
     """The command group: a command writing into a closed pipe stops with ``OutputClosed`` (exit
     141), not with click's silent exit 1; a usage error (an unknown option, ``--jobs abc``) is one
-    line on stderr naming the command, exit 2, like every other bad input, not click's box."""
+    line on stderr naming the command, exit 2, like every other bad input, not click's box.
+
+    A command in ``lazy`` (name -> module, function, one-line help) is imported only when it runs:
+    ``rtahs --help`` lists it from its one-line help alone.
+    """
+
+    lazy: ClassVar[dict[str, tuple[str, str, str]]] = {}
+
+    def list_commands(self, ctx: typer.Context) -> list[str]:
+        return [*super().list_commands(ctx), *(name for name in self.lazy if name not in self.commands)]
+
+    def get_command(self, ctx: typer.Context, cmd_name: str) -> Any:
+        if cmd_name in self.lazy and cmd_name not in self.commands:
+            return TyperCommand(cmd_name, help=self.lazy[cmd_name][2])  # for the listing; resolve_command loads it
+        return super().get_command(ctx, cmd_name)
+
+    def resolve_command(self, ctx: typer.Context, args: list[str]) -> Any:
+        name, command, rest = super().resolve_command(ctx, args)
+        if name in self.lazy and name not in self.commands:
+            module, function, _ = self.lazy[name]
+            callback = getattr(importlib.import_module(module), function)
+            command = typer.main.get_command_from_info(typer.models.CommandInfo(name=name, callback=callback),
+                                                       pretty_exceptions_short=True, rich_markup_mode=typer.core.DEFAULT_MARKUP_MODE)
+            self.commands[name] = command
+        return name, command, rest
 
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         try:
@@ -99,7 +120,8 @@ console = OutputConsole(highlight=False)
 
 Sets = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
                                                    help="Override a campaign field by dotted path (repeatable), e.g. rig.motor.stroke_mm=30.")]
-ProceduresDir = Annotated[Path | None, typer.Option("--procedures", help="Procedures directory (default: <campaign dir>/../procedures, else ./procedures).")]
+ProceduresDir = Annotated[Path | None, typer.Option("--procedures", metavar="DIR", help=(
+    "Procedures directory (default: <campaign dir>/../procedures, else ./procedures, else the built-in ones)."))]
 
 
 def _invalid(error: CampaignError | str) -> NoReturn:
@@ -116,6 +138,9 @@ def _jobs_in_range(value: int) -> int:
 
 def _plan(path: str, sets: list[str] | None, procedures: Path | None) -> tuple[Campaign, list[Run]]:
     """The campaign and all its runs, validated and prepared; invalid input exits 2."""
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.plan import load_campaign, plan_runs
+
     try:
         campaign = load_campaign(path, sets=sets or [], procedures_dir=procedures)
         return campaign, plan_runs(campaign)
@@ -129,10 +154,14 @@ def _count(n: int, thing: str) -> str:
 
 
 def _varied(run: Run) -> str:
+    from rtahs.campaign.errors import format_value
+
     return ", ".join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
 
 
 def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
+    from rich.table import Table
+
     table = Table(title=f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}")
     for column in ("step", "#", "run_id", "procedure", "varied"):
         table.add_column(column, overflow="fold")
@@ -144,6 +173,8 @@ def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
 def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: bool) -> None:
     """What a run of the command would do, one plain line per run (greppable, never wrapped); with
     ``--fresh`` first whether it may delete at all (a foreign file exits 2 before anything is listed)."""
+    from rtahs.campaign.runner import plan_actions, stale_runs
+
     deletion = None if resume else _fresh_deletion(out_dir)
     actions = plan_actions(out_dir, runs, resume=resume)
     stale = stale_runs(out_dir, runs)
@@ -205,6 +236,8 @@ def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: 
 
 def _summary(name: str, result: CampaignResult) -> str:
     """One line: the counts, why it stopped early (if it did), where the results are."""
+    from rtahs.campaign.runner import NOT_RUN, STOPPED_FAILURES
+
     again = f", {len(result.reanalysed)} re-analysed" if result.reanalysed else ""
     line = (f"{name}: {result.count(FINISHED)} finished ({result.skipped} kept from before{again}), {result.count(ABORTED)} aborted, "
             f"{result.count(FAILED)} failed")
@@ -239,10 +272,12 @@ def campaign_command(
         _invalid(f"--fail-fast stops at the first failed or aborted run; it contradicts --max-failures {max_failures}")
     limit = 1 if not keep_going else max_failures
     try:
+        from rtahs.campaign.runner import run_campaign, status_tables
+
         campaign, runs = _plan(path, sets, procedures)
     except KeyboardInterrupt:
         typer.echo("interrupted while checking the campaign: nothing was run or written", err=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        raise typer.Exit(rtahs.EXIT_INTERRUPTED) from None
     out_dir = out / campaign.spec.name
     if dry_run:
         _print_actions(campaign, runs, out_dir, resume)
@@ -255,7 +290,7 @@ def campaign_command(
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
         typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        raise typer.Exit(rtahs.EXIT_INTERRUPTED) from None
     for table in status_tables(result, campaign.spec.name):
         console.print(table)
     console.print(_summary(campaign.spec.name, result), markup=False, soft_wrap=True)
@@ -285,6 +320,11 @@ def report(
 
     A run that is not intact (rtahs verify) is left out of the summaries and the report, which lists it and why; exit 1.
     """
+    from rtahs.campaign.runner import EXIT_FAILED
+    from rtahs.campaign.tables import rebuild_from_store
+    from rtahs.campaign.verify import check_folder
+    from rtahs.report import build_report
+
     _results_folder(directory)
     try:
         lock = CampaignLock(directory, shlex.join(["rtahs", "report", str(directory), "--jobs", str(jobs)])).acquire()
@@ -316,15 +356,20 @@ def _lock_note(out_dir: Path, in_use: str = "") -> str:
     return f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over"
 
 
-def _results_folder(directory: Path, names: tuple[str, ...] = (RUNS_TABLE, CAMPAIGN_YAML)) -> None:
-    """Exit 2 unless ``directory`` holds a campaign's results (``names``: runs.parquet and campaign.yaml)."""
-    for name in names:
+def _results_folder(directory: Path, *, runs_table: bool = True) -> None:
+    """Exit 2 unless ``directory`` holds a campaign's results: campaign.yaml and (``runs_table``) runs.parquet."""
+    from rtahs.campaign.tables import CAMPAIGN_YAML, RUNS_TABLE
+
+    for name in (RUNS_TABLE, CAMPAIGN_YAML) if runs_table else (CAMPAIGN_YAML,):
         if not (directory / name).is_file():
             _invalid(f"{directory}: not a campaign results folder (no {name})")
 
 
 def _tabled(directory: Path) -> list[str]:
     """The run ids of ``directory``'s runs.parquet, in order; an unreadable one exits 2."""
+    from rtahs.campaign.tables import RUNS_TABLE
+    from rtahs.campaign.verify import stored_run_ids
+
     try:
         return stored_run_ids(directory, folders=False)
     except (OSError, ValueError, KeyError) as error:
@@ -339,7 +384,10 @@ def verify(
 
     One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
     """
-    _results_folder(directory, (CAMPAIGN_YAML,))  # runs.parquet may be gone: that is one of the problems verify names
+    from rtahs.campaign.runner import EXIT_FAILED
+    from rtahs.campaign.verify import check_folder
+
+    _results_folder(directory, runs_table=False)  # runs.parquet may be gone: that is one of the problems verify names
     note = _lock_note(directory, in_use=": runs being written may show as not intact")
     if note:
         console.print(note, markup=False, soft_wrap=True)
@@ -355,11 +403,19 @@ def verify(
 
 @app.command("procedures")
 def procedures_command(
-    directory: Annotated[Path, typer.Option("--dir", help="Procedures directory.")] = Path(PROCEDURES_DIR),
+    procedures: ProceduresDir = None,
+    old_dir: Annotated[Path | None, typer.Option("--dir", hidden=True)] = None,
 ) -> None:
     """List the procedures with their parameters, units and defaults."""
+    from rich.table import Table
+
+    from rtahs.campaign.definitions import REQUIRED, find_procedures_dir, load_all, parameter_rows
+    from rtahs.campaign.errors import CampaignError, format_value
+
+    if old_dir is not None:
+        _invalid(f"--dir {old_dir}: renamed --procedures, as on every command (rtahs procedures --procedures {old_dir})")
     try:
-        definitions = load_all(directory)
+        definitions = load_all(find_procedures_dir(override=procedures))
     except CampaignError as error:
         _invalid(error)
     for definition in definitions:
@@ -372,7 +428,50 @@ def procedures_command(
         console.print(table)
 
 
-app.command("replay")(replay_command)
+@app.command()
+def settings() -> None:
+    """List every rig and controller setting: unit, default, allowed range and meaning."""
+    from rich.padding import Padding
+    from rich.text import Text
+
+    from rtahs.campaign.settings import setting_rows
+
+    console.print("Every setting of a campaign's (or a step's) rig: and controller: blocks, e.g. --set rig.motor.transport_delay_ms=20:",
+                  markup=False)
+    for row in setting_rows():
+        unit = f" {row.unit}" if row.unit else ""
+        console.print(f"\n{row.path} = {row.default}{unit}" + (f"   allowed: {row.allowed}" if row.allowed else ""), markup=False,
+                      soft_wrap=True)
+        console.print(Padding(Text(row.description), (0, 0, 0, 4)))
+
+
+@app.command()
+def schema(
+    out: Annotated[Path | None, typer.Option(metavar="FILE", help="Write the schema here (default: standard output).")] = None,
+    procedures: ProceduresDir = None,
+) -> None:
+    """Write a JSON Schema of campaign files, for editors (the YAML language server) to complete and check them."""
+    import json
+
+    from rtahs.atomic import write_bytes
+    from rtahs.campaign.definitions import find_procedures_dir, load_all
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.schema import campaign_json_schema
+
+    try:
+        definitions = load_all(find_procedures_dir(override=procedures))
+    except CampaignError as error:
+        _invalid(error)
+    text = json.dumps(campaign_json_schema({d.name: d.procedure.Params for d in definitions}), indent=2, sort_keys=True) + "\n"
+    if out is None:
+        console.out(text, end="", highlight=False)
+    else:
+        write_bytes(out, text.encode())
+        console.print(f"wrote {out}", markup=False, soft_wrap=True)
+
+
+_Commands.lazy["replay"] = ("rtahs.replay", "replay_command", "Re-run the controller on a recorded run: check it reproduces the "
+                             "recording, or compare another compensator offline.")
 
 
 def campaign_argv(campaign: Path, out: Path, jobs: int, *extra: str) -> list[str]:

@@ -55,13 +55,18 @@ class MotorConfig(Model):
     position is ~18 ms and |H| ~ 1 over 0.1-10 Hz (Eq. 3.1).
     """
 
-    transport_delay_ms: DelayMs = 14.0
-    bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = 40.0  # 2000 Hz: a near-ideal servo (tests/control)
-    velocity_bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = 150.0
-    damping_ratio: Annotated[float, Field(gt=0, le=10)] = 0.7
-    carriage_mass_kg: MassKg = 1.2
-    stroke_mm: Annotated[float, Field(gt=0, le=1000)] = 40.0
-    encoder_resolution_um: Annotated[float, Field(ge=0, le=1000)] = 1.0
+    transport_delay_ms: DelayMs = Field(14.0, description=(
+        "Delay from the controller's command to the motor drivers [ms] (the equivalent delay with the servo is ~18 ms, Eq. 3.1)"))
+    bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = Field(40.0, description=(
+        "Position-loop bandwidth k_pp/2pi of each driver's proportional position loop [Hz]"))  # 2000 Hz: a near-ideal servo (tests/control)
+    velocity_bandwidth_hz: Annotated[float, Field(gt=0, le=10_000)] = Field(150.0, description=(
+        "Bandwidth of each driver's PI velocity loop [Hz]"))
+    damping_ratio: Annotated[float, Field(gt=0, le=10)] = Field(0.7, description="Damping ratio of the PI velocity loop [-]")
+    carriage_mass_kg: MassKg = Field(1.2, description="Moving mass of the motors' carriage, without the specimen [kg]")
+    stroke_mm: Annotated[float, Field(gt=0, le=1000)] = Field(40.0, description=(
+        "Motor stroke from the centre to each end stop [mm]"))
+    encoder_resolution_um: Annotated[float, Field(ge=0, le=1000)] = Field(1.0, description=(
+        "Position encoder count; readings are quantised to it (0: not quantised) [um]"))
 
 
 class LoadCellConfig(Model):
@@ -72,9 +77,12 @@ class LoadCellConfig(Model):
     over one tick) with white noise of ``noise_n`` per axis.
     """
 
-    delay_ms: DelayMs = 2.0
-    noise_n: Annotated[float, Field(ge=0, le=1000)] = 0.02
-    range_n: Annotated[float, Field(gt=0, le=100_000)] = 890.0
+    delay_ms: DelayMs = Field(2.0, description=(
+        "Total delay of the load cells' reading (anti-alias filter and acquisition; at least half a tick) [ms]"))
+    noise_n: Annotated[float, Field(ge=0, le=1000)] = Field(0.02, description=(
+        "White noise of each load-cell axis, standard deviation [N]"))
+    range_n: Annotated[float, Field(gt=0, le=100_000)] = Field(890.0, description=(
+        "Measuring range of each load cell; beyond it the safety layer trips [N]"))
 
 
 class AccelerometerConfig(Model):
@@ -87,9 +95,12 @@ class AccelerometerConfig(Model):
     is what adds damping in free vibration (Eq. 4.7); at least half a controller tick.
     """
 
-    delay_ms: DelayMs = 1.0
-    noise_ms2: Annotated[float, Field(ge=0, le=100)] = 0.005
-    range_ms2: Annotated[float, Field(gt=0, le=10_000)] = 19.6
+    delay_ms: DelayMs = Field(1.0, description=(
+        "Total delay of the accelerometers' reading (at least half a tick; its skew to the load cell's adds damping, Eq. 4.7) [ms]"))
+    noise_ms2: Annotated[float, Field(ge=0, le=100)] = Field(0.005, description=(
+        "White noise of each accelerometer, standard deviation [m/s^2]"))
+    range_ms2: Annotated[float, Field(gt=0, le=10_000)] = Field(19.6, description=(
+        "Measuring range of each accelerometer (|a_h| + e |theta''|); beyond it the safety layer trips [m/s^2]"))
 
 
 class SpecimenConfig(Model):
@@ -99,12 +110,16 @@ class SpecimenConfig(Model):
     m/(rho B D) ~ 906 for the 15 kg target). Supports sit at +-``support_arm_m`` chordwise.
     """
 
-    mass_kg: MassKg = 2.974
-    inertia_kgm2: Annotated[float, Field(gt=0, le=100)] = 0.0232
-    width_m: LengthM = 0.30
-    depth_m: LengthM = 0.06
-    span_m: LengthM = 0.75
-    support_arm_m: LengthM = 0.10
+    mass_kg: MassKg = Field(2.974, description="Mass of the rigid section model, M_E of Eq. 2.2 for heave [kg]")
+    inertia_kgm2: Annotated[float, Field(gt=0, le=100)] = Field(0.0232, description=(
+        "Mass moment of inertia of the section model about its axis, I_E of Eq. 2.2 for pitch [kg m^2]"))
+    width_m: LengthM = Field(0.30, description="Chord B of the section (B/D = 5) [m]")
+    depth_m: LengthM = Field(0.06, description=(
+        "Depth D of the section; the reference length of the Strouhal and reduced-velocity numbers [m]"))
+    span_m: LengthM = Field(0.75, description=(
+        "Span of the section model in the tunnel (sets the wind loads and the Scruton numbers) [m]"))
+    support_arm_m: LengthM = Field(0.10, description=(
+        "Chordwise distance e of the supports (motors, load cells, accelerometers) from the axis [m]"))
 
 
 Coefficient = Annotated[float, Field(ge=-10, le=10)]  # a force coefficient (a bluff section's are below 3)
@@ -113,10 +128,14 @@ Coefficient = Annotated[float, Field(ge=-10, le=10)]  # a force coefficient (a b
 class CoefficientTable(Model):
     """Static force coefficients over attack angle (Eq. 3.3; thesis Table 3.3 by default)."""
 
-    attack_angle_deg: list[Annotated[float, Field(ge=-90, le=90)]] = [-6.0, -3.0, 0.0, 3.0, 6.0]
-    cd: list[Coefficient] = [0.314069, 0.256529, 0.239039, 0.259385, 0.32225]
-    cl: list[Coefficient] = [-0.44341, -0.32893, -0.00181, 0.320959, 0.432646]
-    cm: list[Coefficient] = [0.048959, 0.031576, -0.0022, -0.03668, -0.05253]
+    attack_angle_deg: list[Annotated[float, Field(ge=-90, le=90)]] = Field([-6.0, -3.0, 0.0, 3.0, 6.0], description=(
+        "Attack angles of the coefficient table, strictly increasing [deg]"))
+    cd: list[Coefficient] = Field([0.314069, 0.256529, 0.239039, 0.259385, 0.32225], description=(
+        "Static drag coefficient at each attack angle (Eq. 3.3) [-]"))
+    cl: list[Coefficient] = Field([-0.44341, -0.32893, -0.00181, 0.320959, 0.432646], description=(
+        "Static lift coefficient at each attack angle (Eq. 3.3) [-]"))
+    cm: list[Coefficient] = Field([0.048959, 0.031576, -0.0022, -0.03668, -0.05253], description=(
+        "Static moment coefficient at each attack angle (Eq. 3.3) [-]"))
 
     @model_validator(mode="after")
     def _same_length(self) -> "CoefficientTable":
@@ -136,27 +155,37 @@ class VivConfig(Model):
     and an amplitude that falls with the Scruton number over Sc = 68-214 (Table 4.2).
     """
 
-    enabled: bool = True
-    y1_peak: Annotated[float, Field(gt=0, le=1e6)] = 500.0
-    lock_in_reduced_velocity: Annotated[float, Field(gt=0, le=1000)] = 10.0
-    lock_in_width: Annotated[float, Field(gt=0, le=1000)] = 0.9
-    epsilon: Annotated[float, Field(gt=0, le=1e6)] = 420.0
-    shedding_lift_coefficient: Annotated[float, Field(ge=0, le=10)] = 0.02
-    frequency_averaging_s: DurationS = 2.0
+    enabled: bool = Field(True, description="Whether the tunnel applies the self-excited vortex-induced lift")
+    y1_peak: Annotated[float, Field(gt=0, le=1e6)] = Field(500.0, description=(
+        "Peak of the Ehsan-Scanlan aerodynamic damping parameter Y1 over reduced velocity [-]"))
+    lock_in_reduced_velocity: Annotated[float, Field(gt=0, le=1000)] = Field(10.0, description=(
+        "Reduced velocity U/(f D) at the centre of lock-in [-]"))
+    lock_in_width: Annotated[float, Field(gt=0, le=1000)] = Field(0.9, description=(
+        "Width of the lock-in range in reduced velocity [-]"))
+    epsilon: Annotated[float, Field(gt=0, le=1e6)] = Field(420.0, description=(
+        "Ehsan-Scanlan nonlinear damping parameter: limits the amplitude, (1 - eps (y/D)^2) [-]"))
+    shedding_lift_coefficient: Annotated[float, Field(ge=0, le=10)] = Field(0.02, description=(
+        "Lift coefficient of the forced vortex-shedding load at f_s = St U / D (Eq. 4.8) [-]"))
+    frequency_averaging_s: DurationS = Field(2.0, description=(
+        "Averaging time of the online estimate of the response frequency used in U_r [s]"))
 
 
 class TunnelConfig(Model):
     """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
 
-    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = 0.0
-    attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = 0.0
-    turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = 0.005
-    turbulence_length_scale_m: Annotated[float, Field(gt=0, le=1000)] = 0.2
-    air_density: Annotated[float, Field(gt=0, le=10)] = 1.225  # kg/m^3
-    strouhal: Annotated[float, Field(gt=0, le=1)] = 0.11
-    shedding_coherence_s: DurationS = 2.0
-    coefficients: CoefficientTable = CoefficientTable()
-    viv: VivConfig = VivConfig()
+    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = Field(0.0, description="Mean wind speed U [m/s]")
+    attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = Field(0.0, description="Attack angle of the section model [deg]")
+    turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = Field(0.005, description=(
+        "Along-wind turbulence intensity I_u = sigma_u/U [-]"))
+    turbulence_length_scale_m: Annotated[float, Field(gt=0, le=1000)] = Field(0.2, description=(
+        "Integral length scale of the along-wind gust (Ornstein-Uhlenbeck time scale L/U) [m]"))
+    air_density: Annotated[float, Field(gt=0, le=10)] = Field(1.225, description="Air density rho [kg/m^3]")  # kg/m^3
+    strouhal: Annotated[float, Field(gt=0, le=1)] = Field(0.11, description=(
+        "Strouhal number St of the section, f_s = St U / D (Eq. 4.8) [-]"))
+    shedding_coherence_s: DurationS = Field(2.0, description="Time scale of the vortex-shedding phase's random drift [s]")
+    coefficients: CoefficientTable = Field(CoefficientTable(), description=(
+        "Static force coefficients over attack angle (default: thesis Table 3.3)"))
+    viv: VivConfig = Field(VivConfig(), description="Vortex-induced vibration model (Ehsan-Scanlan self-excited lift)")
 
 
 MAX_FAULTS = 8  # the compiled rig holds this many fault slots
@@ -176,12 +205,14 @@ class FaultConfig(Model):
       on the specimen (the motors hold it; the load cells see it).
     """
 
-    kind: FaultKind
-    at_s: Annotated[float, Field(ge=0, le=86_400)] = 1.0
-    duration_s: Annotated[float, Field(gt=0, le=86_400)] = 1.0
-    channel: SensorChannel = "force_lift_n"
-    mode: Literal["nan", "freeze"] = "nan"
-    magnitude: float = 0.0
+    kind: Annotated[FaultKind, Field(description="What fails: sensor_dropout, sensor_spike, delay_spike, motor_saturation or load_cell_overload")]
+    at_s: Annotated[float, Field(ge=0, le=86_400)] = Field(1.0, description=(
+        "Time the fault starts, from the start of the run [s]"))
+    duration_s: Annotated[float, Field(gt=0, le=86_400)] = Field(1.0, description="How long the fault lasts [s]")
+    channel: SensorChannel = Field("force_lift_n", description="The sensor channel a sensor_dropout or sensor_spike affects")
+    mode: Literal["nan", "freeze"] = Field("nan", description="A sensor_dropout's reading: nan, or freeze (holds its last value)")
+    magnitude: float = Field(0.0, description=(
+        "Size of the fault in the kind's unit: ms (delay_spike), N (motor_saturation, load_cell_overload), the channel's unit (sensor_spike)"))
 
     @field_validator("magnitude")
     @classmethod
@@ -207,13 +238,15 @@ FAULT_MAGNITUDE_DEFAULT = (-1e6, 1e6, "a magnitude in the fault's units")
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4)."""
 
-    kind: Literal["simulated", "conventional"] = "simulated"
-    motor: MotorConfig = MotorConfig()
-    load_cell: LoadCellConfig = LoadCellConfig()
-    accelerometer: AccelerometerConfig = AccelerometerConfig()
-    specimen: SpecimenConfig = SpecimenConfig()
-    tunnel: TunnelConfig = TunnelConfig()
-    faults: Annotated[list[FaultConfig], Field(max_length=MAX_FAULTS)] = []
+    kind: Literal["simulated", "conventional"] = Field("simulated", description=(
+        "The rig: simulated (hybrid, motors move the model) or conventional (the model on springs and dampers)"))
+    motor: MotorConfig = Field(MotorConfig(), description="Linear motors and their drivers")
+    load_cell: LoadCellConfig = Field(LoadCellConfig(), description="Load cells at the supports")
+    accelerometer: AccelerometerConfig = Field(AccelerometerConfig(), description="Accelerometers at the supports")
+    specimen: SpecimenConfig = Field(SpecimenConfig(), description="The rigid section model")
+    tunnel: TunnelConfig = Field(TunnelConfig(), description="The virtual wind tunnel")
+    faults: Annotated[list[FaultConfig], Field(max_length=MAX_FAULTS)] = Field([], description=(
+        "Faults the simulated rig injects (at most 8), to test the safety layer"))
 
 
 CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
@@ -233,14 +266,17 @@ class CompensationConfig(Model):
     transients that the safety layer stops. See ``rtahs.control.compensation``.
     """
 
-    method: CompensationMethod = "improved_aic"
-    alpha: Annotated[float, Field(ge=1, le=100)] = 9.0
-    k_est: Annotated[float, Field(gt=0, le=100)] = 1.0
-    kp: Gain = 0.4
-    ki: Gain = 0.04
-    kp_k: Gain = 2.0
-    ki_k: Gain = 0.2
-    indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = 2e-3
+    method: CompensationMethod = Field("improved_aic", description=(
+        "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19)"))
+    alpha: Annotated[float, Field(ge=1, le=100)] = Field(9.0, description=(
+        "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11) [-]"))
+    k_est: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial amplitude gain estimate k (Eq. 2.11) [-]")
+    kp: Gain = Field(0.4, description="Proportional gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
+    ki: Gain = Field(0.04, description="Integral gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
+    kp_k: Gain = Field(2.0, description="Proportional gain of k's adaptation on the amplitude indicator AI (Eq. 2.19) [-]")
+    ki_k: Gain = Field(0.2, description="Integral gain of k's adaptation on the amplitude indicator AI (Eq. 2.19) [-]")
+    indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = Field(2e-3, description=(
+        "Length unit the indicators are accumulated in (the gains are tuned for 2 mm) [m]"))
 
 
 class SafetyConfig(Model):
@@ -251,16 +287,22 @@ class SafetyConfig(Model):
     sensor channel that repeats its reading exactly this many ticks is dead (0: no check).
     """
 
-    command_jump_mm: Annotated[float, Field(gt=0, le=1000)] = 2.0
-    tracking_error_mm: Annotated[float, Field(gt=0, le=1000)] = 10.0
-    frozen_ticks: Annotated[int, Field(ge=0, le=100_000)] = 25
-    ramp_to_rest_s: Annotated[float, Field(gt=0, le=60)] = 1.0
+    command_jump_mm: Annotated[float, Field(gt=0, le=1000)] = Field(2.0, description=(
+        "Largest change of the motor command in one tick [mm]"))
+    tracking_error_mm: Annotated[float, Field(gt=0, le=1000)] = Field(10.0, description=(
+        "Largest |target - measured| displacement at the motors [mm]"))
+    frozen_ticks: Annotated[int, Field(ge=0, le=100_000)] = Field(25, description=(
+        "A noisy channel repeating its reading this many ticks is dead (0: no check) [ticks]"))
+    ramp_to_rest_s: Annotated[float, Field(gt=0, le=60)] = Field(1.0, description=(
+        "Time the command ramps to rest after a trip [s]"))
 
 
 class ControllerConfig(Model):
     """The 2 ms real-time loop: integration, feedback choice, compensation and safety."""
 
-    dt_s: Annotated[float, Field(ge=1e-5, le=0.1)] = 0.002
-    feedback: Literal["target", "measured"] = "target"
-    compensation: CompensationConfig = CompensationConfig()
-    safety: SafetyConfig = SafetyConfig()
+    dt_s: Annotated[float, Field(ge=1e-5, le=0.1)] = Field(0.002, description=(
+        "Controller tick Delta t (the thesis's loop: 2 ms) [s]"))
+    feedback: Literal["target", "measured"] = Field("target", description=(
+        "Displacements Eq. 2.5 feeds back: target (default) or measured"))
+    compensation: CompensationConfig = Field(CompensationConfig(), description="Delay compensation (Eq. 2.10-2.19)")
+    safety: SafetyConfig = Field(SafetyConfig(), description="Controller-side interlocks")

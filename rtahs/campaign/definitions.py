@@ -2,7 +2,9 @@
 
 Each file names a procedure kind (a key of ``rtahs.procedures.registry.PROCEDURES``), describes
 the protocol and sets defaults for the kind's ``Params``; campaign steps refer to it by file
-name. The directory is ``<campaign dir>/../procedures`` when that exists, else ``./procedures``.
+name. The directory is ``--procedures DIR`` when given, else the first that exists of
+``<campaign dir>/../procedures`` and ``./procedures``, else the built-in procedures shipped with
+the package (``rtahs/procedures/builtin``), so a campaign anywhere can use the thesis's protocols.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from rtahs.procedures import registry
 from rtahs.procedures.base import Procedure
 
 PROCEDURES_DIR = "procedures"
+BUILTIN_PROCEDURES = Path(__file__).resolve().parents[1] / "procedures" / "builtin"  # package data: the thesis's protocols
 
 @dataclass(frozen=True)
 class ProcedureDefinition:
@@ -41,17 +44,18 @@ class ParameterRow:
 REQUIRED = "(required)"
 
 
-def find_procedures_dir(campaign_file: Path, override: Path | None = None) -> Path:
-    """``override``, else ``<campaign dir>/../procedures`` if it is a directory, else ``./procedures``."""
+def find_procedures_dir(campaign_file: Path | None = None, override: Path | None = None) -> Path:
+    """``override``, else the first directory of ``<campaign dir>/../procedures`` (with a
+    ``campaign_file``) and ``./procedures``, else ``BUILTIN_PROCEDURES``; relative to the working
+    directory when it is below it (error lines name the file as the user sees it)."""
     if override is not None:
         return override
-    beside = campaign_file.resolve().parent.parent / PROCEDURES_DIR
-    if beside.is_dir():
-        try:
-            return beside.relative_to(Path.cwd())
-        except ValueError:
-            return beside
-    return Path(PROCEDURES_DIR)
+    candidates = ([campaign_file.resolve().parent.parent / PROCEDURES_DIR] if campaign_file is not None else []) + [Path(PROCEDURES_DIR)]
+    directory = next((path for path in candidates if path.is_dir()), BUILTIN_PROCEDURES)
+    try:
+        return directory.resolve().relative_to(Path.cwd())
+    except ValueError:
+        return directory
 
 
 def available(directory: Path) -> list[str]:

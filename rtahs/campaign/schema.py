@@ -274,3 +274,45 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
         if n != lengths[first]:
             raise document.error(join(path, "zip", key), NO_VALUE,
                                  f"has {n} values; zipped lists must have equal lengths ({first} has {lengths[first]})")
+
+
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+def campaign_json_schema(params: dict[str, type[BaseModel]]) -> dict[str, Any]:
+    """A JSON Schema (draft 2020-12) of campaign files as users write them, for editors.
+
+    From the models that validate a campaign (``CampaignSpec``, ``RigConfig``,
+    ``ControllerConfig`` and, per procedure file name in ``params``, its kind's ``Params``), so it
+    says what they say: the campaign's and every step's ``rig``/``controller`` blocks are the rig
+    and controller models (every field optional: each has a default), a step's ``params`` are its
+    procedure's (optional too: the procedure file gives defaults), ``include:`` is a list of
+    campaign files, and a file with ``include:`` needs no ``steps``. What the schema cannot see
+    (bounds that depend on other values, grid keys, ``reference:`` contents) stays the loader's.
+    """
+    from rtahs.config import ControllerConfig, RigConfig
+
+    defs: dict[str, Any] = {}
+
+    def ref(model: type[BaseModel]) -> dict[str, Any]:
+        schema = model.model_json_schema(ref_template="#/$defs/{model}")
+        for name, definition in schema.pop("$defs", {}).items():
+            if defs.setdefault(name, definition) != definition:
+                raise ValueError(f"two models named {name} in the campaign schema")
+        schema.pop("required", None)  # defaults come from the rig, the controller or the procedure file
+        defs[model.__name__] = schema
+        return {"$ref": f"#/$defs/{model.__name__}"}
+
+    settings = {"rig": ref(RigConfig), "controller": ref(ControllerConfig)}
+    root = CampaignSpec.model_json_schema(ref_template="#/$defs/{model}")
+    defs.update(root.pop("$defs"))
+    step = defs["StepSpec"]
+    step["properties"].update(settings)
+    step["allOf"] = [{"if": {"properties": {"procedure": {"const": name}}, "required": ["procedure"]},
+                      "then": {"properties": {"params": ref(model)}}} for name, model in sorted(params.items())]
+    root["properties"].update(settings)
+    root["properties"]["include"] = {"type": "array", "items": {"type": "string", "pattern": r"\.ya?ml$"},
+                                     "description": "Campaign files whose steps and references come first, in order"}
+    root["required"] = ["name"]
+    root["anyOf"] = [{"required": ["steps"]}, {"required": ["include"]}]
+    return {"$schema": JSON_SCHEMA_DIALECT, "$id": "https://rtahs.invalid/campaign.schema.json", **root, "$defs": defs}
