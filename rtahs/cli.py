@@ -154,9 +154,9 @@ def _count(n: int, thing: str) -> str:
 
 
 def _varied(run: Run) -> str:
-    from rtahs.campaign.errors import format_value
+    from rtahs.campaign.plan import varied_text
 
-    return ", ".join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
+    return varied_text(run)
 
 
 def _print_runs(campaign: Campaign, runs: list[Run]) -> None:

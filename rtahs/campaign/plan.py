@@ -27,7 +27,7 @@ from pydantic import ValidationError
 from pydantic_core import to_jsonable_python
 
 from rtahs.campaign.definitions import ProcedureDefinition, available, find_procedures_dir, load_definition
-from rtahs.campaign.errors import NO_VALUE, CampaignError, from_validation
+from rtahs.campaign.errors import NO_VALUE, CampaignError, format_value, from_validation
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
@@ -62,6 +62,11 @@ class Run:
     controller: ControllerConfig
     seed: int
     grid: dict[str, Any]
+
+
+def varied_text(run: Run, separator: str = ", ") -> str:
+    """What ``run``'s step varies for it, as ``mass_kg=20.0, rig.load_cell.noise_n=0.01`` (``params.`` left out)."""
+    return separator.join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
 
 
 def canonical_json(value: Any) -> str:

@@ -70,7 +70,8 @@ from typing import Any, NoReturn
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from rich import box
+from rich.table import Column, Table
 from rich.text import Text
 
 import rtahs
@@ -81,7 +82,7 @@ from rtahs.campaign.journal import (ABORTED, FAILED, FINISHED, INTERRUPTED, JOUR
                                     read_journal, run_line)
 from rtahs.campaign import manifest
 from rtahs.campaign.lock import CampaignLock, LockHeld
-from rtahs.campaign.plan import Campaign, Run, resolved_document
+from rtahs.campaign.plan import Campaign, Run, resolved_document, varied_text
 from rtahs.campaign.store import (TimeseriesWriter, read_json, read_timeseries, sha256_file, write_json, write_tick_timing,
                                   write_yaml)
 from rtahs.campaign.tables import CAMPAIGN_YAML, RUN_JSON, RUNS_DIR, TICK_TIMING, TIMESERIES, rebuild, run_dir, write_run_tables
@@ -454,10 +455,12 @@ class _Session:
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
         self.unwritten: list[dict[str, Any]] = []  # journal lines of runs that ended or started since the last write
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
-        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                            TimeElapsedColumn(), console=console) if progress else None
+        self.bar = Progress(TextColumn("{task.description}", table_column=Column(ratio=1, no_wrap=True, overflow="ellipsis")),
+                            BarColumn(bar_width=20), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                            console=console) if progress else None
         self.task: Any = None
         self.limit_reached = False
+        self.warmed: set[str] = set()  # rig kinds whose compiled code this process has run (forked workers inherit it)
 
     def stop_reason(self) -> str:
         """Why no further run may start: "interrupted" (Ctrl-C, SIGTERM), "failures" (the limit), or ""."""
@@ -484,6 +487,8 @@ class _Session:
             journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
                           keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
             journal.planned([run for run in self.runs if run.run_id in todo])
+            if todo - self.reanalyze and compile_cache_empty():
+                self.console.print(COMPILING, markup=False, soft_wrap=True)
             self._run_steps(todo)
             if not result.stopped:
                 if self.preloading is not None:
@@ -561,7 +566,9 @@ class _Session:
         When runs finish, their results are taken in, the freed workers get their next runs, and
         only then is the journal written, once, for both: a worker never waits for an fsync.
         """
-        queue = deque(pending)
+        queue = deque(self._warm_up(pending))
+        if not queue:
+            return
         futures: dict[Future, Run] = {}
         self._submit(queue, futures)
         if self.preloading is None:  # the parent mostly waits: meanwhile import the plotting library the report needs,
@@ -583,6 +590,21 @@ class _Session:
                 self.unwritten.append(self._settle(run, record))
             self._submit(queue, futures)
         self._write_unwritten()
+
+    def _warm_up(self, pending: list[Run]) -> list[Run]:
+        """Run here, before any worker is forked, the first run of each rig kind this process has
+        not run yet, so that the workers inherit its compiled code instead of each compiling (or
+        loading) it again; returns the runs left for the workers. A pool forked before a new kind
+        was warmed is closed first (its workers lack that code)."""
+        cold = [run for run in pending if run.rig.kind not in self.warmed and run.run_id not in self.reanalyze]
+        first = list({run.rig.kind: run for run in reversed(cold)}.values())[::-1]  # the first run of each kind, in plan order
+        if not first:
+            return pending
+        self._close_pool(at_once=False)
+        self._run_sequential(first)
+        self.warmed.update(run.rig.kind for run in first)
+        done = {run.run_id for run in first}
+        return [run for run in pending if run.run_id not in done]
 
     def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> None:
         """Fill the free workers from ``queue`` (unless stopping); their journal lines join the unwritten ones."""
@@ -655,7 +677,7 @@ class _Session:
         if self.bar:
             wall = self.rate["wall_s"]
             speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
-            self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
+            self.bar.update(self.task, advance=1, description=run_label(run), rate=speed)
         return run_line(run, status, reason, run_json_sha256=_sha256_of(run_dir(self.out_dir, run.run_id) / RUN_JSON),
                         analysis_only=run.run_id in self.reanalyze)
 
@@ -681,22 +703,46 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
 
 # --- the status table ---------------------------------------------------------------------------
 
+COMPILING = ("compiling the controller and the rig for this version of rtahs (once: about 10-30 s; later runs load it "
+             "from the cache)")
+
+
+def compile_cache_empty() -> bool:
+    """Whether numba's cache (``NUMBA_CACHE_DIR``, set by ``rtahs/__init__.py``) holds no compiled
+    function yet: the first run will compile the kernels."""
+    setting = os.environ.get("NUMBA_CACHE_DIR")
+    if not setting:
+        return False  # numba's own cache beside the sources: not ours to judge
+    folder = Path(setting)
+    return not folder.is_dir() or next(folder.rglob("*.nbi"), None) is None
+
+
+def run_label(run: Run) -> str:
+    """A run as the progress bar names it: its step and what the step varies (``free mass_kg=20.0``), not its hash."""
+    return f"{run.step} {varied_text(run, ' ')}".rstrip()
+
+
 STATUS_COLUMNS = (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)
 
 
 def status_tables(result: CampaignResult, title: str = "") -> list[Table]:
-    """Counts per step (and in all), then one row per run that did not finish, with its reason."""
-    counts = Table(title=f"{title} status" if title else "status", title_justify="left")
-    counts.add_column("step")
-    for column in ("runs", *STATUS_COLUMNS, "kept"):
-        counts.add_column(column, justify="right")
+    """Counts per step (and in all), then one row per run that did not finish, with its reason.
+
+    Made to fit 80 columns: no vertical rules, and a status column only when some run has that
+    status (``finished`` always)."""
     steps: dict[str, list[Run]] = {}
     for run in result.runs:
         steps.setdefault(run.step, []).append(run)
+    seen = set(result.statuses.get(r.run_id, NOT_RUN) for r in result.runs) | {FINISHED}
+    shown = [status for status in STATUS_COLUMNS if status in seen]
+    counts = Table(title=f"{title} status" if title else "status", title_justify="left", box=box.SIMPLE_HEAD)
+    counts.add_column("step")
+    for column in ("runs", *shown, "kept"):
+        counts.add_column(column, justify="right")
 
     def row(name: str, runs: list[Run]) -> list[str]:
         statuses = [result.statuses.get(r.run_id, NOT_RUN) for r in runs]
-        return [name, str(len(runs)), *(str(statuses.count(s)) for s in STATUS_COLUMNS), str(sum(r.run_id in result.kept for r in runs))]
+        return [name, str(len(runs)), *(str(statuses.count(s)) for s in shown), str(sum(r.run_id in result.kept for r in runs))]
 
     for name, runs in steps.items():
         counts.add_row(*row(name, runs))
@@ -706,7 +752,7 @@ def status_tables(result: CampaignResult, title: str = "") -> list[Table]:
     ended = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) not in (FINISHED, NOT_RUN)]
     not_run = [run for run in result.runs if result.statuses.get(run.run_id, NOT_RUN) == NOT_RUN]
     if ended or not_run:
-        detail = Table(title="runs that did not finish", title_justify="left")
+        detail = Table(title="runs that did not finish", title_justify="left", box=box.SIMPLE_HEAD)
         for column in ("step", "#", "run_id", "status", "reason"):
             detail.add_column(column, overflow="fold")
         for run in ended:

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from rtahs.cli import app
 
 BAD = Path(__file__).parent.parent / "data" / "bad_campaigns"
-REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "procedures"
+REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "rtahs" / "procedures" / "builtin"
 runner = CliRunner()
 
 

@@ -169,7 +169,7 @@ def test_a_real_process_prints_one_line_and_no_traceback(tmp_path, name):
     assert not (tmp_path / "out").exists()
 
 
-REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "procedures"
+REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "rtahs" / "procedures" / "builtin"
 
 
 def test_every_default_is_inside_its_own_bounds():
@@ -200,7 +200,7 @@ def test_names_too_long_for_the_file_system_are_one_line(project, write_campaign
         (["validate", f"{too_long}.yaml"], f"{too_long}.yaml: cannot read: File name too long"),
         (["validate", str(write_campaign(basic, "basic.yaml")), "--procedures", too_long],
          f"{too_long}: cannot read the procedures directory: File name too long"),
-        (["procedures", "--dir", too_long], f"{too_long}: cannot read the procedures directory: File name too long"),
+        (["procedures", "--procedures", too_long], f"{too_long}: cannot read the procedures directory: File name too long"),
     ]
     for args, start in cases:
         result = runner.invoke(app, args)

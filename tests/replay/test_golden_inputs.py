@@ -15,7 +15,7 @@ from .golden import GOLDEN, RECORDS, flat
 
 def test_the_stored_inputs_are_those_the_golden_campaign_plans_today():
     assert (GOLDEN / CAMPAIGN_FILE).read_text() == CAMPAIGN, "campaign.yaml is stale: run `make recordings`"
-    runs = plan_runs(load_campaign(GOLDEN / CAMPAIGN_FILE, procedures_dir=PROJECT / "procedures"))
+    runs = plan_runs(load_campaign(GOLDEN / CAMPAIGN_FILE, procedures_dir=PROJECT / "rtahs" / "procedures" / "builtin"))
     assert sorted(run.step for run in runs) == sorted(RECORDS)
     changed = []
     for run in runs:
