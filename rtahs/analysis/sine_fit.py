@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import linalg
 
 __all__ = ["SineFit", "fit_sine", "delay_and_ratio"]
 
@@ -41,6 +40,8 @@ def fit_sine(t_s: ArrayLike, x: ArrayLike, frequency_hz: float) -> SineFit:
         raise ValueError(f"frequency_hz must be positive, got {frequency_hz}")
     wt = 2.0 * np.pi * frequency_hz * t
     design = np.column_stack([np.sin(wt), np.cos(wt), np.ones_like(wt)])
+    from scipy import linalg  # here, not at the top: listing or planning procedures needs no scipy
+
     (a, b, c), *_ = linalg.lstsq(design, y)
     return SineFit(amplitude=float(np.hypot(a, b)), phase_rad=float(np.arctan2(b, a)), offset=float(c))
 

@@ -736,9 +736,9 @@ def status_tables(result: CampaignResult, title: str = "") -> list[Table]:
     seen = set(result.statuses.get(r.run_id, NOT_RUN) for r in result.runs) | {FINISHED}
     shown = [status for status in STATUS_COLUMNS if status in seen]
     counts = Table(title=f"{title} status" if title else "status", title_justify="left", box=box.SIMPLE_HEAD)
-    counts.add_column("step")
+    counts.add_column("step", overflow="fold")  # a long step name wraps; the counts never do
     for column in ("runs", *shown, "kept"):
-        counts.add_column(column, justify="right")
+        counts.add_column(column, justify="right", no_wrap=True)
 
     def row(name: str, runs: list[Run]) -> list[str]:
         statuses = [result.statuses.get(r.run_id, NOT_RUN) for r in runs]

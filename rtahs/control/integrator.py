@@ -7,12 +7,11 @@ the velocity, Eq. 2.3 is (x_{i+1} - x_{i-1})/(2 dt), Eq. 2.4 has 1/dt^2):
 
 The Python functions prepare the constant matrices once per structure; ``cdm_step`` is the
 compiled per-tick update. Stability requires dt/T_n < 1/pi for every mode (Eq. 2.6); the period
-is shortened by the known factor (2/(w dt)) asin(w dt/2) (``cdm_frequency_ratio``).
+is shortened by the known factor (2/(w dt)) asin(w dt/2) (``cdm_frequency_ratio``); both are
+in ``rtahs.control.stability``, which compiles nothing (planning checks it without numba).
 """
 
 from __future__ import annotations
-
-import math
 
 import numba as nb
 import numpy as np
@@ -27,23 +26,6 @@ def cdm_matrices(
     current_term = 2.0 * mass - dt_s**2 * stiffness  # Eq. 2.5
     previous_term = mass - damping * dt_s / 2.0  # Eq. 2.5
     return lhs_inverse, current_term, previous_term
-
-
-def natural_frequencies_hz(mass: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
-    """Undamped natural frequencies of (M, K) in Hz, ascending (generalised eigenproblem)."""
-    eigenvalues = np.linalg.eigvals(np.linalg.solve(mass, stiffness)).real
-    return np.sort(np.sqrt(np.clip(eigenvalues, 0.0, None)) / (2 * math.pi))
-
-
-def cdm_stability_ratio(mass: np.ndarray, stiffness: np.ndarray, dt_s: float) -> float:
-    """Largest dt/T_n over the modes; the CDM is stable when it is below 1/pi (Eq. 2.6)."""
-    return float(natural_frequencies_hz(mass, stiffness).max() * dt_s)
-
-
-def cdm_frequency_ratio(omega_rad_s: float, dt_s: float) -> float:
-    """Apparent/true frequency of an undamped CDM oscillator: (2/(w dt)) asin(w dt/2)."""
-    x = omega_rad_s * dt_s / 2.0
-    return math.asin(x) / x
 
 
 @nb.njit(cache=True)

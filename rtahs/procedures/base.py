@@ -14,12 +14,14 @@ from pathlib import Path
 import re
 from typing import Annotated, Any, ClassVar
 
-import pandas as pd
 from pydantic import AfterValidator, Field
 
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
+from rtahs.lazy import LazyModule
 from rtahs.recording import Recording
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 COMPARISON_COLUMNS = ["quantity", "condition", "ours", "thesis"]
 MAX_RUN_TICKS = 2**24

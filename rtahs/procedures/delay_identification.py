@@ -13,12 +13,12 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import pandas as pd
 from pydantic import Field
 
 from rtahs import channels as ch
 from rtahs.analysis.frf import delay_from_phase, frequency_response
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
@@ -37,6 +37,8 @@ from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
 from rtahs.signals import band_limited_random
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 
 class DelayIdentificationParams(ProcedureParams):

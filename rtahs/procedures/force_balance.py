@@ -12,12 +12,12 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-import pandas as pd
 from pydantic import Field, ValidationInfo, field_validator
 
 from rtahs import channels as ch
 from rtahs.analysis.aero import force_coefficients, interpolate_coefficients
 from rtahs.config import Coefficient, ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     Figure,
@@ -34,6 +34,8 @@ from rtahs.procedures.base import (
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 COEFFICIENTS = ("cd", "cl", "cm")
 

@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-import pandas as pd
 from pydantic import Field
 
 from rtahs.analysis.damping import (
@@ -33,6 +32,7 @@ from rtahs.analysis.damping import (
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     DampingPct,
@@ -59,6 +59,8 @@ from rtahs.procedures.release import (
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 
 class FreeVibrationParams(ProcedureParams):

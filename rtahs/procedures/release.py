@@ -16,7 +16,7 @@ import numpy as np
 from rtahs import channels as ch
 from rtahs.analysis.damping import equivalent_damping_ratio
 from rtahs.config import RigConfig
-from rtahs.control.integrator import cdm_stability_ratio
+from rtahs.control.stability import cdm_stability_ratio
 from rtahs.procedures.base import PlanError, check_run_ticks
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp

@@ -17,13 +17,13 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-import pandas as pd
 from pydantic import Field, ValidationInfo, field_validator
 
 from rtahs import channels as ch
 from rtahs.analysis.nrms import nrms_pct
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     DampingPct,
@@ -47,6 +47,8 @@ from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan, StructureSegment, sdof_structure
 from rtahs.signals import smooth_ramp
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 
 MAX_SWEEP_S = 3600.0

@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-import pandas as pd
 from pydantic import Field, field_validator
 
 from rtahs.analysis.aero import scruton_number, va_curve
@@ -29,6 +28,7 @@ from rtahs.config import (
     SpecimenConfig,
     TunnelConfig,
 )
+from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     COMPARISON_COLUMNS,
     DampingPct,
@@ -55,6 +55,8 @@ from rtahs.procedures.release import (
 from rtahs.recording import Recording
 from rtahs.report import plots
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 RIG_LABELS = {"simulated": "hybrid", "conventional": "conventional"}
 

@@ -16,7 +16,8 @@ import pytest
 
 from rtahs import channels as ch
 from rtahs.config import RigConfig
-from rtahs.control.integrator import cdm_frequency_ratio, cdm_matrices, cdm_stability_ratio, cdm_step
+from rtahs.control.integrator import cdm_matrices, cdm_step
+from rtahs.control.stability import cdm_frequency_ratio, cdm_stability_ratio
 from rtahs.control.loop import Controller
 from rtahs.runplan import sdof_structure
 
