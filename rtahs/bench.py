@@ -18,6 +18,12 @@ Measures, each as simulated seconds per wall second where that applies:
     loaded; forked workers inherit them), as each step of a multi-step campaign after the first
     sees it: the part of the work that ``--jobs`` can share.
 
+* the command line's start-up: wall and CPU time of fresh ``rtahs --help``, ``rtahs procedures``
+  and ``rtahs validate campaigns/free_vibration.yaml`` processes (median of ``--repeats`` x 3);
+* the same campaign cold, with an empty compile cache (a temporary ``XDG_CACHE_HOME``), with
+  ``--jobs 1`` and ``--jobs 2``: the first run compiles the kernels once, in the parent before
+  the workers are forked, so ``--jobs 2`` is not slower (``--skip-cold`` leaves it out).
+
 Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machines here are noisy.
 """
 
@@ -176,6 +182,45 @@ def campaign_in_process(jobs: int, workdir: Path) -> dict[str, float]:
     return {"jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall}
 
 
+START_UP_COMMANDS = {"help": ["--help"], "procedures": ["procedures"], "validate": ["validate", str(CAMPAIGN)]}
+
+
+def _process_times(command: list[str], env: dict[str, str] | None = None) -> dict[str, float]:
+    """Wall and CPU (user + system, its children's included) seconds of one fresh process that must exit 0."""
+    with tempfile.TemporaryFile() as log:
+        started = time.perf_counter()
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT, env=env)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - started
+        process.returncode = os.waitstatus_to_exitcode(status)  # reaped by wait4: Popen must not wait again
+        if process.returncode != 0:
+            log.seek(0)
+            raise RuntimeError(f"{' '.join(command)} exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
+    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime}
+
+
+def cli_start_up(repeats: int) -> dict[str, dict[str, float]]:
+    """Median wall and CPU time of each start-up command (``START_UP_COMMANDS``) in fresh processes, every wall time listed."""
+    section = {}
+    for name, args in START_UP_COMMANDS.items():
+        trials = [_process_times([sys.executable, "-m", "rtahs.cli", *args]) for _ in range(repeats)]
+        section[name] = {"wall_s": float(np.median([t["wall_s"] for t in trials])), "cpu_s": float(np.median([t["cpu_s"] for t in trials])),
+                         "wall_s_trials": [t["wall_s"] for t in trials]}
+    return section
+
+
+def cold_campaign(workdir: Path) -> dict[str, float]:
+    """The 108-case campaign with an empty compile cache, ``--jobs 1`` then ``--jobs 2``: wall seconds of each (one trial each)."""
+    section: dict[str, float] = {}
+    for jobs in (1, 2):
+        out = workdir / f"cold{jobs}"
+        shutil.rmtree(out, ignore_errors=True)
+        env = {key: value for key, value in os.environ.items() if key != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(out / "cache")}
+        section[f"jobs{jobs}_wall_s"] = _process_times(campaign_argv(CAMPAIGN, out / "results", jobs), env)["wall_s"]
+    section["jobs2_over_jobs1"] = section["jobs2_wall_s"] / section["jobs1_wall_s"]
+    return section
+
+
 def _alternating(measure, workdir: Path, repeats: int) -> dict[str, dict]:
     """``measure(jobs, workdir)`` for jobs 1 and 2, alternately, ``repeats`` times each; the run with
     the median wall time of each, every wall time, and the ratio of the medians."""
@@ -214,6 +259,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
     parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--skip-cold", action="store_true", help="leave out the campaign with an empty compile cache (~1-2 min)")
     parser.add_argument("--repeats", type=int, default=5, help="campaigns per jobs setting, alternating (median reported)")
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
@@ -223,6 +269,7 @@ def main() -> None:
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
     report["memory"] = {"run_and_storage": memory.growth(analyse=False), "run_storage_and_analysis": memory.growth(analyse=True)}
+    report["cli_start_up"] = cli_start_up(3 * args.repeats)
     if not args.skip_campaign:
         workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
         try:
@@ -230,6 +277,8 @@ def main() -> None:
             report["campaign_cli"]["amdahl"] = amdahl_bound(report["campaign_cli"]["jobs1"])
             report["campaign_cli"]["identical_jobs1_jobs2"] = not differences(workdir / "jobs1" / "free_vibration",
                                                                               workdir / "jobs2" / "free_vibration")
+            if not args.skip_cold:
+                report["campaign_cold_cache"] = cold_campaign(workdir)
             campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting
             report["campaign_in_process"] = _alternating(campaign_in_process, workdir, args.repeats)
         finally:
