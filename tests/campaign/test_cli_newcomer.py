@@ -140,7 +140,7 @@ def test_a_campaign_outside_the_repository_uses_the_built_in_procedures(tmp_path
         steps:
           - name: decay
             procedure: free_vibration
-            params: {mass_kg: 15.0, frequency_hz: 3.0, damping_pct: 0.4, duration_s: 4.0}
+            params: {mass_kg: 15.0, frequency_hz: 3.0, damping_pct: 5.0, duration_s: 6.0}
     """))
     rtahs = Path(sys.executable).with_name("rtahs")
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
