@@ -2,10 +2,12 @@
 
     rtahs campaign PATH [--out DIR] [--jobs N] [--resume/--fresh] [--dry-run] [--set KEY=VALUE ...] [--realtime]
                         [--keep-going/--fail-fast] [--max-failures N] [--procedures DIR]
-    rtahs validate PATH [--set KEY=VALUE ...]
+    rtahs validate PATH [--set KEY=VALUE ...] [--procedures DIR]
     rtahs report DIR
     rtahs verify DIR
-    rtahs procedures
+    rtahs procedures [--procedures DIR]
+    rtahs settings
+    rtahs schema [--out FILE] [--procedures DIR]
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
 
 Exit codes (the README lists them too): 0 all runs finished; 1 some run failed or aborted (or
@@ -18,6 +20,9 @@ kept, the journal holds whole lines, the same command resumes once the cause is 
 interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in flight end
 safely, a second stops at once; Ctrl-C while starting up exits quietly); 141 standard output was
 closed (``| head``: one line on stderr; a campaign stops where it was, and resumes).
+
+Each command imports what it needs when it runs (``rtahs --help`` imports no numba, pandas, scipy
+or matplotlib; ``replay`` is imported only to run it: ``_Commands.lazy``).
 
 ``campaign`` resumes by default: finished runs whose folder is intact and whose code is this
 code are kept, runs whose analysis code alone changed are re-analysed, the others run

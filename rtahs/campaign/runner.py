@@ -703,7 +703,7 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
 
 # --- the status table ---------------------------------------------------------------------------
 
-COMPILING = ("compiling the controller and the rig for this version of rtahs (once: about 10-30 s; later runs load it "
+COMPILING = ("compiling the controller and the rig for this version of rtahs (once: about 10-40 s; later runs load it "
              "from the cache)")
 
 
