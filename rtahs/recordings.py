@@ -2,7 +2,7 @@
 
     python -m rtahs.recordings --out tests/data/recordings        (make recordings)
 
-``CAMPAIGN`` below is a small campaign over the project's own ``procedures/*.yaml``: one step per
+``CAMPAIGN`` below is a small campaign over the built-in procedures (``rtahs/procedures/builtin``): one step per
 recording, each a few seconds of simulated time, with parameters shortened from the thesis's
 protocols just enough that each procedure's analysis still works. It is written to
 ``<out>/campaign.yaml``, loaded and planned by the real front end (``load_campaign`` /
@@ -30,12 +30,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rtahs.campaign.definitions import BUILTIN_PROCEDURES
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import PACKAGES, execute_run
 from rtahs.campaign.store import write_bytes
 from rtahs.campaign.tables import RUN_JSON
 
-PROJECT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = Path("tests/data/recordings")
 CAMPAIGN_FILE = "campaign.yaml"
 README = "README.md"
@@ -151,7 +151,7 @@ def generate(out: Path, *, procedures_dir: Path | None = None) -> list[dict[str,
     """
     out = Path(out)
     write_bytes(out / CAMPAIGN_FILE, CAMPAIGN.encode())
-    campaign = load_campaign(out / CAMPAIGN_FILE, procedures_dir=procedures_dir or PROJECT / "procedures")
+    campaign = load_campaign(out / CAMPAIGN_FILE, procedures_dir=procedures_dir or BUILTIN_PROCEDURES)
     runs = plan_runs(campaign)
     steps = [run.step for run in runs]
     if len(set(steps)) != len(steps):
@@ -193,7 +193,7 @@ def _readme(records: list[dict[str, Any]]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m rtahs.recordings", description="Regenerate the golden recordings.")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
-    parser.add_argument("--procedures", type=Path, default=None, help="procedures directory (default: the project's procedures/)")
+    parser.add_argument("--procedures", type=Path, default=None, help="procedures directory (default: the built-in procedures)")
     args = parser.parse_args(argv)
     records = generate(args.out, procedures_dir=args.procedures)
     problems = []

@@ -8,14 +8,15 @@ in the replay itself: it shows here, naming the field, the stored value and toda
 from __future__ import annotations
 
 from rtahs.campaign.plan import load_campaign, plan_runs
-from rtahs.recordings import CAMPAIGN, CAMPAIGN_FILE, PROJECT
+from rtahs.campaign.definitions import BUILTIN_PROCEDURES
+from rtahs.recordings import CAMPAIGN, CAMPAIGN_FILE
 
 from .golden import GOLDEN, RECORDS, flat
 
 
 def test_the_stored_inputs_are_those_the_golden_campaign_plans_today():
     assert (GOLDEN / CAMPAIGN_FILE).read_text() == CAMPAIGN, "campaign.yaml is stale: run `make recordings`"
-    runs = plan_runs(load_campaign(GOLDEN / CAMPAIGN_FILE, procedures_dir=PROJECT / "rtahs" / "procedures" / "builtin"))
+    runs = plan_runs(load_campaign(GOLDEN / CAMPAIGN_FILE, procedures_dir=BUILTIN_PROCEDURES))
     assert sorted(run.step for run in runs) == sorted(RECORDS)
     changed = []
     for run in runs:
