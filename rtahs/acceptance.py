@@ -25,10 +25,12 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, Protocol
 
 import numpy as np
-import pandas as pd
 from pydantic import Field
 
 from rtahs.config import IDENTIFIER, MAX_NAME_CHARS, Model
+from rtahs.lazy import LazyModule
+
+pd = LazyModule("pandas")  # imported when a table is judged, not to plan
 
 Bound = Annotated[float, Field(ge=-1e9, le=1e9)]
 Tolerance = Annotated[float, Field(gt=0, le=1e9)]

@@ -2,10 +2,12 @@
 
     rtahs campaign PATH [--out DIR] [--jobs N] [--resume/--fresh] [--dry-run] [--set KEY=VALUE ...] [--realtime]
                         [--keep-going/--fail-fast] [--max-failures N] [--procedures DIR]
-    rtahs validate PATH [--set KEY=VALUE ...]
+    rtahs validate PATH [--set KEY=VALUE ...] [--procedures DIR]
     rtahs report DIR
     rtahs verify DIR
-    rtahs procedures
+    rtahs procedures [--procedures DIR]
+    rtahs settings
+    rtahs schema [--out FILE] [--procedures DIR]
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
     rtahs rig-server [--host 127.0.0.1] [--port 47800] [--lockstep | --realtime] [--drop-fraction F --seed S]
 
@@ -20,6 +22,9 @@ interrupted (what finished is kept; the first Ctrl-C or SIGTERM lets the run in 
 safely, a second stops at once; Ctrl-C while starting up exits quietly); 141 standard output was
 closed (``| head``: one line on stderr; a campaign stops where it was, and resumes).
 
+Each command imports what it needs when it runs (``rtahs --help`` imports no numba, pandas, scipy
+or matplotlib; ``replay`` is imported only to run it: ``_Commands.lazy``).
+
 ``campaign`` resumes by default: finished runs whose folder is intact and whose code is this
 code are kept, runs whose analysis code alone changed are re-analysed, the others run
 (``--dry-run`` says which and why, and lists stored runs the campaign no longer has as
@@ -31,6 +36,7 @@ problem; ``rtahs.results.verify``).
 from __future__ import annotations
 
 import errno
+import importlib
 import os
 import shlex
 import signal
@@ -38,34 +44,27 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, NoReturn
 
 import typer
-from rich.table import Table
+import typer.main
+import typer.models
+from typer.core import TyperCommand, TyperGroup
 
 import rtahs
 from typer.core import TyperGroup
 
-from rtahs.acceptance import FAIL, verdict_lines
-from rtahs.results import manifest
-from rtahs.campaign.definitions import PROCEDURES_DIR, REQUIRED, load_all, parameter_rows
 from rtahs.exits import EXIT_FAILED, EXIT_FILESYSTEM, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OUTPUT_CLOSED
 from rtahs.interrupt import OutputClosed, OutputConsole
-from rtahs.campaign.errors import CampaignError, format_value
-from rtahs.campaign.plan import Campaign, Run, load_campaign, plan_runs
+from rtahs.results import manifest
 from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
+from rtahs.results.layout import LOCK
 from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
-from rtahs.results.layout import CAMPAIGN_YAML, LOCK, RUNS_TABLE
-from rtahs.campaign.runner import run_campaign
-from rtahs.campaign.actions import plan_actions, stale_runs
-from rtahs.campaign.display import status_tables
-from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, CampaignResult
-from rtahs.campaign.summaries import rebuild_from_store
-from rtahs.results.verify import check_folder, stored_run_ids
-from rtahs.replay.command import replay_command
-from rtahs.report.document import build_report
-from rtahs.report.gates import folder_gates
-from rtahs.rig import server as rig_server
+
+if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.plan import Campaign, Run
+    from rtahs.campaign.result import CampaignResult
 
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
 OUTPUT_CLOSED = "rtahs: standard output is closed (a pipe whose reader left, e.g. | head): stopped; what finished is kept"
@@ -78,7 +77,31 @@ CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "Click
 class _Commands(TyperGroup):
     """The command group: a command writing into a closed pipe stops with ``OutputClosed`` (exit
     141), not with click's silent exit 1; a usage error (an unknown option, ``--jobs abc``) is one
-    line on stderr naming the command, exit 2, like every other bad input, not click's box."""
+    line on stderr naming the command, exit 2, like every other bad input, not click's box.
+
+    A command in ``lazy`` (name -> module, function, one-line help) is imported only when it runs:
+    ``rtahs --help`` lists it from its one-line help alone.
+    """
+
+    lazy: ClassVar[dict[str, tuple[str, str, str]]] = {}
+
+    def list_commands(self, ctx: typer.Context) -> list[str]:
+        return [*super().list_commands(ctx), *(name for name in self.lazy if name not in self.commands)]
+
+    def get_command(self, ctx: typer.Context, cmd_name: str) -> Any:
+        if cmd_name in self.lazy and cmd_name not in self.commands:
+            return TyperCommand(cmd_name, help=self.lazy[cmd_name][2])  # for the listing; resolve_command loads it
+        return super().get_command(ctx, cmd_name)
+
+    def resolve_command(self, ctx: typer.Context, args: list[str]) -> Any:
+        name, command, rest = super().resolve_command(ctx, args)
+        if name in self.lazy and name not in self.commands:
+            module, function, _ = self.lazy[name]
+            callback = getattr(importlib.import_module(module), function)
+            command = typer.main.get_command_from_info(typer.models.CommandInfo(name=name, callback=callback),
+                                                       pretty_exceptions_short=True, rich_markup_mode=typer.core.DEFAULT_MARKUP_MODE)
+            self.commands[name] = command
+        return name, command, rest
 
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         try:
@@ -107,7 +130,8 @@ console = OutputConsole(highlight=False)
 Sets = Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE",
                                                    help="Override a campaign field by dotted path (repeatable), e.g. rig.motor.stroke_mm=30.")]
 Strict = Annotated[bool, typer.Option("--strict", help="Exit 1 when an acceptance gate of the campaign fails (docs/report.md).")]
-ProceduresDir = Annotated[Path | None, typer.Option("--procedures", help="Procedures directory (default: <campaign dir>/../procedures, else ./procedures).")]
+ProceduresDir = Annotated[Path | None, typer.Option("--procedures", metavar="DIR", help=(
+    "Procedures directory (default: <campaign dir>/../procedures, else ./procedures, else the built-in ones)."))]
 
 
 def _invalid(error: CampaignError | str) -> NoReturn:
@@ -124,6 +148,9 @@ def _jobs_in_range(value: int) -> int:
 
 def _plan(path: str, sets: list[str] | None, procedures: Path | None) -> tuple[Campaign, list[Run]]:
     """The campaign and all its runs, validated and prepared; invalid input exits 2."""
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.plan import load_campaign, plan_runs
+
     try:
         campaign = load_campaign(path, sets=sets or [], procedures_dir=procedures)
         return campaign, plan_runs(campaign)
@@ -137,10 +164,14 @@ def _count(n: int, thing: str) -> str:
 
 
 def _varied(run: Run) -> str:
-    return ", ".join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
+    from rtahs.campaign.plan import varied_text
+
+    return varied_text(run)
 
 
 def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
+    from rich.table import Table
+
     table = Table(title=f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}")
     for column in ("step", "#", "run_id", "procedure", "varied"):
         table.add_column(column, overflow="fold")
@@ -152,6 +183,8 @@ def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
 def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: bool) -> None:
     """What a run of the command would do, one plain line per run (greppable, never wrapped); with
     ``--fresh`` first whether it may delete at all (a foreign file exits 2 before anything is listed)."""
+    from rtahs.campaign.actions import plan_actions, stale_runs
+
     deletion = None if resume else _fresh_deletion(out_dir)
     actions = plan_actions(out_dir, runs, resume=resume)
     stale = stale_runs(out_dir, runs)
@@ -213,6 +246,9 @@ def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: 
 
 def _gates(out_dir: Path) -> bool:
     """One line per acceptance gate of the results in ``out_dir`` (its verdict and numbers); whether one failed."""
+    from rtahs.acceptance import FAIL, verdict_lines
+    from rtahs.report.gates import folder_gates
+
     results = folder_gates(out_dir)
     for line in verdict_lines(results):
         console.print(line, markup=False, soft_wrap=True)
@@ -221,6 +257,8 @@ def _gates(out_dir: Path) -> bool:
 
 def _summary(name: str, result: CampaignResult) -> str:
     """One line: the counts, why it stopped early (if it did), where the results are."""
+    from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES
+
     again = f", {len(result.reanalysed)} re-analysed" if result.reanalysed else ""
     line = (f"{name}: {result.count(FINISHED)} finished ({result.skipped} kept from before{again}), {result.count(ABORTED)} aborted, "
             f"{result.count(FAILED)} failed")
@@ -256,10 +294,13 @@ def campaign_command(
         _invalid(f"--fail-fast stops at the first failed or aborted run; it contradicts --max-failures {max_failures}")
     limit = 1 if not keep_going else max_failures
     try:
+        from rtahs.campaign.display import status_tables
+        from rtahs.campaign.runner import run_campaign
+
         campaign, runs = _plan(path, sets, procedures)
     except KeyboardInterrupt:
         typer.echo("interrupted while checking the campaign: nothing was run or written", err=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        raise typer.Exit(rtahs.EXIT_INTERRUPTED) from None
     out_dir = out / campaign.spec.name
     if dry_run:
         _print_actions(campaign, runs, out_dir, resume)
@@ -272,7 +313,7 @@ def campaign_command(
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
         typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        raise typer.Exit(rtahs.EXIT_INTERRUPTED) from None
     for table in status_tables(result, campaign.spec.name):
         console.print(table)
     console.print(_summary(campaign.spec.name, result), markup=False, soft_wrap=True)
@@ -308,6 +349,10 @@ def report(
     A run that is not intact (rtahs verify) is left out of the summaries and the report, which lists it and why; exit 1.
     With --strict, exit 1 as well when an acceptance gate fails.
     """
+    from rtahs.campaign.summaries import rebuild_from_store
+    from rtahs.results.verify import check_folder
+    from rtahs.report.document import build_report
+
     _results_folder(directory)
     try:
         lock = CampaignLock(directory, shlex.join(["rtahs", "report", str(directory), "--jobs", str(jobs)])).acquire()
@@ -340,15 +385,20 @@ def _lock_note(out_dir: Path, in_use: str = "") -> str:
     return f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over"
 
 
-def _results_folder(directory: Path, names: tuple[str, ...] = (RUNS_TABLE, CAMPAIGN_YAML)) -> None:
-    """Exit 2 unless ``directory`` holds a campaign's results (``names``: runs.parquet and campaign.yaml)."""
-    for name in names:
+def _results_folder(directory: Path, *, runs_table: bool = True) -> None:
+    """Exit 2 unless ``directory`` holds a campaign's results: campaign.yaml and (``runs_table``) runs.parquet."""
+    from rtahs.results.layout import CAMPAIGN_YAML, RUNS_TABLE
+
+    for name in (RUNS_TABLE, CAMPAIGN_YAML) if runs_table else (CAMPAIGN_YAML,):
         if not (directory / name).is_file():
             _invalid(f"{directory}: not a campaign results folder (no {name})")
 
 
 def _tabled(directory: Path) -> list[str]:
     """The run ids of ``directory``'s runs.parquet, in order; an unreadable one exits 2."""
+    from rtahs.results.layout import RUNS_TABLE
+    from rtahs.results.verify import stored_run_ids
+
     try:
         return stored_run_ids(directory, folders=False)
     except (OSError, ValueError, KeyError) as error:
@@ -363,7 +413,9 @@ def verify(
 
     One line per problem and exit 1 if any run is not intact; exit 0 if all are. Writes nothing.
     """
-    _results_folder(directory, (CAMPAIGN_YAML,))  # runs.parquet may be gone: that is one of the problems verify names
+    from rtahs.results.verify import check_folder
+
+    _results_folder(directory, runs_table=False)  # runs.parquet may be gone: that is one of the problems verify names
     note = _lock_note(directory, in_use=": runs being written may show as not intact")
     if note:
         console.print(note, markup=False, soft_wrap=True)
@@ -379,11 +431,19 @@ def verify(
 
 @app.command("procedures")
 def procedures_command(
-    directory: Annotated[Path, typer.Option("--dir", help="Procedures directory.")] = Path(PROCEDURES_DIR),
+    procedures: ProceduresDir = None,
+    old_dir: Annotated[Path | None, typer.Option("--dir", hidden=True)] = None,
 ) -> None:
     """List the procedures with their parameters, units and defaults."""
+    from rich.table import Table
+
+    from rtahs.campaign.definitions import REQUIRED, find_procedures_dir, load_all, parameter_rows
+    from rtahs.campaign.errors import CampaignError, format_value
+
+    if old_dir is not None:
+        _invalid(f"--dir {old_dir}: renamed --procedures, as on every command (rtahs procedures --procedures {old_dir})")
     try:
-        definitions = load_all(directory)
+        definitions = load_all(find_procedures_dir(override=procedures))
     except CampaignError as error:
         _invalid(error)
     for definition in definitions:
@@ -396,7 +456,50 @@ def procedures_command(
         console.print(table)
 
 
-app.command("replay")(replay_command)
+@app.command()
+def settings() -> None:
+    """List every rig and controller setting: unit, default, allowed range and meaning."""
+    from rich.padding import Padding
+    from rich.text import Text
+
+    from rtahs.campaign.settings import setting_rows
+
+    console.print("Every setting of a campaign's (or a step's) rig: and controller: blocks, e.g. --set rig.motor.transport_delay_ms=20:",
+                  markup=False)
+    for row in setting_rows():
+        unit = f" {row.unit}" if row.unit else ""
+        console.print(f"\n{row.path} = {row.default}{unit}" + (f"   allowed: {row.allowed}" if row.allowed else ""), markup=False,
+                      soft_wrap=True)
+        console.print(Padding(Text(row.description), (0, 0, 0, 4)))
+
+
+@app.command()
+def schema(
+    out: Annotated[Path | None, typer.Option(metavar="FILE", help="Write the schema here (default: standard output).")] = None,
+    procedures: ProceduresDir = None,
+) -> None:
+    """Write a JSON Schema of campaign files, for editors (the YAML language server) to complete and check them."""
+    import json
+
+    from rtahs.results.atomic import write_bytes
+    from rtahs.campaign.definitions import find_procedures_dir, load_all
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.schema import campaign_json_schema
+
+    try:
+        definitions = load_all(find_procedures_dir(override=procedures))
+    except CampaignError as error:
+        _invalid(error)
+    text = json.dumps(campaign_json_schema({d.name: d.procedure.Params for d in definitions}), indent=2, sort_keys=True) + "\n"
+    if out is None:
+        console.out(text, end="", highlight=False)
+    else:
+        write_bytes(out, text.encode())
+        console.print(f"wrote {out}", markup=False, soft_wrap=True)
+
+
+_Commands.lazy["replay"] = ("rtahs.replay.command", "replay_command", "Re-run the controller on a recorded run: check it reproduces the "
+                             "recording, or compare another compensator offline.")
 
 
 def campaign_argv(campaign: Path, out: Path, jobs: int, *extra: str) -> list[str]:
@@ -444,6 +547,8 @@ def rig_server_command(
         _invalid(f"--ramp-to-rest-s {ramp_to_rest_s:g}: must be in (0, 60] s")
     if not 0 <= seed < 2**63:
         _invalid(f"--seed {seed}: must be from 0 to 2**63 - 1")
+    from rtahs.rig import server as rig_server
+
     try:
         sock = rig_server.bind(host, port)
     except OSError as error:

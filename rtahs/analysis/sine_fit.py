@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import linalg
 
 __all__ = ["SineFit", "fit_sine", "delay_and_ratio"]
 
@@ -45,6 +44,8 @@ def fit_sine(t_s: ArrayLike, x: ArrayLike, frequency_hz: float) -> SineFit:
         raise ValueError(f"need at least 3 samples to fit a sine, got {t.size}")
     if not frequency_hz > 0:
         raise ValueError(f"frequency_hz must be positive, got {frequency_hz}")
+    from scipy import linalg  # here, not at the top: listing or planning procedures needs no scipy
+
     if t.size > FIT_CHUNK_SAMPLES:
         a, b, c = _fit_by_chunks(t, y, frequency_hz)
     else:
@@ -67,6 +68,8 @@ def _fit_by_chunks(t: np.ndarray, y: np.ndarray, frequency_hz: float) -> np.ndar
         part = slice(start, start + FIT_CHUNK_SAMPLES)
         rows = np.column_stack([_design(np.asarray(t[part], dtype=float), frequency_hz), np.asarray(y[part], dtype=float)])
         r = np.linalg.qr(np.vstack([r, rows]), mode="r")
+    from scipy import linalg  # see fit_sine
+
     return linalg.solve_triangular(r[:3, :3], r[:3, 3])
 
 

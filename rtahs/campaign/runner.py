@@ -53,10 +53,12 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from rich.console import Console
+from rich.table import Column
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from rtahs.campaign import fingerprint
 from rtahs.campaign.actions import KEEP, REANALYZE, plan_actions, stale_runs
+from rtahs.campaign.display import COMPILING, compile_cache_empty, run_label
 from rtahs.campaign.failures import FailureLimit
 from rtahs.campaign.one_run import base_record, execute_run, reanalyze_run
 from rtahs.campaign.plan import Campaign, Run, resolved_document
@@ -160,9 +162,12 @@ class _Session:
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
         self.unwritten: list[dict[str, Any]] = []  # journal lines of runs that ended or started since the last write
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
-        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                            TimeElapsedColumn(), console=console) if progress else None
+        self.bar = Progress(TextColumn("{task.description}", table_column=Column(ratio=1, no_wrap=True, overflow="ellipsis")),
+                            BarColumn(bar_width=20), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                            console=console) if progress else None
         self.task: Any = None
+        self.limit_reached = False
+        self.warmed: set[str] = set()  # rig kinds whose compiled code this process has run (forked workers inherit it)
 
     def stop_reason(self) -> str:
         """Why no further run may start: "interrupted" (Ctrl-C, SIGTERM), "failures" (the limit), or ""."""
@@ -189,6 +194,8 @@ class _Session:
             journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
                           keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
             journal.planned([run for run in self.runs if run.run_id in todo])
+            if todo - self.reanalyze and compile_cache_empty():
+                self.console.print(COMPILING, markup=False, soft_wrap=True)
             self._run_steps(todo)
             if not result.stopped:
                 if self.preloading is not None:
@@ -266,7 +273,9 @@ class _Session:
         When runs finish, their results are taken in, the freed workers get their next runs, and
         only then is the journal written, once, for both: a worker never waits for an fsync.
         """
-        queue = deque(pending)
+        queue = deque(self._warm_up(pending))
+        if not queue:
+            return
         futures: dict[Future, Run] = {}
         self._submit(queue, futures)
         if self.preloading is None:  # the parent mostly waits: meanwhile import the plotting library the report needs,
@@ -288,6 +297,21 @@ class _Session:
                 self.unwritten.append(self._settle(run, record))
             self._submit(queue, futures)
         self._write_unwritten()
+
+    def _warm_up(self, pending: list[Run]) -> list[Run]:
+        """Run here, before any worker is forked, the first run of each rig kind this process has
+        not run yet, so that the workers inherit its compiled code instead of each compiling (or
+        loading) it again; returns the runs left for the workers. A pool forked before a new kind
+        was warmed is closed first (its workers lack that code)."""
+        cold = [run for run in pending if run.rig.kind not in self.warmed and run.run_id not in self.reanalyze]
+        first = list({run.rig.kind: run for run in reversed(cold)}.values())[::-1]  # the first run of each kind, in plan order
+        if not first:
+            return pending
+        self._close_pool(at_once=False)
+        self._run_sequential(first)
+        self.warmed.update(run.rig.kind for run in first)
+        done = {run.run_id for run in first}
+        return [run for run in pending if run.run_id not in done]
 
     def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> None:
         """Fill the free workers from ``queue`` (unless stopping); their journal lines join the unwritten ones."""
@@ -355,7 +379,7 @@ class _Session:
         if self.bar:
             wall = self.rate["wall_s"]
             speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
-            self.bar.update(self.task, advance=1, description=f"{run.step} [{run.index}] {run.run_id}", rate=speed)
+            self.bar.update(self.task, advance=1, description=run_label(run), rate=speed)
         return run_line(run, status, reason, run_json_sha256=_sha256_of(run_dir(self.out_dir, run.run_id) / RUN_JSON),
                         analysis_only=run.run_id in self.reanalyze)
 
@@ -380,5 +404,4 @@ def _build_report(out_dir: Path, jobs: int) -> list[str]:
 
 
 # --- the status table ---------------------------------------------------------------------------
-
 

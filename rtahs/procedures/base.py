@@ -14,13 +14,15 @@ from pathlib import Path
 import re
 from typing import Annotated, Any, ClassVar
 
-import pandas as pd
 from pydantic import AfterValidator, Field
 
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig, TunnelConfig
+from rtahs.lazy import LazyModule
 from rtahs.recording import Recording
 from rtahs.rig.registry import is_hybrid
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 HYBRID, CONVENTIONAL = "hybrid", "conventional"  # a run's rig label: the two rigs the thesis compares
 

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import math
 
-import pandas as pd
-
 from rtahs.acceptance import SEVERITY, Bound, check
+from rtahs.lazy import LazyModule
+
+pd = LazyModule("pandas")  # imported when a table is judged, not to plan
 
 COMPARISON_COLUMNS = ["table", "inputs", "row", "column", "ours", "thesis", "difference", "criterion", "verdict"]
 

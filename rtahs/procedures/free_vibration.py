@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-import pandas as pd
 from pydantic import Field
 
 from rtahs.analysis.damping import (
@@ -34,6 +33,7 @@ from rtahs.analysis.damping import (
 )
 from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
     input_label,
@@ -62,6 +62,8 @@ from rtahs.recording import Recording
 from rtahs import plots
 from rtahs.rig.registry import is_hybrid
 from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated, not to plan
 
 
 class FreeVibrationParams(ProcedureParams):
