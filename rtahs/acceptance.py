@@ -32,7 +32,7 @@ from rtahs.lazy import LazyModule
 
 pd = LazyModule("pandas")  # imported when a table is judged, not to plan
 
-Bound = Annotated[float, Field(ge=-1e9, le=1e9)]
+GateBound = Annotated[float, Field(ge=-1e9, le=1e9)]  # a gate's bound or reference value
 Tolerance = Annotated[float, Field(gt=0, le=1e9)]
 ColumnName = Annotated[str, Field(min_length=1, max_length=128)]
 GATE_TESTS = ("at_most", "at_least", "within", "reference", "against")
@@ -53,10 +53,10 @@ class GateSpec(Model):
     metric: ColumnName
     table: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]*$", max_length=MAX_NAME_CHARS)] = ""
     where: dict[ColumnName, str | float | bool] = {}
-    at_most: Bound | None = None
-    at_least: Bound | None = None
-    within: Annotated[list[Bound], Field(min_length=2, max_length=2)] | None = None
-    reference: Bound | None = None
+    at_most: GateBound | None = None
+    at_least: GateBound | None = None
+    within: Annotated[list[GateBound], Field(min_length=2, max_length=2)] | None = None
+    reference: GateBound | None = None
     against: ColumnName | None = None
     tolerance: Tolerance | None = None
     per: Literal["run", "group"] = "run"

@@ -52,13 +52,12 @@ import typer.models
 from typer.core import TyperCommand, TyperGroup
 
 import rtahs
-from typer.core import TyperGroup
 
 from rtahs.exits import EXIT_FAILED, EXIT_FILESYSTEM, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OUTPUT_CLOSED
 from rtahs.interrupt import OutputClosed, OutputConsole
 from rtahs.results import manifest
 from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
-from rtahs.results.layout import LOCK
+from rtahs.results.layout import LOCK, RUNS_TABLE
 from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
 
 if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once

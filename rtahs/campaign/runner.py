@@ -75,7 +75,7 @@ from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED, STARTE
 from rtahs.results.layout import CAMPAIGN_YAML, RUN_JSON, run_dir
 from rtahs.results.lock import CampaignLock
 from rtahs.results.store import sha256_file, write_json, write_yaml
-from rtahs.rig.registry import backend
+from rtahs.rig.registry import Backend, backend
 
 
 
@@ -167,7 +167,7 @@ class _Session:
                             console=console) if progress else None
         self.task: Any = None
         self.limit_reached = False
-        self.warmed: set[str] = set()  # rig kinds whose compiled code this process has run (forked workers inherit it)
+        self.warmed: set[Backend] = set()  # backends whose compiled code this process has run (forked workers inherit it)
 
     def stop_reason(self) -> str:
         """Why no further run may start: "interrupted" (Ctrl-C, SIGTERM), "failures" (the limit), or ""."""
@@ -299,18 +299,22 @@ class _Session:
         self._write_unwritten()
 
     def _warm_up(self, pending: list[Run]) -> list[Run]:
-        """Run here, before any worker is forked, the first run of each rig kind this process has
-        not run yet, so that the workers inherit its compiled code instead of each compiling (or
-        loading) it again; returns the runs left for the workers. A pool forked before a new kind
-        was warmed is closed first (its workers lack that code)."""
-        cold = [run for run in pending if run.rig.kind not in self.warmed and run.run_id not in self.reanalyze]
-        first = list({run.rig.kind: run for run in reversed(cold)}.values())[::-1]  # the first run of each kind, in plan order
+        """Run here, before any worker is forked, the first run of each backend with a compiled
+        kernel (``Backend.compiled``) this process has not run yet, so that the workers inherit its
+        compiled code instead of each compiling (or loading) it again; returns the runs left for the
+        workers. A pool forked before a new backend was warmed is closed first (its workers lack
+        that code)."""
+        first: dict[Backend, Run] = {}  # the first run of each cold compiled backend, in plan order
+        for run in pending:
+            rig = backend(run.rig.kind)
+            if rig.compiled and rig not in self.warmed and rig not in first and run.run_id not in self.reanalyze:
+                first[rig] = run
         if not first:
             return pending
         self._close_pool(at_once=False)
-        self._run_sequential(first)
-        self.warmed.update(run.rig.kind for run in first)
-        done = {run.run_id for run in first}
+        self._run_sequential(list(first.values()))
+        self.warmed.update(first)
+        done = {run.run_id for run in first.values()}
         return [run for run in pending if run.run_id not in done]
 
     def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> None:

@@ -14,15 +14,15 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
-from rtahs.campaign import runner as campaign_runner
+from rtahs.campaign import display, result as campaign_result
 from rtahs.campaign.definitions import BUILTIN_PROCEDURES
-from rtahs.campaign.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
 from rtahs.campaign.loader import load_document
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.settings import setting_rows
 from rtahs.cli import _Commands, app
 from rtahs.config import ControllerConfig, RigConfig
-from rtahs.replay import replay_command
+from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
+from rtahs.replay.command import replay_command
 
 PROJECT = Path(__file__).resolve().parents[2]
 CAMPAIGNS = sorted((PROJECT / "campaigns").glob("*.yaml"))
@@ -160,13 +160,13 @@ def test_the_status_table_fits_80_columns(project, write_campaign):
     """)
     campaign = load_campaign("campaigns/test.yaml")
     runs = plan_runs(campaign)
-    result = campaign_runner.CampaignResult(Path("results/wide"), runs)
-    for run, status in zip(runs, (FINISHED, ABORTED, FAILED, INTERRUPTED, campaign_runner.NOT_RUN)):
+    result = campaign_result.CampaignResult(Path("results/wide"), runs)
+    for run, status in zip(runs, (FINISHED, ABORTED, FAILED, INTERRUPTED, campaign_result.NOT_RUN)):
         result.statuses[run.run_id] = status
         result.reasons[run.run_id] = "a reason that goes on for quite a while to see that it wraps inside its column " * 2
-    result.stopped = campaign_runner.STOPPED_INTERRUPTED
+    result.stopped = campaign_result.STOPPED_INTERRUPTED
     console = Console(width=80, record=True)
-    for table in campaign_runner.status_tables(result, "wide"):
+    for table in display.status_tables(result, "wide"):
         console.print(table)
     text = console.export_text()
     assert max(len(line) for line in text.splitlines()) <= 80
@@ -177,9 +177,9 @@ def test_the_status_table_fits_80_columns(project, write_campaign):
 def test_progress_names_a_run_by_what_its_step_varies(project, write_campaign, basic):
     write_campaign(basic)
     runs = plan_runs(load_campaign("campaigns/test.yaml"))
-    assert campaign_runner.run_label(runs[1]) == "free mass_kg=10.0 rig.load_cell.noise_n=0.01"
-    assert runs[1].run_id not in campaign_runner.run_label(runs[1])
-    assert campaign_runner.run_label(runs[-1]) == "other"
+    assert display.run_label(runs[1]) == "free mass_kg=10.0 rig.load_cell.noise_n=0.01"
+    assert runs[1].run_id not in display.run_label(runs[1])
+    assert display.run_label(runs[-1]) == "other"
 
 
 def test_the_first_run_with_an_empty_compile_cache_says_it_compiles(project, write_campaign, basic, tmp_path, monkeypatch):
@@ -188,8 +188,8 @@ def test_the_first_run_with_an_empty_compile_cache_says_it_compiles(project, wri
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))  # read by the message's check; numba itself keeps its cache
     cold = runner.invoke(app, ["campaign", "test", "--out", "out", "--set", "steps.free.grid.product.mass_kg=[10]"])
     assert cold.exit_code == 0, cold.output
-    assert campaign_runner.COMPILING in cold.stdout
+    assert display.COMPILING in cold.stdout
     (cache / "x").mkdir(parents=True)
     (cache / "x" / "kernel.nbi").write_bytes(b"")
     warm = runner.invoke(app, ["campaign", "test", "--out", "out", "--fresh", "--set", "steps.free.grid.product.mass_kg=[10]"])
-    assert warm.exit_code == 0 and campaign_runner.COMPILING not in warm.stdout
+    assert warm.exit_code == 0 and display.COMPILING not in warm.stdout
