@@ -20,11 +20,11 @@ steps:
       product:
         rig.kind: [conventional, simulated]
         damping_pct: [1.2, 2.25, 3.75]
-        wind_speed_ms: [0.5, 1.0, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.5, 3.0, 4.0, 5.0, 6.0]
+        wind_speed_m_s: [0.5, 1.0, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.5, 3.0, 4.0, 5.0, 6.0]
     acceptance:       # "VIV has been observed at 1.5 m/s to 2.1 m/s", give or take the 0.1 m/s between speeds
-      - {name: lock_in_lower, metric: lock_in_lower_ms, table: va, within: [1.4, 2.2], source: "section 4.2.2: 1.5-2.1 m/s"}
-      - {name: lock_in_upper, metric: lock_in_upper_ms, table: va, within: [1.4, 2.2], source: "section 4.2.2: 1.5-2.1 m/s"}
+      - {name: lock_in_lower, metric: lock_in_lower_m_s, table: va, within: [1.4, 2.2], source: "section 4.2.2: 1.5-2.1 m/s"}
+      - {name: lock_in_upper, metric: lock_in_upper_m_s, table: va, within: [1.4, 2.2], source: "section 4.2.2: 1.5-2.1 m/s"}
 reference:
   viv_sweep:
     scruton: {1.2pct: 68, 2.25pct: 128, 3.75pct: 214}   # Table 4.2
-    lock_in_ms: [1.5, 2.1]                               # "VIV has been observed at 1.5 m/s to 2.1 m/s"
+    lock_in_m_s: [1.5, 2.1]                               # "VIV has been observed at 1.5 m/s to 2.1 m/s"

@@ -3,7 +3,7 @@
 procedure: force_balance
 description: Force balance of the held model (thesis 3.2, Tables 3.2-3.3, Fig 3.9)
 params:
-  wind_speed_ms: 10.0
+  wind_speed_m_s: 10.0
   attack_angle_deg: 0.0
   duration_s: 60.0
   settle_s: 1.0

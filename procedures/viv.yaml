@@ -6,7 +6,7 @@ params:
   mass_kg: 15.0
   frequency_hz: 3.0
   damping_pct: 1.2
-  wind_speed_ms: 1.8
+  wind_speed_m_s: 1.8
   initial_displacement_mm: 1.0
   duration_s: 90.0
   measure_s: 20.0

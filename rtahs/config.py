@@ -180,7 +180,7 @@ class VivConfig(Model):
 class TunnelConfig(Model):
     """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
 
-    wind_speed_ms: Annotated[float, Field(ge=0, le=23)] = Field(0.0, description="Mean wind speed U [m/s]")
+    wind_speed_m_s: Annotated[float, Field(ge=0, le=23)] = Field(0.0, description="Mean wind speed U [m/s]")
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20)] = Field(0.0, description="Attack angle of the section model [deg]")
     turbulence_intensity: Annotated[float, Field(ge=0, lt=0.2)] = Field(0.005, description=(
         "Along-wind turbulence intensity I_u = sigma_u/U [-]"))

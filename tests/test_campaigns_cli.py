@@ -328,7 +328,7 @@ def test_second_run_resumes_and_keeps_the_summary(free_dir, tmp_path):
 def test_force_balance_without_wind_is_invalid_input(tmp_path):
     """Zero wind has no coefficient: exit 2, one line naming the field, nothing written."""
     result = runner.invoke(app, ["campaign", str(CAMPAIGNS / "force_balance.yaml"), "--out", str(tmp_path / "out"),
-                                 "--set", "steps.0.params.wind_speed_ms=0.0"])
+                                 "--set", "steps.0.params.wind_speed_m_s=0.0"])
     assert result.exit_code == 2
-    assert "steps.0.params.wind_speed_ms = 0.0: must be > 0" in result.stderr
+    assert "steps.0.params.wind_speed_m_s = 0.0: must be > 0" in result.stderr
     assert not (tmp_path / "out").exists()

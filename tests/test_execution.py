@@ -22,7 +22,7 @@ NOISE_CHANNELS = ("force_drag_n", "force_lift_n", "force_moment_nm", "accel_heav
 def windy_free_vibration():
     """Free vibration with force feedback in the tunnel's VIV range: noise, buffeting, shedding, VIV."""
     plan = free_vibration_plan(15.0, 3.0, 0.005, initial_m=0.005, ramp_s=1.0, free_s=3.0, force_feedback=True)
-    rig = rig_config(tunnel=dict(wind_speed_ms=1.8, turbulence_intensity=0.01))
+    rig = rig_config(tunnel=dict(wind_speed_m_s=1.8, turbulence_intensity=0.01))
     return plan, rig
 
 

@@ -41,7 +41,7 @@ ONE_PIECE = 10**9  # a block longer than any run here: everything drawn and run 
 
 
 def windy_rig(**extra):
-    return rig_config(tunnel=dict(wind_speed_ms=1.8, turbulence_intensity=0.02)).model_copy(update=extra)
+    return rig_config(tunnel=dict(wind_speed_m_s=1.8, turbulence_intensity=0.02)).model_copy(update=extra)
 
 
 def switching_plan():

@@ -18,7 +18,7 @@ def force_coefficients(
     drag_n: ArrayLike,
     lift_n: ArrayLike,
     moment_nm: ArrayLike,
-    wind_speed_ms: ArrayLike,
+    wind_speed_m_s: ArrayLike,
     width_m: float,
     span_m: float,
     air_density: float = AIR_DENSITY_KG_M3,
@@ -26,7 +26,7 @@ def force_coefficients(
     """Static coefficients ``(cd, cl, cm)`` [-] from total (mean) forces on the section model.
 
     Inputs: total drag and lift [N] and pitching moment [N m] on the model (scalars or arrays,
-    broadcast together with ``wind_speed_ms`` [m/s], which must be > 0); deck width B [m]; model
+    broadcast together with ``wind_speed_m_s`` [m/s], which must be > 0); deck width B [m]; model
     span [m]; air density [kg/m^3] (default 1.225). Forces are divided by the span to get forces
     per unit length, then (thesis Eq. 3.3)
     ``C_D = F_D / (0.5 rho U^2 B)``, ``C_L = F_L / (0.5 rho U^2 B)``, ``C_M = M / (0.5 rho U^2 B^2)``.
@@ -38,9 +38,9 @@ def force_coefficients(
         raise ValueError(
             f"width_m, span_m and air_density must be positive, got {width_m}, {span_m}, {air_density}"
         )
-    u = np.asarray(wind_speed_ms, dtype=float)
+    u = np.asarray(wind_speed_m_s, dtype=float)
     if np.any(~(u > 0)):
-        raise ValueError(f"wind_speed_ms must be positive, got {wind_speed_ms}")
+        raise ValueError(f"wind_speed_m_s must be positive, got {wind_speed_m_s}")
     q_b = 0.5 * air_density * u**2 * width_m  # dynamic pressure x width [N/m]
     cd = np.asarray(drag_n, dtype=float) / span_m / q_b  # Eq. 3.3 (drag on B)
     cl = np.asarray(lift_n, dtype=float) / span_m / q_b  # Eq. 3.3
@@ -76,22 +76,22 @@ def scruton_number(
 class VACurve:
     """Summary of a VIV amplitude vs wind-speed curve.
 
-    ``peak_amplitude`` (unit of the input amplitudes) at ``wind_speed_at_peak_ms`` [m/s];
-    ``lock_in_lower_ms`` / ``lock_in_upper_ms`` [m/s]: where the amplitude crosses
+    ``peak_amplitude`` (unit of the input amplitudes) at ``wind_speed_at_peak_m_s`` [m/s];
+    ``lock_in_lower_m_s`` / ``lock_in_upper_m_s`` [m/s]: where the amplitude crosses
     ``threshold_fraction * peak_amplitude`` on either side of the peak, linearly interpolated
     between sampled speeds. If the curve never drops below the threshold on a side, that limit is
     the extreme sampled speed and ``lock_in_closed`` is False.
     """
 
     peak_amplitude: float
-    wind_speed_at_peak_ms: float
-    lock_in_lower_ms: float
-    lock_in_upper_ms: float
+    wind_speed_at_peak_m_s: float
+    lock_in_lower_m_s: float
+    lock_in_upper_m_s: float
     threshold_fraction: float
     lock_in_closed: bool
 
 
-def va_curve(wind_speed_ms: ArrayLike, amplitude: ArrayLike, threshold_fraction: float = 0.2) -> VACurve:
+def va_curve(wind_speed_m_s: ArrayLike, amplitude: ArrayLike, threshold_fraction: float = 0.2) -> VACurve:
     """Peak and lock-in range of a VIV response curve.
 
     Inputs: wind speeds [m/s] and response amplitudes (any unit, >= 0), equal length, any order;
@@ -100,12 +100,12 @@ def va_curve(wind_speed_ms: ArrayLike, amplitude: ArrayLike, threshold_fraction:
     ``amplitude > threshold_fraction * peak``; its ends are the linearly interpolated crossings.
     Raises ValueError for mismatched lengths, non-finite values, an empty input or a zero peak.
     """
-    u = np.asarray(wind_speed_ms, dtype=float)
+    u = np.asarray(wind_speed_m_s, dtype=float)
     a = np.asarray(amplitude, dtype=float)
     if u.shape != a.shape or u.ndim != 1 or u.size == 0:
-        raise ValueError(f"wind_speed_ms and amplitude must be non-empty 1-D, equal length: {u.shape} vs {a.shape}")
+        raise ValueError(f"wind_speed_m_s and amplitude must be non-empty 1-D, equal length: {u.shape} vs {a.shape}")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(a))):
-        raise ValueError("wind_speed_ms and amplitude must be finite")
+        raise ValueError("wind_speed_m_s and amplitude must be finite")
     if not 0 < threshold_fraction < 1:
         raise ValueError(f"threshold_fraction must be in (0, 1), got {threshold_fraction}")
     speeds, inverse = np.unique(u, return_inverse=True)
@@ -132,9 +132,9 @@ def va_curve(wind_speed_ms: ArrayLike, amplitude: ArrayLike, threshold_fraction:
         upper, closed = float(speeds[-1]), False
     return VACurve(
         peak_amplitude=peak,
-        wind_speed_at_peak_ms=float(speeds[k]),
-        lock_in_lower_ms=lower,
-        lock_in_upper_ms=upper,
+        wind_speed_at_peak_m_s=float(speeds[k]),
+        lock_in_lower_m_s=lower,
+        lock_in_upper_m_s=upper,
         threshold_fraction=float(threshold_fraction),
         lock_in_closed=closed,
     )

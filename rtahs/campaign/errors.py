@@ -105,9 +105,13 @@ _BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="), "les
            "less_than_equal": ("le", "<=")}
 _OPERATORS = dict(_BOUNDS.values())  # gt -> >, ...
 
+# Names a speed had when it shared ``_ms`` with milliseconds: refused, with the name to use.
+RENAMED = {"wind_speed_ms": "wind_speed_m_s", "lock_in_ms": "lock_in_m_s", "wind_speed_at_peak_ms": "wind_speed_at_peak_m_s",
+           "lock_in_lower_ms": "lock_in_lower_m_s", "lock_in_upper_ms": "lock_in_upper_m_s"}
+
 # Unit of a field from its name's suffix (DESIGN.md section 7); longest suffixes first.
 _UNITS = (
-    ("_deg_per_hz", "deg/Hz"), ("_speed_ms", "m/s"), ("lock_in_ms", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"),
+    ("_deg_per_hz", "deg/Hz"), ("_m_s", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"),
     ("_rads2", "rad/s^2"), ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"),
     ("_um", "um"), ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
 )
@@ -182,7 +186,9 @@ def from_validation(exc: ValidationError, model: type[BaseModel], locate: Callab
     error = exc.errors()[0]
     loc = loc_path(error["loc"])
     if error["type"] == "extra_forbidden":
-        return CampaignError.at(locate(loc), NO_VALUE, describe(error, fields_at(model, loc[:-1])))
+        renamed = RENAMED.get(loc[-1]) if loc else None
+        hint = f"; renamed {renamed} (a speed ends in _m_s, _ms is milliseconds)" if renamed else ""
+        return CampaignError.at(locate(loc), NO_VALUE, describe(error, fields_at(model, loc[:-1])) + hint)
     value = NO_VALUE if error["type"] == "missing" else error["input"]
     return CampaignError.at(locate(loc), value, describe(error, None, *bounds_at(model, loc)))
 

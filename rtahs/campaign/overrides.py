@@ -3,7 +3,7 @@
 KEY is a dotted path; list items are addressed by index (``steps.0``) or by their ``name``
 (``steps.sweep``); missing mapping levels are created; at each mapping level the longest run of
 path parts that names an existing key is taken as one key, so dotted grid keys can be replaced
-(``steps.0.grid.product.rig.tunnel.wind_speed_ms=[1, 2]``). VALUE is parsed as YAML (``12``,
+(``steps.0.grid.product.rig.tunnel.wind_speed_m_s=[1, 2]``). VALUE is parsed as YAML (``12``,
 ``1.5``, ``1e9``, ``true``, ``[1, 2]``, ``none`` is the string 'none') with the campaign files'
 reader and its limits (``loader.parse_value``). A path that cannot be set raises
 ``CampaignError`` naming the ``--set`` entry; unknown field names are left to schema validation,

@@ -21,7 +21,7 @@ A campaign (``campaigns/*.yaml``)::
         acceptance:                  # gates on the step's summary (GateSpec; docs/report.md)
           - {name: delay, metric: max_abs_delay_ms, where: {compensation: improved_aic}, at_most: 1.0}
 
-A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunnel.wind_speed_ms``,
+A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunnel.wind_speed_m_s``,
 ``controller.compensation.method``); a key that starts with none of these sections is a parameter
 (``mass_kg`` is ``params.mass_kg``). The ``rig``/``controller``/``params`` blocks stay plain
 mappings here: the plan validates each run's merged values against the real models.
@@ -284,7 +284,7 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
         for key in axes:
             where = join(path, kind, key)
             if not all(key.split(".")):
-                raise document.error(where, NO_VALUE, "a grid key is a dotted path like params.mass_kg or rig.tunnel.wind_speed_ms")
+                raise document.error(where, NO_VALUE, "a grid key is a dotted path like params.mass_kg or rig.tunnel.wind_speed_m_s")
             canonical = canonical_key(key)
             if canonical in seen:
                 first = join(path, seen[canonical])

@@ -59,7 +59,7 @@ def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> N
 
 
 def in_the_wind(procedure: str, rig: RigConfig, **settings: float) -> RigConfig:
-    """``rig`` with its tunnel set as ``procedure``'s parameters say (e.g. ``wind_speed_ms=10.0``).
+    """``rig`` with its tunnel set as ``procedure``'s parameters say (e.g. ``wind_speed_m_s=10.0``).
 
     The procedure owns those tunnel fields: a campaign that also sets one of them in
     ``rig.tunnel`` (to anything but its default) gets a PlanError pointing at that setting, not a

@@ -43,7 +43,7 @@ COEFFICIENTS = ("cd", "cl", "cm")
 
 
 class ForceBalanceParams(ProcedureParams):
-    wind_speed_ms: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_ms)")] = 10.0
+    wind_speed_m_s: Annotated[float, Field(gt=0, le=23, description="wind speed of the tunnel (sets rig.tunnel.wind_speed_m_s)")] = 10.0
     attack_angle_deg: Annotated[float, Field(ge=-20, le=20, description="attack angle (sets rig.tunnel.attack_angle_deg)")] = 0.0
     duration_s: Annotated[float, Field(gt=0, le=3600, description="length of the averaged record")] = 60.0
     settle_s: Annotated[float, Field(ge=0, le=3600, description="start of the record left out of the average")] = 1.0
@@ -78,10 +78,10 @@ class ForceBalance(Procedure):
     description = "Force balance: mean aerodynamic coefficients of the held model (Tables 3.2-3.3, Fig 3.9)"
     Params = ForceBalanceParams
     Reference = ForceBalanceReference
-    INPUT_COLUMNS = {"params.attack_angle_deg": "attack_angle_deg", "params.wind_speed_ms": "wind_speed_ms"}
+    INPUT_COLUMNS = {"params.attack_angle_deg": "attack_angle_deg", "params.wind_speed_m_s": "wind_speed_m_s"}
 
     def rig_for_run(self, params: ForceBalanceParams, rig: RigConfig) -> RigConfig:
-        return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms, attack_angle_deg=params.attack_angle_deg)
+        return in_the_wind(self.name, rig, wind_speed_m_s=params.wind_speed_m_s, attack_angle_deg=params.attack_angle_deg)
 
     def controller_for_run(self, params: ForceBalanceParams, controller: ControllerConfig) -> ControllerConfig:
         return with_compensation(controller, "none", f"{self.name} holds the model still and runs without compensation")
@@ -101,16 +101,16 @@ class ForceBalance(Procedure):
         drag = float(np.mean(recording["force_drag_n"][window], dtype=np.float64))
         lift = float(np.mean(recording["wind_force_lift_n"][window], dtype=np.float64))  # Eq. 2.2
         moment = float(np.mean(recording["wind_force_moment_nm"][window], dtype=np.float64))  # Eq. 2.2
-        cd, cl, cm = force_coefficients(drag, lift, moment, params.wind_speed_ms, meta["width_m"], meta["span_m"], meta["air_density"])
-        metrics: dict[str, float | str] = {"wind_speed_ms": params.wind_speed_ms, "attack_angle_deg": params.attack_angle_deg,
+        cd, cl, cm = force_coefficients(drag, lift, moment, params.wind_speed_m_s, meta["width_m"], meta["span_m"], meta["air_density"])
+        metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "attack_angle_deg": params.attack_angle_deg,
                                             "cd": float(cd), "cl": float(cl), "cm": float(cm)}
         for name in COEFFICIENTS:
             metrics[f"{name}_configured"] = float(meta["configured"][name])
         return RunAnalysis(metrics)
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
-        columns = ["wind_speed_ms", "attack_angle_deg", *COEFFICIENTS, *(f"{c}_configured" for c in COEFFICIENTS), "run_id"]
-        return {"": finished_runs(step, columns).sort_values(["wind_speed_ms", "attack_angle_deg"]).reset_index(drop=True)}
+        columns = ["wind_speed_m_s", "attack_angle_deg", *COEFFICIENTS, *(f"{c}_configured" for c in COEFFICIENTS), "run_id"]
+        return {"": finished_runs(step, columns).sort_values(["wind_speed_m_s", "attack_angle_deg"]).reset_index(drop=True)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Tables 3.2 and 3.3 cell by cell (angle x coefficient), per group of the step's other varied

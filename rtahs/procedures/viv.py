@@ -67,7 +67,7 @@ class VivParams(ProcedureParams):
     mass_kg: TargetMassKg = 15.0
     frequency_hz: Annotated[TargetFrequencyHz, Field(description="target heave frequency")] = 3.0
     damping_pct: Annotated[DampingPct, Field(description="intended damping ratio")] = 1.2
-    wind_speed_ms: Annotated[float, Field(ge=0, le=23, description="wind speed of this run (sets rig.tunnel.wind_speed_ms)")] = 1.8
+    wind_speed_m_s: Annotated[float, Field(ge=0, le=23, description="wind speed of this run (sets rig.tunnel.wind_speed_m_s)")] = 1.8
     initial_displacement_mm: Annotated[DisplacementMm, Field(description="small release displacement that seeds the oscillation")] = 1.0
     duration_s: Annotated[RecordS, Field(description="length of the run")] = 90.0
     measure_s: Annotated[RecordS, Field(description="last part of the run the amplitude is taken from")] = 20.0
@@ -81,14 +81,14 @@ class VivReference(Model):
     """The thesis's Table 4.2 Scruton numbers per target damping and its lock-in range (m/s)."""
 
     scruton: dict[Annotated[str, condition_key("pct")], Annotated[float, Field(gt=0, le=100_000)]] = {}
-    lock_in_ms: Annotated[list[Annotated[float, Field(ge=0, le=23)]], Field(min_length=2, max_length=2)] | None = None
+    lock_in_m_s: Annotated[list[Annotated[float, Field(ge=0, le=23)]], Field(min_length=2, max_length=2)] | None = None
 
-    @field_validator("lock_in_ms")
+    @field_validator("lock_in_m_s")
     @classmethod
-    def _lock_in_increases(cls, lock_in_ms: list[float] | None) -> list[float] | None:
-        if lock_in_ms is not None and lock_in_ms[0] > lock_in_ms[1]:
+    def _lock_in_increases(cls, lock_in_m_s: list[float] | None) -> list[float] | None:
+        if lock_in_m_s is not None and lock_in_m_s[0] > lock_in_m_s[1]:
             raise ValueError("must be [lowest, highest] wind speed")
-        return lock_in_ms
+        return lock_in_m_s
 
 
 class Viv(Procedure):
@@ -96,10 +96,10 @@ class Viv(Procedure):
     description = "Vortex-induced vibration: wind-speed sweep and VA curve, hybrid and conventional (Fig 4.7, Table 4.2)"
     Params = VivParams
     Reference = VivReference
-    INPUT_COLUMNS = {"rig.kind": "rig", "params.damping_pct": "damping_target_pct", "params.wind_speed_ms": "wind_speed_ms"}
+    INPUT_COLUMNS = {"rig.kind": "rig", "params.damping_pct": "damping_target_pct", "params.wind_speed_m_s": "wind_speed_m_s"}
 
     def rig_for_run(self, params: VivParams, rig: RigConfig) -> RigConfig:
-        return in_the_wind(self.name, rig, wind_speed_ms=params.wind_speed_ms)
+        return in_the_wind(self.name, rig, wind_speed_m_s=params.wind_speed_m_s)
 
     def prepare(self, params: VivParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         check_below(params, "measure_s", "duration_s")
@@ -123,7 +123,7 @@ class Viv(Procedure):
             frequency = math.nan
         metrics: dict[str, float | str] = {
             "rig": rig_label(recording.metadata["rig_kind"]), "damping_target_pct": params.damping_pct,
-            "wind_speed_ms": params.wind_speed_ms, "amplitude_max_mm": amplitude_mm, "frequency_hz": frequency,
+            "wind_speed_m_s": params.wind_speed_m_s, "amplitude_max_mm": amplitude_mm, "frequency_hz": frequency,
         }
         return RunAnalysis(metrics)
 
@@ -140,7 +140,7 @@ class Viv(Procedure):
                 for (kind, target), group in tests.groupby(["rig_kind", "damping_target_pct"])}
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
-        finished = finished_runs(step, ["run_id", "rig", "damping_target_pct", "wind_speed_ms", "amplitude_max_mm", "frequency_hz", "params.mass_kg"])
+        finished = finished_runs(step, ["run_id", "rig", "damping_target_pct", "wind_speed_m_s", "amplitude_max_mm", "frequency_hz", "params.mass_kg"])
         identified = self._identified_damping(step)
         geometry = {"span_m": SpecimenConfig().span_m, "width_m": SpecimenConfig().width_m, "depth_m": SpecimenConfig().depth_m,
                     "air_density": TunnelConfig().air_density}
@@ -150,21 +150,21 @@ class Viv(Procedure):
         finished["damping_identified_pct"] = [identified.get((rig, float(z)), math.nan) for rig, z in zip(finished["rig"], finished["damping_target_pct"])]
         finished["scruton"] = [scruton_number(mass / geometry["span_m"], zeta / 100, geometry["air_density"], geometry["width_m"], geometry["depth_m"])
                                for mass, zeta in zip(finished["params.mass_kg"].fillna(VivParams().mass_kg), finished["damping_identified_pct"])]
-        columns = ["rig", "damping_target_pct", "damping_identified_pct", "scruton", "wind_speed_ms", "amplitude_max_mm", "frequency_hz", "run_id"]
-        table = finished[columns].sort_values(["rig", "damping_target_pct", "wind_speed_ms"]).reset_index(drop=True)
+        columns = ["rig", "damping_target_pct", "damping_identified_pct", "scruton", "wind_speed_m_s", "amplitude_max_mm", "frequency_hz", "run_id"]
+        table = finished[columns].sort_values(["rig", "damping_target_pct", "wind_speed_m_s"]).reset_index(drop=True)
         curves = []
         for (rig, damping), group in table.groupby(["rig", "damping_target_pct"]):
             row = {"rig": rig, "damping_target_pct": damping, "scruton": float(group["scruton"].iloc[0])}
             try:
-                curve = va_curve(group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+                curve = va_curve(group["wind_speed_m_s"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             except ValueError:  # no amplitude at any speed: no VA curve to tell
                 curves.append(row)
                 continue
-            curves.append(row | {"peak_amplitude_mm": curve.peak_amplitude, "wind_speed_at_peak_ms": curve.wind_speed_at_peak_ms,
-                                 "lock_in_lower_ms": curve.lock_in_lower_ms, "lock_in_upper_ms": curve.lock_in_upper_ms,
+            curves.append(row | {"peak_amplitude_mm": curve.peak_amplitude, "wind_speed_at_peak_m_s": curve.wind_speed_at_peak_m_s,
+                                 "lock_in_lower_m_s": curve.lock_in_lower_m_s, "lock_in_upper_m_s": curve.lock_in_upper_m_s,
                                  "lock_in_closed": curve.lock_in_closed})
-        va_columns = ["rig", "damping_target_pct", "scruton", "peak_amplitude_mm", "wind_speed_at_peak_ms", "lock_in_lower_ms",
-                      "lock_in_upper_ms", "lock_in_closed"]
+        va_columns = ["rig", "damping_target_pct", "scruton", "peak_amplitude_mm", "wind_speed_at_peak_m_s", "lock_in_lower_m_s",
+                      "lock_in_upper_m_s", "lock_in_closed"]
         return {"": table, "va": pd.DataFrame(curves, columns=va_columns)}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
@@ -175,7 +175,7 @@ class Viv(Procedure):
         rig_amplitude_agreement = 0.1  # hybrid and conventional peak amplitudes within 10 % of each other
         va = self.summarize(step)["va"]
         rows = []
-        lock_in = step.reference.get("lock_in_ms")
+        lock_in = step.reference.get("lock_in_m_s")
         for _, row in va.iterrows():
             damping = f"ζ {row['damping_target_pct']:g} %"
             thesis_sc = step.reference.get("scruton", {}).get(f"{row['damping_target_pct']:g}pct")
@@ -184,14 +184,14 @@ class Viv(Procedure):
                                                  scruton_agreement * thesis_sc))
             if lock_in:
                 rows.append(comparison.range_row("Lock-in range (m/s), section 4.2.2", "", damping, row["rig"],
-                                                 (row["lock_in_lower_ms"], row["lock_in_upper_ms"]), tuple(lock_in), lock_in_agreement_ms))
+                                                 (row["lock_in_lower_m_s"], row["lock_in_upper_m_s"]), tuple(lock_in), lock_in_agreement_ms))
         for damping, group in va.groupby("damping_target_pct"):
             by_rig = group.set_index("rig")
             if {HYBRID, CONVENTIONAL} <= set(by_rig.index):
                 h, c = by_rig.loc[HYBRID], by_rig.loc[CONVENTIONAL]
                 rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "peak amplitude ratio",
                                                  h["peak_amplitude_mm"] / c["peak_amplitude_mm"], 1.0, rig_amplitude_agreement))
-                edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
+                edges = max(abs(h["lock_in_lower_m_s"] - c["lock_in_lower_m_s"]), abs(h["lock_in_upper_m_s"] - c["lock_in_upper_m_s"]))
                 rows.append(comparison.value_row("Hybrid against conventional rig", "", f"ζ {damping:g} %", "lock-in edges apart (m/s)",
                                                  edges, 0.0, lock_in_agreement_ms))
         return comparison.frame(rows)
@@ -205,7 +205,7 @@ class Viv(Procedure):
             if {HYBRID, CONVENTIONAL} <= set(by_rig.index):
                 h, c = by_rig.loc[HYBRID], by_rig.loc[CONVENTIONAL]
                 ratio = h["peak_amplitude_mm"] / c["peak_amplitude_mm"] - 1
-                edges = max(abs(h["lock_in_lower_ms"] - c["lock_in_lower_ms"]), abs(h["lock_in_upper_ms"] - c["lock_in_upper_ms"]))
+                edges = max(abs(h["lock_in_lower_m_s"] - c["lock_in_lower_m_s"]), abs(h["lock_in_upper_m_s"] - c["lock_in_upper_m_s"]))
                 verdict = "agree" if abs(ratio) <= 0.10 and edges <= 0.1 else "differ"
                 lines.append(f"zeta {damping:g} %: the rigs {verdict}: peak amplitude {100 * ratio:+.1f} % (hybrid against conventional), "
                              f"lock-in edges within {edges:.2f} m/s; Sc {h['scruton']:.0f} against {c['scruton']:.0f} "
@@ -219,10 +219,10 @@ class Viv(Procedure):
         lines, styles = {}, []
         colours = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
         for (damping, rig), group in table.groupby(["damping_target_pct", "rig"]):  # one colour a damping, a line style a rig
-            lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_ms"].to_numpy(), group["amplitude_max_mm"].to_numpy())
+            lines[f"{rig}, Sc {group['scruton'].iloc[0]:.0f} (ζ {damping:g} %)"] = (group["wind_speed_m_s"].to_numpy(), group["amplitude_max_mm"].to_numpy())
             colour = colours[sorted(table["damping_target_pct"].unique()).index(damping) % len(colours)]
             styles.append({"color": colour, "lw": 1.0, "ls": "-" if rig == CONVENTIONAL else "--"})
-        lock_in = step.reference.get("lock_in_ms")
+        lock_in = step.reference.get("lock_in_m_s")
         bands = [(lock_in[0], lock_in[1], f"thesis lock-in {lock_in[0]:g}-{lock_in[1]:g} m/s")] if lock_in else []
         path = plots.line_panels(out_dir / f"{step.name}_va_curve.png", [("max amplitude (mm)", lines)], "wind speed (m/s)",
                                  "VA curve (cf. thesis Fig 4.7)", markers=True, styles=styles, bands=bands)

@@ -1,7 +1,7 @@
 """The rows of runs.parquet and the per-run tables, from and to stored data.
 
 ``runs.parquet`` has one row per stored run: run_id, step, index, procedure, status, reason,
-seed, the grid's non-parameter keys (``rig.tunnel.wind_speed_ms``), the parameters flattened as
+seed, the grid's non-parameter keys (``rig.tunnel.wind_speed_m_s``), the parameters flattened as
 ``params.<field>``, then the metrics by name (lists and mappings as JSON text). A run's own
 tables are ``runs/<run_id>/<table>.csv``. ``rtahs.campaign.summaries`` builds the step
 summaries from them.

@@ -40,7 +40,7 @@ def _transition(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h:
 
 
 @nb.njit(cache=True)
-def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrate_dof, wind_load, viv_state, wind_speed_ms,
+def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrate_dof, wind_load, viv_state, wind_speed_m_s,
          resolution_m, support_arm_m, dt_s, record) -> None:
     n_ticks = record.shape[0]
     n = ch.N_DOF
@@ -69,7 +69,7 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             force = np.zeros(n)
             for d in range(n):
                 force[d] = applied[i, d] + wind_load[i, 1 + d]
-            force[0] += viv_lift(viv_state, wind_speed_ms, state[0], state[n], h)
+            force[0] += viv_lift(viv_state, wind_speed_m_s, state[0], state[n], h)
             new = np.zeros(2 * n)
             for r in range(2 * n):
                 acc = 0.0
@@ -115,6 +115,6 @@ class ConventionalRig:
         ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)
         record = np.zeros((plan.n_ticks, ch.N_RECORD))
         _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
-             np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_ms,
+             np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_m_s,
              self.config.motor.encoder_resolution_um * 1e-6, self.config.specimen.support_arm_m, self.dt_s, record)
         return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")

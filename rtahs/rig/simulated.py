@@ -68,7 +68,7 @@ RIG_DTYPE = np.dtype(
         ("servo", np.float64, (ch.N_DOF, 3)),
         ("velocity_previous", np.float64, (ch.N_DOF,)),
         ("external_now", np.float64, (3,)),
-        ("wind_speed_ms", np.float64),
+        ("wind_speed_m_s", np.float64),
         ("commands", np.float64, (COMMAND_RING, ch.N_DOF)),
         ("history", np.float64, (SENSOR_RING, N_TRUE)),
         ("load_cell_delay_ticks", np.float64),
@@ -160,7 +160,7 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
                 rig.history[k, c] = rig.history[0, c]
     # the load of the coming tick: the tunnel's plus the self-excited lift of the present motion
     rig.external_now[0] = wind_load[0]
-    rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_ms, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
+    rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_m_s, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
     rig.external_now[2] = wind_load[2]
     rig.extra_delay_ticks = 0
     rig.force_limit_n = np.inf
@@ -531,7 +531,7 @@ class SimulatedRig:
         s["support_arm_m"] = e
         s["specimen_mass_kg"] = spec.mass_kg
         s["specimen_inertia_kgm2"] = spec.inertia_kgm2
-        s["wind_speed_ms"] = cfg.tunnel.wind_speed_ms
+        s["wind_speed_m_s"] = cfg.tunnel.wind_speed_m_s
         s["gains"] = (gains.position_gain_per_s, gains.velocity_gain_per_s, gains.velocity_integral_gain_per_s2)
         s["force_limit_n"] = np.inf
         s["n_faults"] = len(cfg.faults)

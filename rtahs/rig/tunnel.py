@@ -60,9 +60,9 @@ class Tunnel:
         table = self.config.coefficients
         return interpolate_coefficients(table.attack_angle_deg, table.cd, table.cl, table.cm, attack_angle_deg)
 
-    def shedding_frequency_hz(self, wind_speed_ms: float) -> float:
+    def shedding_frequency_hz(self, wind_speed_m_s: float) -> float:
         """f_s = St U / D (Eq. 4.8)."""
-        return self.config.strouhal * wind_speed_ms / self.specimen.depth_m
+        return self.config.strouhal * wind_speed_m_s / self.specimen.depth_m
 
     def motion_independent_load(self, n_ticks: int, dt_s: float, rng: np.random.Generator) -> np.ndarray:
         """Drag, lift and moment on the span per tick (n_ticks x 3): static + buffeting + shedding."""
@@ -73,7 +73,7 @@ class Tunnel:
         cfg, viv = self.config, self.config.viv
         state = np.zeros(1, dtype=VIV_DTYPE)
         s = state[0]
-        s["enabled"] = viv.enabled and cfg.wind_speed_ms > 0.0
+        s["enabled"] = viv.enabled and cfg.wind_speed_m_s > 0.0
         s["half_rho_d_span"] = 0.5 * cfg.air_density * self.specimen.depth_m * self.specimen.span_m
         s["depth_m"] = self.specimen.depth_m
         s["y1_peak"] = viv.y1_peak
@@ -98,7 +98,7 @@ class WindLoadStream:
     def __init__(self, tunnel: Tunnel, n_ticks: int, dt_s: float, rng: np.random.Generator) -> None:
         cfg, spec = tunnel.config, tunnel.specimen
         self._n_left, self._tick, self._dt_s = n_ticks, 0, dt_s
-        speed = cfg.wind_speed_ms
+        speed = cfg.wind_speed_m_s
         self._blowing = speed > 0.0
         if not self._blowing:
             return
@@ -162,7 +162,7 @@ class OrnsteinUhlenbeck:
 
 
 @nb.njit(cache=True)
-def viv_lift(viv_state, wind_speed_ms: float, displacement_m: float, velocity_ms: float, dt_s: float) -> float:
+def viv_lift(viv_state, wind_speed_m_s: float, displacement_m: float, velocity_m_s: float, dt_s: float) -> float:
     """Self-excited lift on the span (Ehsan-Scanlan), updating the response-frequency estimate."""
     s = viv_state[0]
     if not s.enabled:
@@ -171,13 +171,13 @@ def viv_lift(viv_state, wind_speed_ms: float, displacement_m: float, velocity_ms
     s.mean_displacement += (displacement_m - s.mean_displacement) * blend
     oscillation = displacement_m - s.mean_displacement  # a held or statically deflected body does not oscillate
     s.mean_square_displacement += (oscillation * oscillation - s.mean_square_displacement) * blend
-    s.mean_square_velocity += (velocity_ms * velocity_ms - s.mean_square_velocity) * blend
+    s.mean_square_velocity += (velocity_m_s * velocity_m_s - s.mean_square_velocity) * blend
     if s.mean_square_displacement <= 1e-30 or s.mean_square_velocity <= 1e-30:
         return 0.0  # no motion yet: no response frequency, no self-excited force
     frequency_hz = math.sqrt(s.mean_square_velocity / s.mean_square_displacement) / (2.0 * math.pi)
-    if frequency_hz * s.depth_m <= 1e-12 * wind_speed_ms:
+    if frequency_hz * s.depth_m <= 1e-12 * wind_speed_m_s:
         return 0.0  # far from any lock-in
-    reduced = wind_speed_ms / (frequency_hz * s.depth_m)
+    reduced = wind_speed_m_s / (frequency_hz * s.depth_m)
     bell = math.exp(-0.5 * ((reduced - s.reduced_velocity_centre) / s.reduced_velocity_width) ** 2)
     ratio = displacement_m / s.depth_m
-    return s.half_rho_d_span * wind_speed_ms * s.y1_peak * bell * (1.0 - s.epsilon * ratio * ratio) * velocity_ms
+    return s.half_rho_d_span * wind_speed_m_s * s.y1_peak * bell * (1.0 - s.epsilon * ratio * ratio) * velocity_m_s

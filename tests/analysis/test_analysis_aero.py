@@ -36,7 +36,7 @@ def test_force_coefficients_air_density_and_arrays():
 
 
 def test_force_coefficients_reject_zero_wind():
-    with pytest.raises(ValueError, match="wind_speed_ms"):
+    with pytest.raises(ValueError, match="wind_speed_m_s"):
         force_coefficients(1.0, 1.0, 1.0, 0.0, 0.3, 1.0)
 
 
@@ -60,13 +60,13 @@ def test_va_curve_triangle():
     a = np.array([0.0, 5.0, 10.0, 5.0, 0.0])  # peak 10 mm at 2.0 m/s; 20 % = 2 mm
     curve = va_curve(u, a)
     assert curve.peak_amplitude == 10.0
-    assert curve.wind_speed_at_peak_ms == 2.0
+    assert curve.wind_speed_at_peak_m_s == 2.0
     # crossing of 2 mm between (1.0, 0) and (1.5, 5): 1.0 + 0.5 * 2 / 5 = 1.2
-    assert curve.lock_in_lower_ms == pytest.approx(1.2)
-    assert curve.lock_in_upper_ms == pytest.approx(2.8)
+    assert curve.lock_in_lower_m_s == pytest.approx(1.2)
+    assert curve.lock_in_upper_m_s == pytest.approx(2.8)
     assert curve.lock_in_closed
     half = va_curve(u, a, threshold_fraction=0.5)
-    assert (half.lock_in_lower_ms, half.lock_in_upper_ms) == pytest.approx((1.5, 2.5))
+    assert (half.lock_in_lower_m_s, half.lock_in_upper_m_s) == pytest.approx((1.5, 2.5))
 
 
 def test_va_curve_unsorted_and_repeated_speeds():
@@ -74,23 +74,23 @@ def test_va_curve_unsorted_and_repeated_speeds():
     a = np.array([4.0, 0.5, 12.0, 6.0, 1.0, 8.0])  # 2.0 m/s averages to 10
     curve = va_curve(u, a)
     assert curve.peak_amplitude == pytest.approx(10.0)
-    assert curve.wind_speed_at_peak_ms == 2.0
-    assert curve.lock_in_lower_ms == pytest.approx(1.0 + 0.5 * (2.0 - 0.5) / (6.0 - 0.5))
-    assert curve.lock_in_upper_ms == pytest.approx(2.5 + 0.5 * (4.0 - 2.0) / (4.0 - 1.0))
+    assert curve.wind_speed_at_peak_m_s == 2.0
+    assert curve.lock_in_lower_m_s == pytest.approx(1.0 + 0.5 * (2.0 - 0.5) / (6.0 - 0.5))
+    assert curve.lock_in_upper_m_s == pytest.approx(2.5 + 0.5 * (4.0 - 2.0) / (4.0 - 1.0))
 
 
 def test_va_curve_secondary_hump_beyond_a_gap_is_not_lock_in():
     u = np.arange(1.0, 4.01, 0.25)
     a = np.array([0, 1, 6, 10, 6, 1, 0, 0, 0, 3, 3, 0, 0], dtype=float)
     curve = va_curve(u, a)
-    assert curve.lock_in_upper_ms < 2.5
+    assert curve.lock_in_upper_m_s < 2.5
 
 
 def test_va_curve_open_range_is_flagged():
     curve = va_curve([1.0, 2.0, 3.0], [5.0, 10.0, 9.0])
     assert not curve.lock_in_closed
-    assert curve.lock_in_lower_ms == 1.0
-    assert curve.lock_in_upper_ms == 3.0
+    assert curve.lock_in_lower_m_s == 1.0
+    assert curve.lock_in_upper_m_s == 3.0
 
 
 def test_va_curve_rejects_bad_input():

@@ -87,7 +87,7 @@ def test_bad_campaigns_cover_every_error_class():
     (["--set", "rig.motor.stroke_mm=[1"], "--set rig.motor.stroke_mm=[1: rig.motor.stroke_mm: invalid YAML value"),
     (["--set", "steps.0.paramz.x=1"], "--set steps.0.paramz.x=1: steps.0.paramz: unknown field; allowed: name, procedure, params,"),
     (["--set", "rig.motor.stroke_mm=-5"], "--set rig.motor.stroke_mm=-5: rig.motor.stroke_mm = -5: must be > 0"),
-    (["--set", "rig.tunnel.wind_speed_ms=40"], "--set rig.tunnel.wind_speed_ms=40: rig.tunnel.wind_speed_ms = 40: must be <= 23"),
+    (["--set", "rig.tunnel.wind_speed_m_s=40"], "--set rig.tunnel.wind_speed_m_s=40: rig.tunnel.wind_speed_m_s = 40: must be <= 23"),
     (["--set", "steps.0.grid.product.mass_kg=[]"], "--set steps.0.grid.product.mass_kg=[]: steps.0.grid.product.mass_kg = []: must not be empty"),
     (["--set", "steps.free.params.frequency_hz=0"], "--set steps.free.params.frequency_hz=0: steps.0.params.frequency_hz = 0: must be > 0"),
     (["--set", "seed=abc"], "--set seed=abc: seed = 'abc': expected an integer, got a string"),

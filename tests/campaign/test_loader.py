@@ -16,7 +16,7 @@ steps:
   - name: b
     grid:
       product:
-        rig.tunnel.wind_speed_ms:
+        rig.tunnel.wind_speed_m_s:
           - 1.0
           - 2.0
 """
@@ -30,7 +30,7 @@ def test_lines_of_every_path():
     assert doc.lines["steps.0"] == 4
     assert doc.lines["steps.0.params.mass_kg"] == 6
     assert doc.lines["steps.0.params.list.1"] == 7
-    assert doc.lines["steps.1.grid.product.rig.tunnel.wind_speed_ms.1"] == 13
+    assert doc.lines["steps.1.grid.product.rig.tunnel.wind_speed_m_s.1"] == 13
 
 
 def test_locate_falls_back_to_nearest_parent():

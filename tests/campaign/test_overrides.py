@@ -12,7 +12,7 @@ steps:
     params: {duration_s: 1.0}
     grid:
       product:
-        rig.tunnel.wind_speed_ms: [1.0]
+        rig.tunnel.wind_speed_m_s: [1.0]
   - name: other
 """
 
@@ -32,8 +32,8 @@ def test_values_are_yaml_and_paths_reach_lists_by_index_or_name():
 
 
 def test_dotted_keys_that_exist_are_one_key():
-    doc = applied("steps.0.grid.product.rig.tunnel.wind_speed_ms=[1, 2]")
-    assert doc.data["steps"][0]["grid"]["product"] == {"rig.tunnel.wind_speed_ms": [1, 2]}
+    doc = applied("steps.0.grid.product.rig.tunnel.wind_speed_m_s=[1, 2]")
+    assert doc.data["steps"][0]["grid"]["product"] == {"rig.tunnel.wind_speed_m_s": [1, 2]}
 
 
 def test_a_later_set_replaces_an_earlier_one_below_it():

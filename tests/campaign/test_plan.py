@@ -112,7 +112,7 @@ def test_resolved_document_replans_to_the_same_runs(plan, write_campaign, basic)
     (("[10.0, 20.0]", "[10.0, -1.0]"), ":13: steps.0.grid.product.mass_kg.1 = -1.0: must be > 0"),
     (("[0.02, 0.01]", "[0.02, -1]"), ":14: steps.0.grid.product.rig.load_cell.noise_n.1 = -1: must be >= 0"),
     (("[0.02, 0.01]", "[]"), ":14: steps.0.grid.product.rig.load_cell.noise_n = []: must not be empty"),
-    (("[0.02, 0.01]", "[0.02, 0.01]\n            rig.tunnel.wind_speed_ms: [99]"), ":15: steps.0.grid.product.rig.tunnel.wind_speed_ms.0 = 99: must be <= 23"),
+    (("[0.02, 0.01]", "[0.02, 0.01]\n            rig.tunnel.wind_speed_m_s: [99]"), ":15: steps.0.grid.product.rig.tunnel.wind_speed_m_s.0 = 99: must be <= 23"),
     (("procedure: plain", "procedure: nope"), ":16: steps.1.procedure = 'nope': no procedures/nope.yaml; allowed: fake, plain"),
     (("name: other", "name: free"), ":15: steps.1.name = 'free': duplicate step name (step 0 has it)"),
     (("seed: 7", "seed: 7.5"), ":2: seed = 7.5: expected an integer, got a number"),

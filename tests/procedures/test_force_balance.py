@@ -25,7 +25,7 @@ DURATION_S = 20.0
 
 
 def force_balance(angle: float, rig: RigConfig | None = None, wind: float = 10.0):
-    return run_procedure("force_balance", rig, attack_angle_deg=float(angle), wind_speed_ms=wind, duration_s=DURATION_S)
+    return run_procedure("force_balance", rig, attack_angle_deg=float(angle), wind_speed_m_s=wind, duration_s=DURATION_S)
 
 
 @pytest.mark.parametrize("angle", [-6.0, 0.0, 6.0])
@@ -36,7 +36,7 @@ def test_measured_coefficients_match_the_configured_tunnel(angle):
         # the configured value reported is the table's own value at a table angle
         assert metrics[f"{name}_configured"] == pytest.approx(getattr(TABLE_3_3, name)[k], abs=1e-12)
         assert abs(metrics[name] - metrics[f"{name}_configured"]) <= TOLERANCE[name], (name, metrics)
-    assert metrics["wind_speed_ms"] == 10.0 and metrics["attack_angle_deg"] == angle
+    assert metrics["wind_speed_m_s"] == 10.0 and metrics["attack_angle_deg"] == angle
 
 
 @pytest.mark.parametrize("wind", [5.0, 20.0])
@@ -91,8 +91,8 @@ def test_recorded_drag_is_eq_3_3_force():
 def test_zero_wind_is_a_validation_error(wind):
     """No wind, no coefficient: the parameters are refused before any run (U must be > 0)."""
     with pytest.raises(ValidationError) as info:
-        prepare("force_balance", wind_speed_ms=wind, duration_s=DURATION_S)
-    assert info.value.errors()[0]["loc"] == ("wind_speed_ms",)
+        prepare("force_balance", wind_speed_m_s=wind, duration_s=DURATION_S)
+    assert info.value.errors()[0]["loc"] == ("wind_speed_m_s",)
 
 
 def test_settle_longer_than_the_run_is_a_plan_error():

@@ -27,7 +27,7 @@ MASS_KG, FREQUENCY_HZ = 15.0, 3.0
 
 
 def viv(rig: RigConfig, damping: float, wind: float, **params):
-    return run_procedure("viv", rig, damping_pct=damping, wind_speed_ms=wind, duration_s=DURATION_S, measure_s=MEASURE_S, **params)
+    return run_procedure("viv", rig, damping_pct=damping, wind_speed_m_s=wind, duration_s=DURATION_S, measure_s=MEASURE_S, **params)
 
 
 def amplitude_mm(done, start_s: float, end_s: float) -> float:
@@ -43,12 +43,12 @@ def amplitude_settled(done) -> bool:
     return abs(late / earlier - 1) < 0.01
 
 
-def closed_form_amplitude_mm(damping_pct: float, wind_ms: float, rig: RigConfig = CONVENTIONAL) -> float:
+def closed_form_amplitude_mm(damping_pct: float, wind_m_s: float, rig: RigConfig = CONVENTIONAL) -> float:
     viv_cfg, spec, rho = rig.tunnel.viv, rig.specimen, rig.tunnel.air_density
     depth = spec.depth_m
-    reduced = wind_ms / (FREQUENCY_HZ * depth)
+    reduced = wind_m_s / (FREQUENCY_HZ * depth)
     y1 = viv_cfg.y1_peak * math.exp(-0.5 * ((reduced - viv_cfg.lock_in_reduced_velocity) / viv_cfg.lock_in_width) ** 2)
-    r = 4 * MASS_KG * 2 * math.pi * FREQUENCY_HZ * damping_pct / 100 / (rho * depth * spec.span_m * wind_ms * y1)
+    r = 4 * MASS_KG * 2 * math.pi * FREQUENCY_HZ * damping_pct / 100 / (rho * depth * spec.span_m * wind_m_s * y1)
     assert r < 1, "no limit cycle: structural damping beats the aerodynamic"
     return 2 * depth * math.sqrt((1 - r) / viv_cfg.epsilon) * 1e3
 

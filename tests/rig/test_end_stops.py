@@ -64,7 +64,7 @@ def readings(rig: RigConfig, n_ticks: int) -> np.ndarray:
 def test_a_steady_force_settles_on_the_bumper_with_the_computed_deflection():
     """Lift q B L (c_L = 1) on a mass the motors do not hold: it rises onto both upper bumpers and
     settles at the face plus L / (2 k) (the two sides share it; the damping takes the bounce)."""
-    rig = free_mass_rig(wind_speed_ms=20.0)
+    rig = free_mass_rig(wind_speed_m_s=20.0)
     lift_n = 0.5 * rig.tunnel.air_density * 20.0**2 * rig.specimen.width_m * rig.specimen.span_m
     stops = EndStops.from_config(rig)
     deflection_m = lift_n / (2 * side_stiffness_n_per_m(rig))

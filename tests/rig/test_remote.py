@@ -75,7 +75,7 @@ def served() -> Iterator[callable]:
 def windy_free_vibration():
     """Free vibration with force feedback in the tunnel's VIV range: noise, buffeting, shedding."""
     plan = free_vibration_plan(15.0, 3.0, 0.005, initial_m=0.005, ramp_s=0.5, free_s=1.5, force_feedback=True)
-    return plan, rig_config(tunnel=dict(wind_speed_ms=1.8, turbulence_intensity=0.01))
+    return plan, rig_config(tunnel=dict(wind_speed_m_s=1.8, turbulence_intensity=0.01))
 
 
 def test_the_wire_format_round_trips():

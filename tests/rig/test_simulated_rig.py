@@ -116,7 +116,7 @@ def held_in_the_wind(rig) -> tuple[object, SimulatedRig]:
 
 
 def steady_wind(**tunnel):
-    return rig_config(tunnel=dict(wind_speed_ms=8.0, attack_angle_deg=3.0, turbulence_intensity=0.0) | tunnel,
+    return rig_config(tunnel=dict(wind_speed_m_s=8.0, attack_angle_deg=3.0, turbulence_intensity=0.0) | tunnel,
                       viv=dict(enabled=False, shedding_lift_coefficient=0.0), quiet=True)
 
 

@@ -1,4 +1,4 @@
-# expect: reference.viv_sweep.lock_in_ms = [2.1, 1.5]: must be [lowest, highest] wind speed
+# expect: reference.viv_sweep.lock_in_m_s = [2.1, 1.5]: must be [lowest, highest] wind speed
 # line: 10
 # procedures: project
 name: bad
@@ -7,4 +7,4 @@ steps:
     procedure: viv
 reference:
   viv_sweep:
-    lock_in_ms: [2.1, 1.5]
+    lock_in_m_s: [2.1, 1.5]

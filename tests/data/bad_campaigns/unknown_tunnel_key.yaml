@@ -1,4 +1,4 @@
-# expect: steps.0.rig.tunnel.windspeed_ms: unknown field; allowed: wind_speed_ms, attack_angle_deg
+# expect: steps.0.rig.tunnel.windspeed_m_s: unknown field; allowed: wind_speed_m_s, attack_angle_deg
 # line: 9
 name: bad
 steps:
@@ -6,4 +6,4 @@ steps:
     procedure: fake
     rig:
       tunnel:
-        windspeed_ms: 3.0
+        windspeed_m_s: 3.0

@@ -1,4 +1,4 @@
-# expect: steps.0.grid.product.wind_speed_ms.1 = 25.0: must be <= 23
+# expect: steps.0.grid.product.wind_speed_m_s.1 = 25.0: must be <= 23
 # line: 10
 # procedures: project
 name: bad
@@ -7,4 +7,4 @@ steps:
     procedure: force_balance
     grid:
       product:
-        wind_speed_ms: [10.0, 25.0]
+        wind_speed_m_s: [10.0, 25.0]

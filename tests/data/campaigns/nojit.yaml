@@ -15,7 +15,7 @@ steps:
   - name: windy
     procedure: free_vibration
     params: {mass_kg: 15.0, frequency_hz: 3.0, damping_pct: 3.75, initial_displacement_mm: 10.0, duration_s: 6.0}
-    rig: {tunnel: {wind_speed_ms: 1.0}}
+    rig: {tunnel: {wind_speed_m_s: 1.0}}
     grid: {product: {rig.kind: [conventional, simulated]}}
   - name: faults
     procedure: free_vibration
