@@ -58,7 +58,8 @@ def test_a_forbidden_import_breaks_its_contract(tmp_path: Path) -> None:
 
 def test_validating_a_campaign_imports_no_loop_nor_controller() -> None:
     """What ``rtahs validate`` does (load, plan every run, check every rig configuration) imports
-    neither the loop nor the controller: the registry imports only the backend whose check runs."""
+    neither the loop nor the controller nor a rig's kernels: the registry imports only the backends'
+    checks (``rtahs.rig.checks``)."""
     code = ("import sys\nfrom rtahs.campaign.plan import load_campaign, plan_runs\n"
             "runs = plan_runs(load_campaign('campaigns/thesis.yaml'))\n"
             "print(len(runs), ' '.join(sorted(m for m in sys.modules if m.startswith('rtahs.'))))")
@@ -66,4 +67,5 @@ def test_validating_a_campaign_imports_no_loop_nor_controller() -> None:
     count, loaded = done.stdout.split(" ", 1)
     assert int(count) > 0
     assert {"rtahs.execution", "rtahs.control.loop", "rtahs.control.compensation", "rtahs.control.safety"}.isdisjoint(loaded.split())
-    assert "rtahs.rig.simulated" in loaded.split()  # its check ran (lazily, by the registry)
+    assert "rtahs.rig.checks" in loaded.split()  # the backends' checks ran (lazily, by the registry)
+    assert {"rtahs.rig.simulated", "rtahs.rig.conventional", "rtahs.rig.tunnel"}.isdisjoint(loaded.split())  # no kernel module

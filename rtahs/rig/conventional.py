@@ -18,8 +18,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from rtahs import channels as ch
-from rtahs.config import ConfigError, RigConfig
+from rtahs.config import RigConfig
 from rtahs.outcome import RunOutcome
+from rtahs.rig import checks
 from rtahs.rig.base import RigLimits
 from rtahs.rig.tunnel import Tunnel, viv_lift
 from rtahs.runplan import RunPlan
@@ -85,14 +86,6 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
                 state[n + d] = 0.0
 
 
-def check_conventional(config: RigConfig, dt_s: float, plan: RunPlan) -> None:
-    """``ConfigError`` for a plan the conventional rig cannot build: one without a structure
-    (a motion the motors prescribe, as delay identification and the force balance need)."""
-    if not plan.segments:
-        raise ConfigError("rig.kind", config.kind, "cannot run this procedure: the conventional rig has no motors and needs a target "
-                                                    "structure (springs) to build; allowed here: simulated")
-
-
 class ConventionalRig:
     """Spring-supported section model in the virtual tunnel; runs a whole plan directly."""
 
@@ -107,7 +100,7 @@ class ConventionalRig:
 
     def run(self, plan: RunPlan, seed: int) -> RunOutcome:
         """The model's response to the plan: no controller, no delays."""
-        check_conventional(self.config, self.dt_s, plan)  # validation refuses such a plan first
+        checks.check_conventional(self.config, self.dt_s, plan)  # validation refuses such a plan first
         wind_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
         wind_load = self.tunnel.motion_independent_load(plan.n_ticks, self.dt_s, wind_rng)
         h = self.dt_s / SUBSTEPS

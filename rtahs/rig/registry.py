@@ -71,11 +71,11 @@ class Backend:
 
 BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
     Backend("simulated", hybrid=True, parallel_safe=True, stepping="tick", compiled=True,
-            rig="rtahs.rig.simulated:SimulatedRig", check="rtahs.rig.simulated:check_rig"),
+            rig="rtahs.rig.simulated:SimulatedRig", check="rtahs.rig.checks:check_rig"),
     Backend("conventional", hybrid=False, parallel_safe=True, stepping="plan", compiled=False,
-            rig="rtahs.rig.conventional:ConventionalRig", check="rtahs.rig.conventional:check_conventional"),
+            rig="rtahs.rig.conventional:ConventionalRig", check="rtahs.rig.checks:check_conventional"),
     Backend("remote", hybrid=True, parallel_safe=False, stepping="tick", compiled=False,  # a rig served by rtahs rig-server
-            rig="rtahs.rig.remote:RemoteRig", check="rtahs.rig.simulated:check_rig", networked=True),  # it serves a simulated rig by default
+            rig="rtahs.rig.remote:RemoteRig", check="rtahs.rig.checks:check_rig", networked=True),  # it serves a simulated rig by default
     Backend("replay", hybrid=True, parallel_safe=True, stepping="tick", compiled=False,
             rig="rtahs.rig.replay:ReplayRig", in_campaigns=False),
 )}

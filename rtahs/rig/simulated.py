@@ -28,29 +28,23 @@ not grow with its length.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import get_args
 
 import numba as nb
 import numpy as np
 
 from rtahs import channels as ch
-from rtahs.config import MAX_FAULTS, ConfigError, FaultKind, RigConfig
+from rtahs.config import MAX_FAULTS, FaultKind, RigConfig
 from rtahs.rig.base import RigLimits
+from rtahs.rig.checks import check_rig
+from rtahs.rig.simulated_limits import COMMAND_RING, END_STOP_FREQUENCY_HZ, SENSOR_RING, EndStops, moving_inertia
 from rtahs.rig.servo import ServoGains, transition
 from rtahs.rig.tunnel import Tunnel, WindLoadStream, viv_lift
-from rtahs.runplan import RunPlan
 
 FAULT_CODES = {kind: code for code, kind in enumerate(get_args(FaultKind), 1)}  # config's fault kinds, numbered from 1
 DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = (FAULT_CODES[kind] for kind in (
     "sensor_dropout", "sensor_spike", "delay_spike", "motor_saturation", "load_cell_overload"))
-END_STOP_FREQUENCY_HZ = 250.0  # the stiffest contact mode of the moving mass against its bumpers
-END_STOP_DAMPING_RATIO = 0.5
-END_STOP_BUMPER_M = 1e-3  # how far a bumper compresses before the frame behind it stops the carriage
-FRAME_INSET_M = 1e-6  # the frame stands at least this far (and one encoder count) inside the stroke
 SUBSTEPS_PER_PERIOD = 40  # a sub-stepped tick: sub-steps per period of the fastest mode (contact or servo)
-COMMAND_RING = 128
-SENSOR_RING = 64
 BLOCK_TICKS = 2048  # ticks of noise and wind drawn at a time (4 s at 2 ms); a compiled run's chunk
 N_TRUE = 5  # drag, lift, moment through the supports; heave and pitch accelerations
 TRUE_DRAG, TRUE_LIFT, TRUE_MOMENT, TRUE_ACCEL_HEAVE, TRUE_ACCEL_PITCH = range(N_TRUE)
@@ -403,46 +397,6 @@ def send_and_advance(rig_state, command) -> None:
     rig.tick = i + 1
 
 
-@dataclass(frozen=True)
-class EndStops:
-    """The end stops of the motors: a bumper in front of a rigid frame at each end of the stroke.
-
-    Each side (the two motors at -e, the two at +e) meets a bumper at ``face_m``: a spring-damper
-    that pushes back ``stiffness_n_per_m`` x depth + ``damping_ns_per_m`` x depth' and never pulls.
-    Its stiffness puts the stiffest contact mode at ``END_STOP_FREQUENCY_HZ`` with
-    ``END_STOP_DAMPING_RATIO``, whatever the masses (the sub-steps resolve it). A steady force F
-    on one side presses its bumper in by F / k; past ``END_STOP_BUMPER_M`` the bumper is solid and
-    the frame at ``frame_m`` stops the carriage (perfectly inelastic). The frame stands one encoder
-    count (at least ``FRAME_INSET_M``) inside the stroke, so the encoder's reading of it, rounded
-    to its count and to float32, stays below the stroke: ``encoder_end_m`` is that reading, the
-    end of the encoder's scale.
-    """
-
-    face_m: float
-    frame_m: float
-    encoder_end_m: float
-    stiffness_n_per_m: float
-    damping_ns_per_m: float
-
-    @classmethod
-    def from_config(cls, config: RigConfig) -> "EndStops":
-        stroke_m, q = config.motor.stroke_mm * 1e-3, config.motor.encoder_resolution_um * 1e-6
-        frame_m = stroke_m - max(q, FRAME_INSET_M)
-        mass, inertia = moving_inertia(config)
-        e = config.specimen.support_arm_m
-        # contact modes (both sides pressed): heave k 2/M, pitch k 2 e^2/I; one side alone lies between
-        modal_mass = min(mass / 2.0, inertia / (2.0 * e**2))
-        omega = 2.0 * math.pi * END_STOP_FREQUENCY_HZ
-        return cls(face_m=frame_m - END_STOP_BUMPER_M, frame_m=frame_m, encoder_end_m=q * round(frame_m / q) if q > 0 else frame_m,
-                   stiffness_n_per_m=modal_mass * omega**2, damping_ns_per_m=2.0 * END_STOP_DAMPING_RATIO * omega * modal_mass)
-
-
-def moving_inertia(config: RigConfig) -> tuple[float, float]:
-    """Mass of the heave servo (four carriages + specimen, kg) and inertia of the pitch servo (kg m^2)."""
-    carriage, spec, e = config.motor.carriage_mass_kg, config.specimen, config.specimen.support_arm_m
-    return 4 * carriage + spec.mass_kg, 4 * carriage * e**2 + spec.inertia_kgm2
-
-
 def substep_limit_s(config: RigConfig) -> float:
     """Longest sub-step of a sub-stepped tick: ``SUBSTEPS_PER_PERIOD`` per period of the fastest
     mode, the end stops' or the servo's (position gain, velocity gain, velocity bandwidth)."""
@@ -450,25 +404,6 @@ def substep_limit_s(config: RigConfig) -> float:
     fastest = max(2 * math.pi * END_STOP_FREQUENCY_HZ, gains.position_gain_per_s, gains.velocity_gain_per_s,
                   math.sqrt(gains.velocity_integral_gain_per_s2))
     return 2 * math.pi / (SUBSTEPS_PER_PERIOD * fastest)
-
-
-def check_rig(config: RigConfig, dt_s: float, plan: RunPlan | None = None) -> None:
-    """``ConfigError`` for a rig this simulator cannot run at ``dt_s`` (its fixed buffers, its
-    filters); it runs any plan."""
-    stops = EndStops.from_config(config)
-    if stops.face_m <= 0.0:
-        inside_mm = config.motor.stroke_mm - 1e3 * stops.face_m
-        raise ConfigError("rig.motor.stroke_mm", config.motor.stroke_mm, f"must be more than {inside_mm:g} mm: the end stops' bumpers sit inside the stroke")
-    spikes = max((f.magnitude for f in config.faults if f.kind == "delay_spike"), default=0.0)
-    longest_ms = 1e3 * (COMMAND_RING - 3) * dt_s
-    if config.motor.transport_delay_ms + spikes > longest_ms:
-        field = "rig.faults" if spikes else "rig.motor.transport_delay_ms"
-        raise ConfigError(field, config.motor.transport_delay_ms + spikes, f"transport delay (with delay spikes) must be at most {longest_ms:g} ms")
-    for name, sensor in (("load_cell", config.load_cell), ("accelerometer", config.accelerometer)):
-        if sensor.delay_ms < 500 * dt_s - 1e-9:
-            raise ConfigError(f"rig.{name}.delay_ms", sensor.delay_ms, f"must be at least half a tick ({500 * dt_s:g} ms): the anti-alias filter averages over one tick")
-        if sensor.delay_ms > 1e3 * (SENSOR_RING - 2) * dt_s:
-            raise ConfigError(f"rig.{name}.delay_ms", sensor.delay_ms, f"must be at most {1e3 * (SENSOR_RING - 2) * dt_s:g} ms")
 
 
 class SimulatedRig:

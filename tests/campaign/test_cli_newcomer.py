@@ -49,9 +49,8 @@ def test_validate_imports_neither_pandas_nor_matplotlib():
     assert not {"pandas", "matplotlib"} & set(heavy_modules_imported("validate", "campaigns/free_vibration.yaml"))
 
 
-@pytest.mark.xfail(strict=True, reason="plan -> execution's rig checks import the compiled kernels (numba) and scipy: "
-                                       "issue 12's layering moves those checks out of the kernels' modules")
 def test_validate_imports_no_compiled_kernels():
+    """The backends' validation checks live apart from their kernels (``rtahs.rig.checks``)."""
     assert heavy_modules_imported("validate", "campaigns/free_vibration.yaml") == []
 
 

@@ -1,4 +1,4 @@
-"""End stops of the simulated rig (``rtahs.rig.simulated.EndStops``).
+"""End stops of the simulated rig (``rtahs.rig.simulated_limits.EndStops``).
 
 * physics: a steady force presses a side's bumper in by F / k, with k from the documented contact
   frequency and damping on the moving mass; a force beyond the bumper leaves the motor on the
@@ -20,7 +20,9 @@ from hypothesis import strategies as st
 
 from rtahs import channels as ch
 from rtahs.config import FAULT_MAGNITUDE_DEFAULT, FAULT_MAGNITUDES, ConfigError, RigConfig
-from rtahs.rig.simulated import END_STOP_BUMPER_M, END_STOP_FREQUENCY_HZ, EndStops, SimulatedRig, check_rig
+from rtahs.rig.simulated import SimulatedRig
+from rtahs.rig.checks import check_rig
+from rtahs.rig.simulated_limits import END_STOP_BUMPER_M, END_STOP_FREQUENCY_HZ, EndStops
 
 from rtahs.runplan import RunPlan
 

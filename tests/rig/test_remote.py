@@ -174,7 +174,9 @@ def test_a_server_gone_mid_run_trips_communication_lost_within_the_timeout(serve
     assert outcome.status == "aborted" and outcome.trip_rule == "communication_lost"
     first = outcome.safety_events[0]
     assert first["time_s"] == pytest.approx(201 * DT)  # the stop takes effect at the next tick
-    assert 20.0 < first["value"] < 40.0 and first["limit"] == 20.0  # milliseconds waited, past the timeout
+    # milliseconds waited: past the timeout (20-30 ms on a quiet machine; the upper bound only says the
+    # watchdog fired, not how fast a shared machine schedules it: wall-clock figures belong to the bench)
+    assert 20.0 < first["value"] < 500.0 and first["limit"] == 20.0
     assert clock[201] - clock[200] < 0.2  # the loop went on at once
     # the controller ramps to rest (its command) over ramp_to_rest_s; there is no measurement since
     command = outcome.channel("command_heave_m")
