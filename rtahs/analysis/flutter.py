@@ -1,0 +1,270 @@
+"""Classical flutter analysis of a heave-pitch section: flutter derivatives and the p-k method.
+
+The reference a time-domain flutter test is checked against, computed from the frequency domain
+alone (nothing here simulates).
+
+**Conventions** (Scanlan's, as in bridge aeroelasticity): heave h positive downward [m], pitch
+alpha positive nose-up [rad], lift L positive downward [N/m], moment M positive nose-up [N m/m],
+both per unit span; B the deck width [m]; reduced frequency ``K = B omega / U`` (the flat plate's
+half-chord b = B/2, so Theodorsen's ``k = K / 2``); reduced velocity ``U / (f B) = 2 pi / K``.
+The self-excited forces of a harmonic motion at circular frequency omega are
+
+    L = 1/2 rho U^2 B   (K H1* h'/U + K H2* B alpha'/U + K^2 H3* alpha + K^2 H4* h/B)
+    M = 1/2 rho U^2 B^2 (K A1* h'/U + K A2* B alpha'/U + K^2 A3* alpha + K^2 A4* h/B)
+
+with the eight flutter derivatives ``H1*..H4*, A1*..A4*`` functions of K. A flat plate's follow
+from Theodorsen's function ``C(k) = F + iG`` in closed form (``flat_plate_derivatives``; the
+elastic axis at mid-chord).
+
+**Structure.** The section's own equations (no static coupling: the elastic axis at the centre of
+mass, as a bridge deck's section model):
+
+    m (h'' + 2 zeta_h omega_h h' + omega_h^2 h) = L
+    I (alpha'' + 2 zeta_a omega_a alpha' + omega_a^2 alpha) = M
+
+**p-k method** (``pk_modes``): at each wind speed U, for each mode, the reduced frequency is
+iterated until the aeroelastic state matrix's eigenvalue lambda, with the aerodynamic damping
+and stiffness evaluated at ``K = B |Im lambda| / U``, reproduces its own frequency. The mode's
+damping ratio is ``-Re lambda / |lambda|`` and its frequency ``|Im lambda| / 2 pi``. Exact where
+the damping is zero (the motion is then harmonic, which the derivatives describe); below flutter
+the usual p-k approximation of a lightly damped motion by a harmonic one.
+
+**Flutter** (``flutter_point``): the lowest wind speed at which a mode's damping crosses zero
+(bracketed on the speed grid, then solved by Brent's method). ``flutter_determinant`` is the
+harmonic flutter condition itself, ``det(K_s - omega^2 M + i omega C_s - i omega A_d - A_s) = 0``
+for real omega, which checks the p-k solution independently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+from scipy.special import hankel2
+
+__all__ = [
+    "DERIVATIVE_NAMES",
+    "FlutterPoint",
+    "ModalEstimate",
+    "Section",
+    "flat_plate_derivatives",
+    "flutter_determinant",
+    "flutter_point",
+    "pk_modes",
+    "theodorsen",
+]
+
+AIR_DENSITY_KG_M3 = 1.225
+DERIVATIVE_NAMES = ("H1", "H2", "H3", "H4", "A1", "A2", "A3", "A4")
+PK_TOLERANCE = 1e-10  # relative change of the iterated frequency at which the p-k iteration stops
+PK_MAX_ITERATIONS = 500
+PK_PLAIN_ITERATIONS = 20
+PK_RELAXATION = 0.3
+
+Derivatives = Callable[[float], NDArray[np.float64]]  # K -> the eight derivatives, DERIVATIVE_NAMES' order
+
+
+def theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
+    """Theodorsen's function ``C(k) = H1(k) / (H1(k) + i H0(k))`` (Hankel functions of the second
+    kind) of the reduced frequency ``k = b omega / U`` > 0 (b the half-chord). C(0+) = 1,
+    C(inf) = 1/2."""
+    k = np.asarray(k, dtype=float)
+    if np.any(~(k > 0)) or not np.all(np.isfinite(k)):
+        raise ValueError(f"reduced frequency k must be finite and > 0, got {k}")
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    return h1 / (h1 + 1j * h0)
+
+
+def flat_plate_derivatives(reduced_frequency: float) -> NDArray[np.float64]:
+    """The flat plate's eight flutter derivatives at ``K = B omega / U`` (Scanlan's convention,
+    the elastic axis at mid-chord), in ``DERIVATIVE_NAMES``' order, from Theodorsen's
+    ``C(K/2) = F + iG``:
+
+        H1* = -2 pi F / K                  A1* = pi F / (2K)
+        H2* = -pi/(2K) (1 + F + 4G/K)      A2* = pi/(2K) (-1/4 + F/4 + G/K)
+        H3* = -pi/(2K^2) (4F - K G)        A3* = pi/(2K^2) (K^2/32 + F - K G/4)
+        H4* = pi/2 (1 + 4G/K)              A4* = -pi G / (2K)
+
+    (Theodorsen's lift and moment, apparent mass included, written in Scanlan's form.)"""
+    K = float(reduced_frequency)
+    c = complex(theodorsen(K / 2.0))
+    F, G = c.real, c.imag
+    pi = np.pi
+    return np.array([
+        -2.0 * pi * F / K,
+        -pi / (2.0 * K) * (1.0 + F + 4.0 * G / K),
+        -pi / (2.0 * K**2) * (4.0 * F - K * G),
+        pi / 2.0 * (1.0 + 4.0 * G / K),
+        pi * F / (2.0 * K),
+        pi / (2.0 * K) * (-0.25 + F / 4.0 + G / K),
+        pi / (2.0 * K**2) * (K**2 / 32.0 + F - K * G / 4.0),
+        -pi * G / (2.0 * K),
+    ])
+
+
+@dataclass(frozen=True)
+class Section:
+    """A heave-pitch section per unit span: mass [kg/m], mass moment of inertia [kg m^2/m], still-air
+    natural frequencies [Hz] and damping ratios [-], deck width B [m], air density [kg/m^3]."""
+
+    mass_kg_m: float
+    inertia_kgm2_m: float
+    frequency_heave_hz: float
+    frequency_pitch_hz: float
+    damping_heave: float
+    damping_pitch: float
+    width_m: float
+    air_density_kg_m3: float = AIR_DENSITY_KG_M3
+
+    def __post_init__(self) -> None:
+        positive = ("mass_kg_m", "inertia_kgm2_m", "frequency_heave_hz", "frequency_pitch_hz", "width_m", "air_density_kg_m3")
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"Section.{name} = {value}: must be finite and > 0")
+        for name in ("damping_heave", "damping_pitch"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0 <= value < 1):
+                raise ValueError(f"Section.{name} = {value}: must be in [0, 1)")
+
+    def matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Mass, damping and stiffness matrices (per unit span) of ``[h, alpha]``."""
+        wh, wa = 2 * np.pi * self.frequency_heave_hz, 2 * np.pi * self.frequency_pitch_hz
+        m, i = self.mass_kg_m, self.inertia_kgm2_m
+        return (np.diag([m, i]), np.diag([2 * m * self.damping_heave * wh, 2 * i * self.damping_pitch * wa]),
+                np.diag([m * wh**2, i * wa**2]))
+
+    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float,
+                    derivatives: Derivatives) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Aerodynamic damping and stiffness matrices ``(A_d, A_s)``: the self-excited forces are
+        ``A_d [h', alpha'] + A_s [h, alpha]`` at ``K = reduced_frequency``."""
+        U, B, K, rho = wind_speed_m_s, self.width_m, reduced_frequency, self.air_density_kg_m3
+        H1, H2, H3, H4, A1, A2, A3, A4 = derivatives(K)
+        damping = 0.5 * rho * U * B * K * np.array([[H1, H2 * B], [A1 * B, A2 * B**2]])
+        stiffness = 0.5 * rho * U**2 * K**2 * np.array([[H4, H3 * B], [A4 * B, A3 * B**2]])
+        return damping, stiffness
+
+
+@dataclass(frozen=True)
+class ModalEstimate:
+    """One mode at one wind speed: frequency [Hz] and damping ratio [-] of the coupled system."""
+
+    wind_speed_m_s: float
+    frequency_hz: float
+    damping_ratio: float
+
+
+def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: float,
+                 derivatives: Derivatives) -> NDArray[np.complex128]:
+    mass, damping, stiffness = section.matrices()
+    if wind_speed_m_s > 0:
+        aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, reduced_frequency, derivatives)
+        damping, stiffness = damping - aero_damping, stiffness - aero_stiffness
+    inverse = np.linalg.inv(mass)
+    state = np.block([[np.zeros((2, 2)), np.eye(2)], [-inverse @ stiffness, -inverse @ damping]])
+    return np.linalg.eigvals(state)
+
+
+def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
+             derivatives: Derivatives) -> complex | None:
+    """The eigenvalue (upper half-plane) of the mode near ``omega_guess``, its aerodynamics
+    evaluated at its own frequency; None where the mode no longer oscillates (overdamped) or the
+    iteration finds no such frequency. Plain fixed-point steps first, then relaxed ones
+    (``PK_RELAXATION``): a heavily damped mode's plain iteration can cycle."""
+    omega = omega_guess
+    for iteration in range(PK_MAX_ITERATIONS):
+        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
+        upper = eigenvalues[eigenvalues.imag > 0]
+        if upper.size == 0:
+            return None
+        eigenvalue = upper[np.argmin(np.abs(upper.imag - omega))]
+        if abs(eigenvalue.imag - omega) <= PK_TOLERANCE * omega:
+            return complex(eigenvalue)
+        relaxation = 1.0 if iteration < PK_PLAIN_ITERATIONS else PK_RELAXATION
+        omega += relaxation * (eigenvalue.imag - omega)
+    return None
+
+
+def pk_modes(section: Section, wind_speeds_m_s: ArrayLike,
+             derivatives: Derivatives = flat_plate_derivatives) -> list[list[ModalEstimate]]:
+    """Each mode's frequency and damping against wind speed by the p-k method (module docstring).
+
+    ``wind_speeds_m_s``: increasing, > 0 [m/s]. Returns one list per mode, heave-like first
+    (the mode that starts at ``frequency_heave_hz``), each tracked from the still-air frequencies
+    upwards: each speed's iteration starts from the mode's frequency at the previous speed. A mode
+    that stops oscillating (overdamped: a light section's heave at high speed) has NaN frequency
+    and damping from that speed on."""
+    speeds = np.asarray(wind_speeds_m_s, dtype=float)
+    if speeds.ndim != 1 or speeds.size == 0 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
+        raise ValueError(f"wind speeds must be a non-empty increasing list of positive speeds [m/s], got {speeds}")
+    starts = (section.frequency_heave_hz, section.frequency_pitch_hz)
+    previous: list[complex | None] = [complex(0.0, 2 * np.pi * hz) for hz in starts]
+    modes: list[list[ModalEstimate]] = [[] for _ in starts]
+    for speed in map(float, speeds):
+        found = [_pk_mode(section, speed, last.imag, derivatives) if last is not None else None for last in previous]
+        for i, j in ((0, 1), (1, 0)):  # a mode that lost its root iterates onto the other's: it is overdamped
+            mine, other = found[i], found[j]
+            if mine is not None and other is not None and abs(mine - other) <= 1e-6 * abs(mine) \
+                    and abs(mine - previous[i]) > abs(other - previous[j]):
+                found[i] = None
+        for track, eigenvalue in zip(modes, found):
+            if eigenvalue is None:  # overdamped from here on: not tracked further
+                track.append(ModalEstimate(speed, np.nan, np.nan))
+            else:
+                track.append(ModalEstimate(speed, eigenvalue.imag / (2 * np.pi), -eigenvalue.real / abs(eigenvalue)))
+        previous = found
+    return modes
+
+
+@dataclass(frozen=True)
+class FlutterPoint:
+    """Where a mode's damping first crosses zero: wind speed [m/s], frequency [Hz], which mode
+    (0 heave-like, 1 pitch-like) and the reduced velocity ``U / (f B)`` there."""
+
+    wind_speed_m_s: float
+    frequency_hz: float
+    mode: int
+    reduced_velocity: float
+
+
+def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
+                  derivatives: Derivatives = flat_plate_derivatives) -> FlutterPoint | None:
+    """The lowest speed on or inside the grid ``wind_speeds_m_s`` at which a mode's p-k damping
+    crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative."""
+    speeds = np.asarray(wind_speeds_m_s, dtype=float)
+    modes = pk_modes(section, speeds, derivatives)
+    found: FlutterPoint | None = None
+    for index, track in enumerate(modes):
+        damping = np.array([estimate.damping_ratio for estimate in track])
+        crossings = np.flatnonzero((damping[:-1] > 0) & (damping[1:] <= 0))
+        if crossings.size == 0:
+            continue
+        j = int(crossings[0])
+        omega_below = 2 * np.pi * track[j].frequency_hz
+
+        def eigenvalue_at(speed: float) -> complex:
+            eigenvalue = _pk_mode(section, speed, omega_below, derivatives)
+            if eigenvalue is None:
+                raise ArithmeticError(f"the p-k iteration lost mode {index} at {speed} m/s, between two speeds it converged at")
+            return eigenvalue
+
+        speed = brentq(lambda u: -eigenvalue_at(u).real, speeds[j], speeds[j + 1], xtol=1e-12, rtol=1e-9)
+        frequency_hz = eigenvalue_at(speed).imag / (2 * np.pi)
+        if found is None or speed < found.wind_speed_m_s:
+            found = FlutterPoint(speed, frequency_hz, index, speed / (frequency_hz * section.width_m))
+    return found
+
+
+def flutter_determinant(section: Section, wind_speed_m_s: float, frequency_hz: float,
+                        derivatives: Derivatives = flat_plate_derivatives) -> complex:
+    """``det(K_s - omega^2 M + i omega C_s - i omega A_d - A_s)`` for a harmonic motion at
+    ``frequency_hz``: zero at a flutter point (the check of ``flutter_point``), scaled by
+    ``det(K_s)`` so that it is dimensionless."""
+    omega = 2 * np.pi * frequency_hz
+    mass, damping, stiffness = section.matrices()
+    aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
+    impedance = stiffness - omega**2 * mass + 1j * omega * (damping - aero_damping) - aero_stiffness
+    return complex(np.linalg.det(impedance) / np.linalg.det(stiffness))
