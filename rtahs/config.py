@@ -177,6 +177,20 @@ class VivConfig(Model):
         "Averaging time of the online estimate of the response frequency used in U_r [s]"))
 
 
+SelfExcitedModel = Literal["none", "flat_plate"]
+
+
+class SelfExcitedConfig(Model):
+    """Self-excited (motion-dependent) lift and moment on the section, the forces of flutter
+    (``rtahs.rig.tunnel``). ``flat_plate``: Theodorsen's thin-aerofoil forces for the section's chord
+    B about its mid-chord axis, in the time domain by Jones's two-lag approximation of the Wagner
+    function (``rtahs.analysis.flutter.jones_theodorsen`` is its frequency response and the fit
+    error). ``none`` (default): no self-excited force but the VIV model's."""
+
+    model: SelfExcitedModel = Field("none", description=(
+        "Self-excited forces of the section's heave and pitch: none, or flat_plate (Theodorsen) [-]"))
+
+
 class TunnelConfig(Model):
     """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
 
@@ -193,6 +207,8 @@ class TunnelConfig(Model):
     coefficients: CoefficientTable = Field(CoefficientTable(), description=(
         "Static force coefficients over attack angle (default: thesis Table 3.3)"))
     viv: VivConfig = Field(VivConfig(), description="Vortex-induced vibration model (Ehsan-Scanlan self-excited lift)")
+    self_excited: SelfExcitedConfig = Field(SelfExcitedConfig(), description=(
+        "Self-excited flutter forces of the section's motion (default none)"))
 
 
 MAX_FAULTS = 8  # the compiled rig holds this many fault slots

@@ -53,6 +53,7 @@ __all__ = [
     "flat_plate_derivatives",
     "flutter_determinant",
     "flutter_point",
+    "jones_theodorsen",
     "pk_modes",
     "theodorsen",
 ]
@@ -66,6 +67,11 @@ PK_RELAXATION = 0.3
 
 Derivatives = Callable[[float], NDArray[np.float64]]  # K -> the eight derivatives, DERIVATIVE_NAMES' order
 
+# R. T. Jones's approximation of the Wagner function, phi(s) = 1 - sum A_i exp(-beta_i s) with
+# s = U t / b: the time-domain flat plate of rtahs.rig.tunnel uses these lags
+JONES_AMPLITUDES = (0.165, 0.335)
+JONES_EXPONENTS = (0.0455, 0.3)
+
 
 def theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
     """Theodorsen's function ``C(k) = H1(k) / (H1(k) + i H0(k))`` (Hankel functions of the second
@@ -78,7 +84,17 @@ def theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
     return h1 / (h1 + 1j * h0)
 
 
-def flat_plate_derivatives(reduced_frequency: float) -> NDArray[np.float64]:
+def jones_theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
+    """The frequency response of Jones's two-lag Wagner approximation, the ``C(k)`` the time-domain
+    flat plate realises: ``1 - sum A_i i k / (i k + beta_i)`` (``JONES_AMPLITUDES``,
+    ``JONES_EXPONENTS``). Its largest error against ``theodorsen`` is about 0.01 in |C| (k < 2)."""
+    k = np.asarray(k, dtype=float)
+    ik = 1j * k
+    return 1.0 - sum(a * ik / (ik + beta) for a, beta in zip(JONES_AMPLITUDES, JONES_EXPONENTS))
+
+
+def flat_plate_derivatives(reduced_frequency: float,
+                           circulation: Callable[[ArrayLike], NDArray[np.complex128]] = theodorsen) -> NDArray[np.float64]:
     """The flat plate's eight flutter derivatives at ``K = B omega / U`` (Scanlan's convention,
     the elastic axis at mid-chord), in ``DERIVATIVE_NAMES``' order, from Theodorsen's
     ``C(K/2) = F + iG``:
@@ -88,9 +104,11 @@ def flat_plate_derivatives(reduced_frequency: float) -> NDArray[np.float64]:
         H3* = -pi/(2K^2) (4F - K G)        A3* = pi/(2K^2) (K^2/32 + F - K G/4)
         H4* = pi/2 (1 + 4G/K)              A4* = -pi G / (2K)
 
-    (Theodorsen's lift and moment, apparent mass included, written in Scanlan's form.)"""
+    (Theodorsen's lift and moment, apparent mass included, written in Scanlan's form.)
+    ``circulation``: Theodorsen's function (default), or ``jones_theodorsen`` for the derivatives
+    the time-domain flat plate has."""
     K = float(reduced_frequency)
-    c = complex(theodorsen(K / 2.0))
+    c = complex(circulation(K / 2.0))
     F, G = c.real, c.imag
     pi = np.pi
     return np.array([

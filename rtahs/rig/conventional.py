@@ -5,6 +5,8 @@ and springs K. The model is held at the plan's prescribed position until release
 holding force ramped off as the plan's ``applied_force`` says), then moves under the tunnel's
 load, M y'' + C y' + K y = F_wind(y, y', t) + F_applied, solved directly: the linear part exactly
 (matrix exponential over ``substeps`` sub-steps a tick), the wind load held over each sub-step.
+With the self-excited flat plate (``tunnel.self_excited``) its apparent mass joins M and its
+circulatory and damping forces join F_wind, evaluated at the start of each sub-step.
 Only displacement is measured (a laser sensor, quantised like the encoders): the recording's
 measured displacement, its motor reach, its target (the model's true position: there is no other)
 and status are filled; the force, acceleration and compensator channels are NaN, because this rig
@@ -22,7 +24,7 @@ from rtahs.config import RigConfig
 from rtahs.outcome import RunOutcome
 from rtahs.rig import checks
 from rtahs.rig.base import RigLimits
-from rtahs.rig.tunnel import Tunnel, viv_lift
+from rtahs.rig.tunnel import Tunnel, self_excited_load, viv_lift
 from rtahs.runplan import RunPlan
 
 SUBSTEPS = 10
@@ -71,6 +73,10 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             for d in range(n):
                 force[d] = applied[i, d] + wind_load[i, 1 + d]
             force[0] += viv_lift(viv_state, wind_speed_m_s, state[0], state[n], h)
+            if viv_state[0].flat_plate:  # its apparent mass is in the transitions' mass
+                lift, moment = self_excited_load(viv_state, wind_speed_m_s, state[0], state[n], state[1], state[n + 1], 0.0, 0.0, h)
+                force[0] += lift
+                force[1] += moment
             new = np.zeros(2 * n)
             for r in range(2 * n):
                 acc = 0.0
@@ -104,7 +110,9 @@ class ConventionalRig:
         wind_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
         wind_load = self.tunnel.motion_independent_load(plan.n_ticks, self.dt_s, wind_rng)
         h = self.dt_s / SUBSTEPS
-        transitions = np.array([_transition(s.mass, s.damping, s.stiffness, h) for s in plan.segments])
+        apparent_mass = np.diag(self.tunnel.apparent_mass())  # the self-excited flat plate's, else zero
+        transitions = np.array([_transition(s.mass + apparent_mass if apparent_mass.any() else s.mass, s.damping, s.stiffness, h)
+                                for s in plan.segments])
         ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)
         record = np.zeros((plan.n_ticks, ch.N_RECORD))
         _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,

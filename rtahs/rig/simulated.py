@@ -39,7 +39,7 @@ from rtahs.rig.base import RigLimits
 from rtahs.rig.checks import check_rig
 from rtahs.rig.simulated_limits import COMMAND_RING, END_STOP_FREQUENCY_HZ, SENSOR_RING, EndStops, moving_inertia
 from rtahs.rig.servo import ServoGains, transition
-from rtahs.rig.tunnel import Tunnel, WindLoadStream, viv_lift
+from rtahs.rig.tunnel import Tunnel, WindLoadStream, self_excited_load, viv_lift
 
 FAULT_CODES = {kind: code for code, kind in enumerate(get_args(FaultKind), 1)}  # config's fault kinds, numbered from 1
 DROPOUT, SPIKE, DELAY_SPIKE, SATURATION, OVERLOAD = (FAULT_CODES[kind] for kind in (
@@ -132,8 +132,9 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
 
     The load cells' tick average holds the load that acted over the last tick. Then the load of
     the coming tick is set: ``wind_load`` (the tunnel's motion-independent drag, lift, moment) plus
-    the self-excited VIV lift of the present motion; it acts on the servos until the next tick
-    (``send_and_advance``).
+    the self-excited VIV lift of the present motion, and the flat plate's self-excited lift and
+    moment (``tunnel.self_excited``) of the motion extrapolated to the middle of the tick; it acts
+    on the servos until the next tick (``send_and_advance``).
     """
     rig = rig_state[0]
     accel = rig.work[: ch.N_DOF]
@@ -156,6 +157,13 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     rig.external_now[0] = wind_load[0]
     rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_m_s, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
     rig.external_now[2] = wind_load[2]
+    if viv_state[0].flat_plate:  # self-excited forces at the middle of the coming tick, over which they are held
+        half = 0.5 * rig.dt_s
+        lift, moment = self_excited_load(viv_state, rig.wind_speed_m_s, rig.servo[0, 0] + half * rig.servo[0, 1],
+                                         rig.servo[0, 1] + half * accel[0], rig.servo[1, 0] + half * rig.servo[1, 1],
+                                         rig.servo[1, 1] + half * accel[1], accel[0], accel[1], rig.dt_s)
+        rig.external_now[1] += lift
+        rig.external_now[2] += moment
     rig.extra_delay_ticks = 0
     rig.force_limit_n = np.inf
     for f in range(rig.n_faults):

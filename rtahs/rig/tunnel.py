@@ -16,7 +16,20 @@ for the moment), the load on the whole span ``span_m``:
   aerodynamic damping, so the amplitude falls with the Scruton number. Y1 is a bell over the
   reduced velocity U_r = U/(f D) of the *response*: f is tracked online from the running mean
   squares of velocity and of the displacement about its running mean (a held or statically
-  deflected body has no response frequency), so lock-in follows whatever structure is in the tunnel.
+  deflected body has no response frequency), so lock-in follows whatever structure is in the tunnel;
+* **self-excited forces** (``tunnel.self_excited.model: flat_plate``; motion-dependent, evaluated
+  inside the compiled rigs): Theodorsen's lift and moment of a thin aerofoil of chord B about its
+  mid-chord, the forces of classical flutter. The circulatory part follows the downwash at three
+  quarters of the chord, w = -h' + U alpha + (b/2) alpha' (b = B/2, heave h up), through Jones's
+  two-lag approximation of the Wagner function (``rtahs.analysis.flutter.JONES_AMPLITUDES``,
+  ``JONES_EXPONENTS``): w_eff = (1 - A1 - A2) w + sum A_i beta_i (U/b) x_i, x_i' = w - beta_i (U/b) x_i.
+  Per unit span, L = pi rho b^2 (-h'' + U alpha') + 2 pi rho U b w_eff (up) and
+  M = -pi rho b^2 (U b alpha'/2 + b^2 alpha''/8) + pi rho U b^2 w_eff (nose up); the non-circulatory
+  (apparent-mass) terms need the acceleration. The frequency response of this model is
+  ``rtahs.analysis.flutter.flat_plate_derivatives(K, jones_theodorsen)``, which the p-k analysis
+  uses as the time domain's own reference.
+
+The motion-dependent models share one record (``VIV_DTYPE``), the tunnel's state inside a run.
 """
 
 from __future__ import annotations
@@ -27,6 +40,7 @@ import math
 import numba as nb
 import numpy as np
 from rtahs.analysis.aero import interpolate_coefficients
+from rtahs.analysis.flutter import JONES_AMPLITUDES, JONES_EXPONENTS
 from rtahs.config import SpecimenConfig, TunnelConfig
 
 # np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
@@ -43,8 +57,16 @@ VIV_DTYPE = np.dtype(
         ("mean_displacement", np.float64),
         ("mean_square_displacement", np.float64),
         ("mean_square_velocity", np.float64),
+        ("flat_plate", np.bool_),  # the self-excited flat-plate forces (tunnel.self_excited)
+        ("half_chord_m", np.float64),
+        ("air_density", np.float64),
+        ("span_m", np.float64),
+        ("lag_1", np.float64),  # Jones's lag states x_1, x_2 of the downwash [m]
+        ("lag_2", np.float64),
     ])
 )
+JONES_A1, JONES_A2 = JONES_AMPLITUDES
+JONES_B1, JONES_B2 = JONES_EXPONENTS
 SKIP_BLOCK = 65_536  # normals drawn at a time to move a generator past a long run's draws
 
 
@@ -81,7 +103,20 @@ class Tunnel:
         s["reduced_velocity_width"] = viv.lock_in_width
         s["epsilon"] = viv.epsilon
         s["averaging_s"] = viv.frequency_averaging_s
+        s["flat_plate"] = cfg.self_excited.model == "flat_plate" and cfg.wind_speed_m_s > 0.0
+        s["half_chord_m"] = 0.5 * self.specimen.width_m
+        s["air_density"] = cfg.air_density
+        s["span_m"] = self.specimen.span_m
         return state
+
+    def apparent_mass(self) -> tuple[float, float]:
+        """The flat plate's apparent mass [kg] and inertia [kg m^2] on the span (pi rho b^2 and
+        pi rho b^4 / 8 per unit span; zero without the self-excited flat plate): the
+        non-circulatory part of its forces, which a rig may carry as mass instead of as a force."""
+        if not (self.config.self_excited.model == "flat_plate" and self.config.wind_speed_m_s > 0.0):
+            return 0.0, 0.0
+        b, rho, span = 0.5 * self.specimen.width_m, self.config.air_density, self.specimen.span_m
+        return math.pi * rho * b**2 * span, math.pi * rho * b**4 / 8.0 * span
 
 
 class WindLoadStream:
@@ -181,3 +216,26 @@ def viv_lift(viv_state, wind_speed_m_s: float, displacement_m: float, velocity_m
     bell = math.exp(-0.5 * ((reduced - s.reduced_velocity_centre) / s.reduced_velocity_width) ** 2)
     ratio = displacement_m / s.depth_m
     return s.half_rho_d_span * wind_speed_m_s * s.y1_peak * bell * (1.0 - s.epsilon * ratio * ratio) * velocity_m_s
+
+
+@nb.njit(cache=True)
+def self_excited_load(tunnel_state, wind_speed_m_s: float, heave_m: float, heave_velocity_m_s: float, pitch_rad: float,
+                      pitch_velocity_rad_s: float, heave_acceleration_m_s2: float, pitch_acceleration_rad_s2: float, dt_s: float):
+    """Self-excited lift [N] and moment [N m] on the span (module docstring) at the motion given,
+    which acts over the next ``dt_s``; advances Jones's lag states over it with the downwash held
+    (exact for a held downwash). Zero unless the flat plate is on (``VIV_DTYPE.flat_plate``). A rig
+    that carries the apparent mass as mass (``Tunnel.apparent_mass``) passes zero accelerations."""
+    s = tunnel_state[0]
+    if not s.flat_plate:
+        return 0.0, 0.0
+    b, rho, speed = s.half_chord_m, s.air_density, wind_speed_m_s
+    downwash = -heave_velocity_m_s + speed * pitch_rad + 0.5 * b * pitch_velocity_rad_s
+    rate_1, rate_2 = JONES_B1 * speed / b, JONES_B2 * speed / b
+    effective = (1.0 - JONES_A1 - JONES_A2) * downwash + JONES_A1 * rate_1 * s.lag_1 + JONES_A2 * rate_2 * s.lag_2
+    lift = math.pi * rho * b * b * (-heave_acceleration_m_s2 + speed * pitch_velocity_rad_s) + 2.0 * math.pi * rho * speed * b * effective
+    moment = (-math.pi * rho * b * b * (0.5 * speed * b * pitch_velocity_rad_s + b * b * pitch_acceleration_rad_s2 / 8.0)
+              + math.pi * rho * speed * b * b * effective)
+    decay_1, decay_2 = math.exp(-rate_1 * dt_s), math.exp(-rate_2 * dt_s)
+    s.lag_1 = s.lag_1 * decay_1 + downwash * (1.0 - decay_1) / rate_1
+    s.lag_2 = s.lag_2 * decay_2 + downwash * (1.0 - decay_2) / rate_2
+    return lift * s.span_m, moment * s.span_m
