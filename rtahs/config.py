@@ -207,8 +207,8 @@ class TunnelConfig(Model):
     coefficients: CoefficientTable = Field(CoefficientTable(), description=(
         "Static force coefficients over attack angle (default: thesis Table 3.3)"))
     viv: VivConfig = Field(VivConfig(), description="Vortex-induced vibration model (Ehsan-Scanlan self-excited lift)")
-    self_excited: SelfExcitedConfig = Field(SelfExcitedConfig(), description=(
-        "Self-excited flutter forces of the section's motion (default none)"))
+    self_excited: Annotated[SelfExcitedConfig, Field(exclude_if=lambda self_excited: self_excited.model == "none", description=(
+        "Self-excited flutter forces of the section's motion (default none)"))] = SelfExcitedConfig()
 
 
 MAX_FAULTS = 8  # the compiled rig holds this many fault slots
