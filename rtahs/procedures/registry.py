@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from rtahs.procedures.base import Procedure
 from rtahs.procedures.delay_identification import DelayIdentification
+from rtahs.procedures.flutter import Flutter
 from rtahs.procedures.force_balance import ForceBalance
 from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.procedures.sine_sweep import SineSweep
 from rtahs.procedures.viv import Viv
 
-PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv())}
+PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(), Flutter())}
 
 
 def get_procedure(kind: str) -> Procedure:

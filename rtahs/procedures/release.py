@@ -53,18 +53,32 @@ def released_heave_plan(mass_kg: float, frequency_hz: float, damping_pct: float,
                         hold_s: float, release_s: float, duration_s: float, force_feedback: bool, dt_s: float) -> RunPlan:
     """Lead-in, hold and release of a heave SDOF target; ``metadata['release_time_s']`` marks t = 0."""
     mass, damping, stiffness = sdof_structure(mass_kg, frequency_hz, damping_pct / 100)
+    return released_plan(mass, damping, stiffness, (initial_displacement_mm * 1e-3, 0.0), (True, False), lead_in_s, hold_s,
+                         release_s, duration_s, force_feedback, dt_s)
+
+
+def released_plan(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, initial_position: tuple[float, float],
+                  integrate_dof: tuple[bool, bool], lead_in_s: float, hold_s: float, release_s: float, duration_s: float,
+                  force_feedback: bool, dt_s: float) -> RunPlan:
+    """Lead-in, hold and release of the target (M, C, K) from ``initial_position`` (heave [m], pitch
+    [rad]; a DOF not integrated stays at zero): each integrated DOF is moved there smoothly, held by
+    the numerical force K x_0, which is let go over ``release_s``; ``metadata['release_time_s']``
+    marks t = 0, and the free record lasts ``duration_s``."""
     ramp = max(2, int(round(lead_in_s / dt_s)))
     release = ramp + int(round(hold_s / dt_s))
     n_ticks = check_run_ticks("params.duration_s", duration_s, release + int(round(duration_s / dt_s)), dt_s)
-    x0 = initial_displacement_mm * 1e-3
     target = np.zeros((n_ticks + 1, ch.N_DOF))
-    target[:ramp, ch.HEAVE] = smooth_ramp(ramp, 0.0, x0)
-    target[ramp:release, ch.HEAVE] = x0
-    holding_n = stiffness[ch.HEAVE, ch.HEAVE] * x0
     holding = np.zeros((n_ticks, ch.N_DOF))
     n_release = int(round(release_s / dt_s))
-    holding[: release - 1, ch.HEAVE] = holding_n
-    holding[release - 1 : release - 1 + n_release, ch.HEAVE] = smooth_ramp(n_release, holding_n, 0.0)
-    return RunPlan(n_ticks=n_ticks, dt_s=dt_s, prescribed_target=target, release_tick=release, integrate_dof=(True, False),
+    for dof in range(ch.N_DOF):
+        if not integrate_dof[dof]:
+            continue
+        x0 = initial_position[dof]
+        target[:ramp, dof] = smooth_ramp(ramp, 0.0, x0)
+        target[ramp:release, dof] = x0
+        holding_n = stiffness[dof, dof] * x0
+        holding[: release - 1, dof] = holding_n
+        holding[release - 1 : release - 1 + n_release, dof] = smooth_ramp(n_release, holding_n, 0.0)
+    return RunPlan(n_ticks=n_ticks, dt_s=dt_s, prescribed_target=target, release_tick=release, integrate_dof=integrate_dof,
                    segments=(StructureSegment(release - 1, mass, damping, stiffness),), force_feedback=force_feedback,
                    applied_force=holding, metadata={"release_time_s": (release - 1) * dt_s})

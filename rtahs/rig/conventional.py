@@ -7,6 +7,12 @@ load, M y'' + C y' + K y = F_wind(y, y', t) + F_applied, solved directly: the li
 (matrix exponential over ``substeps`` sub-steps a tick), the wind load held over each sub-step.
 With the self-excited flat plate (``tunnel.self_excited``) its apparent mass joins M and its
 circulatory and damping forces join F_wind, evaluated at the start of each sub-step.
+
+**The catch.** The rig has no controller to trip, but its model cannot travel past the motors'
+stroke (``rig.motor.stroke_mm``, as |heave| + e |pitch|): a catch (snubbers and a brake) takes it
+there and brings it to rest over ``CATCH_RAMP_S`` (half-cosine); the run ends ``aborted`` with a
+``stroke`` safety event, as a hybrid run's trip does. A response that grows (flutter, a galloping
+section) is thus stopped and recorded, never integrated to absurd amplitudes.
 Only displacement is measured (a laser sensor, quantised like the encoders): the recording's
 measured displacement, its motor reach, its target (the model's true position: there is no other)
 and status are filled; the force, acceleration and compensator channels are NaN, because this rig
@@ -28,6 +34,7 @@ from rtahs.rig.tunnel import Tunnel, self_excited_load, viv_lift
 from rtahs.runplan import RunPlan
 
 SUBSTEPS = 10
+CATCH_RAMP_S = 1.0  # the catch at the travel limit brings the model to rest over this time
 
 
 def _transition(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h: float) -> np.ndarray:
@@ -44,7 +51,8 @@ def _transition(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h:
 
 @nb.njit(cache=True)
 def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrate_dof, wind_load, viv_state, wind_speed_m_s,
-         resolution_m, support_arm_m, dt_s, record) -> None:
+         resolution_m, support_arm_m, catch_m, catch_ramp_ticks, dt_s, record) -> int:
+    """The record of the plan; returns the tick at which the catch took the model (-1: never)."""
     n_ticks = record.shape[0]
     n = ch.N_DOF
     state = np.zeros(2 * n)
@@ -52,9 +60,20 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
     record[:, :] = np.nan
     h = dt_s / SUBSTEPS
     k = -1
+    caught = -1
+    caught_at = np.zeros(n)
     for i in range(n_ticks):
         while k + 1 < segment_ticks.shape[0] and segment_ticks[k + 1] <= i:
             k += 1
+        reach = abs(state[0]) + support_arm_m * abs(state[1])
+        if caught < 0 and reach > catch_m:  # it crossed the limit during the last tick: the catch took it there
+            caught = i
+            caught_at[:] = state[:n] * (catch_m / reach)
+        if caught >= 0:  # the catch brings the model to rest, half-cosine, from where it took it
+            progress = min(1.0, (i - caught) / catch_ramp_ticks)
+            for d in range(n):
+                state[d] = caught_at[d] * 0.5 * (1.0 + np.cos(np.pi * progress))
+                state[n + d] = -caught_at[d] * 0.5 * np.pi / (catch_ramp_ticks * dt_s) * np.sin(np.pi * progress)
         for d in range(n):
             y = state[d]
             if resolution_m > 0.0:
@@ -62,7 +81,9 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             record[i, ch.MEAS_HEAVE_M + d] = np.float32(y)
             record[i, ch.N_MEAS + ch.OUT_TARGET + d] = state[d]
         record[i, ch.MEAS_MOTOR_ABS_MAX_M] = np.float32(abs(state[0]) + support_arm_m * abs(state[1]))
-        record[i, ch.N_MEAS + ch.OUT_STATUS] = 0.0
+        record[i, ch.N_MEAS + ch.OUT_STATUS] = 0.0 if caught < 0 else (1.0 if i - caught < catch_ramp_ticks else 2.0)
+        if caught >= 0:
+            continue
         if i + 1 < release_tick or k < 0:  # held by hand until release
             for d in range(n):
                 state[d] = prescribed[i + 1, d]
@@ -90,6 +111,7 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             if not integrate_dof[d]:
                 state[d] = prescribed[i + 1, d]
                 state[n + d] = 0.0
+    return caught
 
 
 class ConventionalRig:
@@ -115,7 +137,15 @@ class ConventionalRig:
                                 for s in plan.segments])
         ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)
         record = np.zeros((plan.n_ticks, ch.N_RECORD))
-        _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
-             np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_m_s,
-             self.config.motor.encoder_resolution_um * 1e-6, self.config.specimen.support_arm_m, self.dt_s, record)
-        return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")
+        catch_m = self.config.motor.stroke_mm * 1e-3
+        caught = _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
+                      np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_m_s,
+                      self.config.motor.encoder_resolution_um * 1e-6, self.config.specimen.support_arm_m, catch_m,
+                      max(1, round(CATCH_RAMP_S / self.dt_s)), self.dt_s, record)
+        if caught < 0:
+            return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")
+        event = {"rule": "stroke", "time_s": caught * self.dt_s, "value": catch_m, "limit": catch_m,
+                 "description": f"stroke: the model reached the catch at its travel limit ({catch_m:.6g} m, |heave| + e |pitch|) "
+                                f"at t = {caught * self.dt_s:.6g} s (tick {caught}); caught and brought to rest over {CATCH_RAMP_S:g} s"}
+        return RunOutcome(record, self.dt_s, "aborted", event["description"], "stroke", pacing="conventional",
+                          trip={key: event[key] for key in ("time_s", "value", "limit")}, safety_events=[event])

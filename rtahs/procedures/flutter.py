@@ -1,0 +1,248 @@
+"""Flutter: a wind-speed sweep of coupled heave-pitch free vibrations (beyond the thesis).
+
+Each run is one wind speed. The target is a 2-DOF section (mass M and inertia I on the span, heave
+and pitch frequencies and damping ratios, no static coupling); the model is brought to an initial
+heave and pitch and released (``rtahs.procedures.release.released_plan``), and the coupled decay
+is measured. The tunnel's self-excited forces (``rig.tunnel.self_excited``: the flat plate's, by
+default in ``campaigns/flutter.yaml``) couple the modes through the wind, as on a real deck.
+
+**Analysis of a run.** The measured heave and pitch from ``settle_s`` after the release (to the
+first tick of a safety trip or a catch, if the run ended so), every ``DECIMATE`` ticks, less their
+mean, go to ERA (``rtahs.analysis.modal``) for two modes. Each identified mode is assigned to the
+heave-like or the pitch-like branch of the frequency-domain analysis at the same speed
+(``rtahs.analysis.flutter.pk_modes``, Theodorsen's function), whichever assignment is closer in
+frequency; the analytic frequencies and damping ratios are stored beside them.
+
+**The flutter speed** of a group of runs (a rig, and whatever else the step varies) is where the
+pitch-like mode's identified damping first crosses zero: linear interpolation between the two
+wind speeds that bracket the crossing, with the standard uncertainty of a crossing anywhere in
+that bracket ((U_hi - U_lo) / sqrt(12)). Above it the response grows until the safety layer trips
+(a hybrid rig) or the catch takes the model (the conventional rig): such a run is *aborted* by
+design, with its trip recorded, and its record up to the trip is still analysed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from rtahs import plots
+from rtahs.analysis import flutter as analytic
+from rtahs.analysis.modal import era_modes
+from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.lazy import LazyModule
+from rtahs.procedures import comparison
+from rtahs.procedures.base import (
+    DampingPct,
+    Figure,
+    Procedure,
+    ProcedureParams,
+    RecordS,
+    RunAnalysis,
+    SpanS,
+    StepResults,
+    TargetFrequencyHz,
+    TargetMassKg,
+    check_below,
+    check_inside_stroke,
+    in_the_wind,
+    input_label,
+    rig_label,
+)
+from rtahs.procedures.release import check_stability, released_plan
+from rtahs.recording import Recording
+from rtahs.rig.registry import is_hybrid
+from rtahs.runplan import RunPlan
+
+pd = LazyModule("pandas")
+
+DECIMATE = 5  # ERA on every 5th tick (10 ms at 2 ms): the Hankel matrix then spans several periods
+MODES = ("heave", "pitch")
+STATUS_RUNNING = 0.0  # the record's status channel before any trip
+
+
+class FlutterParams(ProcedureParams):
+    mass_kg: TargetMassKg = 30.0
+    inertia_kgm2: Annotated[float, Field(gt=0, le=10_000, description="target mass moment of inertia I (pitch) on the span [kg m^2]")] = 0.3
+    frequency_heave_hz: TargetFrequencyHz = 0.75
+    frequency_pitch_hz: TargetFrequencyHz = 1.5
+    damping_heave_pct: Annotated[DampingPct, Field(description="target heave damping ratio")] = 0.5
+    damping_pitch_pct: Annotated[DampingPct, Field(description="target pitch damping ratio")] = 0.5
+    wind_speed_m_s: Annotated[float, Field(ge=0, le=23, description="mean wind speed U of the run")] = 0.0
+    initial_heave_mm: Annotated[float, Field(ge=0, le=1000, description="heave released from")] = 5.0
+    initial_pitch_deg: Annotated[float, Field(ge=0, le=20, description="pitch released from")] = 0.5
+    duration_s: Annotated[RecordS, Field(description="length of the free record after release")] = 60.0
+    settle_s: Annotated[SpanS, Field(description="after release, not identified (the release's transient)")] = 1.0
+    lead_in_s: Annotated[RecordS, Field(description="smooth move to the initial displacement")] = 2.0
+    hold_s: Annotated[SpanS, Field(description="hold at the initial displacement before release")] = 0.5
+    release_s: Annotated[SpanS, Field(description="time over which the holding force is let go")] = 0.04
+
+
+def section_of(params: FlutterParams, rig: RigConfig) -> analytic.Section:
+    """The run's target as the frequency-domain analysis takes it: per unit span of the model."""
+    span = rig.specimen.span_m
+    return analytic.Section(params.mass_kg / span, params.inertia_kgm2 / span, params.frequency_heave_hz, params.frequency_pitch_hz,
+                            params.damping_heave_pct / 100, params.damping_pitch_pct / 100, rig.specimen.width_m,
+                            rig.tunnel.air_density)
+
+
+def _assigned(identified: list, analytic_modes: list) -> list:
+    """The identified modes in the analytic branches' order (heave-like, pitch-like): the pairing
+    closer in frequency."""
+    straight = sum(abs(m.frequency_hz - a.frequency_hz) for m, a in zip(identified, analytic_modes))
+    crossed = sum(abs(m.frequency_hz - a.frequency_hz) for m, a in zip(identified[::-1], analytic_modes))
+    return identified if straight <= crossed else identified[::-1]
+
+
+class Flutter(Procedure):
+    name = "flutter"
+    description = "Flutter: coupled heave-pitch free vibrations over wind speed, modes by ERA, flutter speed"
+    Params = FlutterParams
+    INPUT_COLUMNS = {"params.wind_speed_m_s": "wind_speed_m_s", "params.replicate": "replicate"}
+
+    def rig_for_run(self, params: FlutterParams, rig: RigConfig) -> RigConfig:
+        return in_the_wind(self.name, rig, wind_speed_m_s=params.wind_speed_m_s)
+
+    def prepare(self, params: FlutterParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
+        dt = controller.dt_s
+        pitch_rad = math.radians(params.initial_pitch_deg)
+        check_inside_stroke("params.initial_heave_mm", params.initial_heave_mm + 1e3 * rig.specimen.support_arm_m * pitch_rad, rig)
+        check_below(params, "settle_s", "duration_s")
+        check_stability(params.mass_kg, params.frequency_heave_hz, dt, "params.frequency_heave_hz")
+        check_stability(params.inertia_kgm2, params.frequency_pitch_hz, dt, "params.frequency_pitch_hz")
+        omega = 2 * np.pi * np.array([params.frequency_heave_hz, params.frequency_pitch_hz])
+        mass = np.diag([params.mass_kg, params.inertia_kgm2])
+        damping = np.diag(2 * np.array([params.damping_heave_pct, params.damping_pitch_pct]) / 100 * omega) @ mass
+        stiffness = np.diag(omega**2) @ mass
+        plan = released_plan(mass, damping, stiffness, (params.initial_heave_mm * 1e-3, pitch_rad), (True, True), params.lead_in_s,
+                             params.hold_s, params.release_s, params.duration_s, True, dt)
+        plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind), span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
+                             air_density=rig.tunnel.air_density)
+        return plan
+
+    def analyze(self, recording: Recording, params: FlutterParams) -> RunAnalysis:
+        dt_s, meta = recording.dt_s, recording.metadata
+        first = int(round((meta["release_time_s"] + params.settle_s) / dt_s))
+        status = recording["status"]
+        tripped = np.flatnonzero(status[first:] != STATUS_RUNNING)
+        end = first + int(tripped[0]) if tripped.size else status.size
+        response = np.column_stack([recording["measured_heave_m"][first:end:DECIMATE],
+                                    recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
+        response -= response.mean(axis=0) if response.size else 0.0
+        section = analytic.Section(params.mass_kg / meta["span_m"], params.inertia_kgm2 / meta["span_m"], params.frequency_heave_hz,
+                                   params.frequency_pitch_hz, params.damping_heave_pct / 100, params.damping_pitch_pct / 100,
+                                   meta["width_m"], meta["air_density"])
+        branches = [track[0] for track in analytic.pk_modes(section, [max(params.wind_speed_m_s, 1e-3)])]
+        metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
+                                           "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
+        identified = self._identified(response, DECIMATE * dt_s, branches)
+        for name, mode, branch in zip(MODES, identified, branches):
+            metrics[f"frequency_{name}_mode_hz"] = mode.frequency_hz if mode is not None else math.nan
+            metrics[f"damping_{name}_mode_pct"] = 100 * mode.damping_ratio if mode is not None else math.nan
+            metrics[f"frequency_{name}_analytic_hz"] = branch.frequency_hz
+            metrics[f"damping_{name}_analytic_pct"] = 100 * branch.damping_ratio
+        return RunAnalysis(metrics)
+
+    @staticmethod
+    def _identified(response: np.ndarray, dt_s: float, branches: list) -> list:
+        """Two modes in the branches' order; where the record holds only one oscillating mode (far
+        above flutter the heave-like mode is overdamped within a cycle), that one, on the branch
+        nearer in frequency, and None for the other; [None, None] when not even one is found."""
+        try:
+            return _assigned(era_modes(response, dt_s, 2), branches)
+        except (ValueError, ArithmeticError):
+            pass
+        try:
+            (mode,) = era_modes(response, dt_s, 1)
+        except (ValueError, ArithmeticError):
+            return [None, None]
+        nearer = int(np.argmin([abs(mode.frequency_hz - branch.frequency_hz) for branch in branches]))
+        return [mode if k == nearer else None for k in range(len(branches))]
+
+    def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        columns = ["rig", "wind_speed_m_s", "replicate", "status", "identified_s",
+                   *(f"{kind}_{name}_{source}" for name in MODES for kind, source in
+                     (("frequency", "mode_hz"), ("frequency", "analytic_hz"), ("damping", "mode_pct"), ("damping", "analytic_pct"))),
+                   "run_id"]
+        runs = step.runs.reindex(columns=[c for c in step.varied if c not in columns] + columns)
+        runs = runs[runs["status"].isin(["finished", "aborted"])]  # above flutter a run ends in a trip by design
+        group_keys = [c for c in step.varied if c not in ("params.wind_speed_m_s", "wind_speed_m_s")]
+        rows = runs.sort_values([*group_keys, "rig", "wind_speed_m_s", "replicate"]).reset_index(drop=True)
+        return {"": rows, "flutter": self._flutter_speeds(rows, group_keys, step)}
+
+    def _flutter_speeds(self, rows: pd.DataFrame, group_keys: list[str], step: StepResults) -> pd.DataFrame:
+        records = []
+        for _, group in rows.groupby([*group_keys, "rig"], sort=False, dropna=False):
+            means = group.groupby("wind_speed_m_s", as_index=False)["damping_pitch_mode_pct"].mean().dropna()
+            speeds, damping = means["wind_speed_m_s"].to_numpy(), means["damping_pitch_mode_pct"].to_numpy()
+            crossing = np.flatnonzero((damping[:-1] > 0) & (damping[1:] <= 0))
+            record = {key: group[key].iloc[0] for key in [*group_keys, "rig"]}
+            if crossing.size:
+                j = int(crossing[0])
+                u_lo, u_hi = speeds[j], speeds[j + 1]
+                speed = u_lo + (u_hi - u_lo) * damping[j] / (damping[j] - damping[j + 1])
+                record.update(flutter_speed_m_s=speed, flutter_speed_uncertainty_m_s=(u_hi - u_lo) / math.sqrt(12),
+                              bracket_low_m_s=u_lo, bracket_high_m_s=u_hi)
+            else:
+                record.update(flutter_speed_m_s=math.nan, flutter_speed_uncertainty_m_s=math.nan, bracket_low_m_s=math.nan,
+                              bracket_high_m_s=math.nan)
+            point = self._analytic_point(step, group)
+            record.update(flutter_speed_analytic_m_s=point.wind_speed_m_s if point else math.nan,
+                          flutter_frequency_analytic_hz=point.frequency_hz if point else math.nan)
+            records.append(record)
+        return pd.DataFrame(records)
+
+    @staticmethod
+    def _analytic_point(step: StepResults, group: pd.DataFrame) -> analytic.FlutterPoint | None:
+        """The p-k flutter point of the group's structure (from its first run's stored inputs)."""
+        recording = step.load_recording(group["run_id"].iloc[0])
+        meta, params = recording.metadata, step.runs.set_index("run_id").loc[group["run_id"].iloc[0]]
+        section = analytic.Section(params["params.mass_kg"] / meta["span_m"], params["params.inertia_kgm2"] / meta["span_m"],
+                                   params["params.frequency_heave_hz"], params["params.frequency_pitch_hz"],
+                                   params["params.damping_heave_pct"] / 100, params["params.damping_pitch_pct"] / 100,
+                                   meta["width_m"], meta["air_density"])
+        return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160))
+
+    def compare(self, step: StepResults) -> pd.DataFrame:
+        """Each rig's flutter speed beside the analytic one (within 3 %), and the hybrid's beside the
+        conventional's (within 5 %)."""
+        table = self.summarize(step)["flutter"]
+        rows = []
+        for _, row in table.iterrows():
+            label = input_label(row, [c for c in table.columns if c.startswith("params.")])
+            if math.isfinite(row["flutter_speed_m_s"]):
+                rows.append(comparison.value_row("Flutter speed (m/s)", label, row["rig"], "p-k analysis (Theodorsen)",
+                                                 row["flutter_speed_m_s"], row["flutter_speed_analytic_m_s"],
+                                                 0.03 * row["flutter_speed_analytic_m_s"]))
+        conventional = table[table["rig"] == "conventional"]["flutter_speed_m_s"].dropna()
+        hybrid = table[table["rig"] == "hybrid"]["flutter_speed_m_s"].dropna()
+        if len(conventional) == 1 and len(hybrid) == 1:
+            rows.append(comparison.value_row("Flutter speed (m/s)", "", "hybrid", "conventional rig", float(hybrid.iloc[0]),
+                                             float(conventional.iloc[0]), 0.05 * float(conventional.iloc[0])))
+        return comparison.frame(rows)
+
+    def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
+        rows = self.summarize(step)[""]
+        if rows.empty:
+            return []
+        panels = []
+        for quantity, unit in (("damping", "%"), ("frequency", "Hz")):
+            lines = {}
+            for rig, group in rows.groupby("rig", sort=False):
+                means = group.groupby("wind_speed_m_s").mean(numeric_only=True)
+                for mode in MODES:
+                    lines[f"{rig}, {mode}-like mode"] = (means.index.to_numpy(), means[f"{quantity}_{mode}_mode_{'pct' if unit == '%' else 'hz'}"].to_numpy())
+            first = rows.groupby("wind_speed_m_s").first()
+            for mode in MODES:
+                lines[f"p-k analysis, {mode}-like"] = (first.index.to_numpy(),
+                                                       first[f"{quantity}_{mode}_analytic_{'pct' if unit == '%' else 'hz'}"].to_numpy())
+            panels.append((f"{quantity} ({unit})", lines))
+        path = plots.line_panels(out_dir / f"{step.name}_modes.png", panels, "wind speed (m/s)",
+                                 "Coupled modes against wind speed: identified (ERA) and p-k analysis", markers=True)
+        return [Figure(path, "Damping ratio and frequency of the heave-like and pitch-like modes against wind speed; the flutter "
+                             "speed is where the pitch-like damping crosses zero. The p-k lines are the frequency-domain analysis "
+                             "with Theodorsen's function at each speed of the sweep, computed without any simulation")]
