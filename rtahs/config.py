@@ -355,8 +355,40 @@ class SafetyConfig(Model):
         "A paced tick starting this late behind its schedule trips deadline_overrun [ms]"))] = OVERRUN_MS
 
 
+SKEW_LIMIT_MS = 10.0  # largest |skew| a campaign may give [ms]
+SKEW_MAX_TICKS = 5  # largest |skew| the correction's delay line holds, in ticks (10 ms at 2 ms)
+
+
+class SkewCorrectionConfig(Model):
+    """Alignment of the load cell and the accelerometer before Eq. 2.2, and the robust low-pass.
+
+    ``skew_ms`` is the load cell's delay minus the accelerometer's (what the calibration
+    identifies). When ``enabled``, the faster sensor's reading is delayed by |skew_ms| before
+    F_W = F_M + M_E a_M: the accelerometer's for a positive skew (the usual case: the load cell
+    lags), the load cell's (lift and moment) for a negative one. A delay that is not a whole number
+    of ticks goes through a cubic Lagrange fractional-delay FIR (``rtahs.control.skew``). With the
+    two readings aligned, the residue of Eq. 2.2 that adds damping (Eq. 4.7) and that drives the
+    high-frequency instability at low target mass vanishes. ``lowpass_hz`` (when enabled) filters
+    F_W with a second-order Butterworth low-pass (both sensors alike, so their alignment is kept):
+    it bounds the loop gain the compensator's extrapolation puts at high frequency. Off by
+    default, and left out of a run's inputs while at its default (earlier results keep their names).
+    """
+
+    enabled: bool = Field(False, description="Whether the controller aligns the two sensors (and applies lowpass_hz) before Eq. 2.2")
+    skew_ms: Annotated[float, Field(ge=-SKEW_LIMIT_MS, le=SKEW_LIMIT_MS)] = Field(0.0, description=(
+        "Load cell's delay minus the accelerometer's: the faster sensor is delayed by it [ms]"))
+    lowpass_hz: Annotated[float | None, Field(gt=0, lt=250, exclude_if=lambda lowpass_hz: lowpass_hz is None, description=(
+        "Cut-off of a 2nd-order Butterworth low-pass on the fed-back force F_W (none: no filter); below the Nyquist "
+        "frequency 1/(2 dt) [Hz]"))] = None
+
+
 class ControllerConfig(Model):
-    """The 2 ms real-time loop: integration, feedback choice, compensation and safety."""
+    """The 2 ms real-time loop: integration, feedback choice, compensation and safety.
+
+    ``experimental_mass_kg`` and ``experimental_inertia_kgm2`` are the M_E and I_E Eq. 2.2 uses
+    (e.g. from a calibration); unset, the rig's specimen mass and inertia. These and
+    ``skew_correction`` are left out of a run's inputs while unset or at their defaults.
+    """
 
     dt_s: Annotated[float, Field(ge=1e-5, le=0.1)] = Field(0.002, description=(
         "Controller tick Delta t (the thesis's loop: 2 ms) [s]"))
@@ -364,3 +396,23 @@ class ControllerConfig(Model):
         "Displacements Eq. 2.5 feeds back: target (default) or measured"))
     compensation: CompensationConfig = Field(CompensationConfig(), description="Delay compensation (Eq. 2.10-2.19)")
     safety: SafetyConfig = Field(SafetyConfig(), description="Controller-side interlocks")
+    skew_correction: Annotated[SkewCorrectionConfig, Field(
+        exclude_if=lambda skew_correction: skew_correction == SkewCorrectionConfig(),
+        description="Alignment of the load cell and the accelerometer before Eq. 2.2, and a robust low-pass (off by default)")] = \
+        SkewCorrectionConfig()
+    experimental_mass_kg: Annotated[MassKg | None, Field(exclude_if=lambda mass: mass is None, description=(
+        "M_E of Eq. 2.2 for heave (none: the rig's specimen mass) [kg]"))] = None
+    experimental_inertia_kgm2: Annotated[Annotated[float, Field(gt=0, le=100)] | None, Field(
+        exclude_if=lambda inertia: inertia is None, description=(
+            "I_E of Eq. 2.2 for pitch (none: the rig's specimen inertia) [kg m^2]"))] = None
+
+    @model_validator(mode="after")
+    def _skew_correction_fits_the_tick(self) -> "ControllerConfig":
+        skew_ms = self.skew_correction.skew_ms
+        if abs(skew_ms) * 1e-3 > SKEW_MAX_TICKS * self.dt_s * (1 + 1e-12):
+            raise ValueError(f"skew_correction.skew_ms ({skew_ms:g}) must be within {SKEW_MAX_TICKS} ticks of dt_s "
+                             f"(+-{SKEW_MAX_TICKS * self.dt_s * 1e3:g} ms): the correction's delay line holds no more")
+        cutoff = self.skew_correction.lowpass_hz
+        if cutoff is not None and cutoff >= 0.5 / self.dt_s:
+            raise ValueError(f"skew_correction.lowpass_hz ({cutoff:g}) must be below the Nyquist frequency 1/(2 dt_s) = {0.5 / self.dt_s:g} Hz")
+        return self

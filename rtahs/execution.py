@@ -54,10 +54,14 @@ CHUNK_TICKS = BLOCK_TICKS  # ticks a stepped run records between two hand-overs 
 
 
 def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Controller:
+    """The run's controller: M_E and I_E of Eq. 2.2 from the controller's config where it sets them,
+    else the rig's specimen; the rig's limits for the safety layer; the plan's starting targets."""
     limits = rig.limits
+    mass = limits.experimental_mass_kg if config.experimental_mass_kg is None else config.experimental_mass_kg
+    inertia = limits.experimental_inertia_kgm2 if config.experimental_inertia_kgm2 is None else config.experimental_inertia_kgm2
     controller = Controller(
         config,
-        experimental_mass=(limits.experimental_mass_kg, limits.experimental_inertia_kgm2),
+        experimental_mass=(mass, inertia),
         integrate_dof=plan.integrate_dof,
         force_feedback=plan.force_feedback,
         stroke_m=limits.stroke_m,
@@ -83,7 +87,7 @@ def _segment_arrays(plan: RunPlan, dt_s: float) -> tuple[np.ndarray, ...]:
 
 
 @nb.njit(cache=True)
-def _free_run(controller_state, compensators, guard_state, rig_state, viv_state, noise, wind_load, prescribed, applied, release_tick,
+def _free_run(controller_state, compensators, guard_state, sensor_filter, rig_state, viv_state, noise, wind_load, prescribed, applied, release_tick,
               segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, first_tick, next_segment, record):
     """Ticks ``first_tick`` .. ``first_tick + len(record) - 1`` of a run in compiled code, into ``record``.
 
@@ -102,7 +106,7 @@ def _free_run(controller_state, compensators, guard_state, rig_state, viv_state,
             apply_structure(controller_state, segment_lhs[k], segment_current[k], segment_previous[k], segment_scale[k])
             k += 1
         sense(rig_state, viv_state, noise[j], wind_load[j], measurement)
-        tick(controller_state, compensators, guard_state, measurement, prescribed[j + 1], applied[j], i + 1 >= release_tick, out)
+        tick(controller_state, compensators, guard_state, sensor_filter, measurement, prescribed[j + 1], applied[j], i + 1 >= release_tick, out)
         record[j, : ch.N_MEAS] = measurement
         record[j, ch.N_MEAS :] = out
         send_and_advance(rig_state, controller_state[0].command)
@@ -159,8 +163,8 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
         noise, wind_load = rig.inputs(n_done)
         n = noise.shape[0]
         chunk = np.zeros((n, ch.N_RECORD))
-        done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, rig.state, rig.viv_state, noise,
-                                       wind_load, plan.prescribed_target[n_done : n_done + n + 1], applied[n_done : n_done + n],
+        done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, controller.sensor_filter, rig.state,
+                                       rig.viv_state, noise, wind_load, plan.prescribed_target[n_done : n_done + n + 1], applied[n_done : n_done + n],
                                        plan.release_tick, *segments, n_done, next_segment, chunk)
         sink(chunk[:done])
         n_done += done

@@ -5,7 +5,9 @@ Each 2 ms tick (thesis Fig 2.5):
 1. safety checks the measurement (NaN, stroke, load-cell and accelerometer ranges, a frozen
    encoder against the command and the accelerometer; tracking while the target is followed),
    and goes on logging the events of the measurement rules while ramping to rest;
-2. inertial-force removal F_W = F_M + M_E a_M (Eq. 2.2), lift with M_E, moment with I_E;
+2. inertial-force removal F_W = F_M + M_E a_M (Eq. 2.2), lift with M_E, moment with I_E; with
+   ``controller.skew_correction`` enabled, the faster sensor delayed by the skew first and F_W
+   low-passed after (``rtahs.control.skew``; disabled, the same float operations as without it);
 3. the numerical substructure advances one central-difference step (Eq. 2.5) to the target
    x_t^{i+1}; before the plan's release tick, and for DOFs the structure does not integrate, the
    target is the prescribed one (signals, pre-positioning ramps);
@@ -34,7 +36,7 @@ import numpy as np
 
 from rtahs import channels as ch
 from rtahs.config import ControllerConfig
-from rtahs.control import safety
+from rtahs.control import safety, skew
 from rtahs.control.compensation import compensate, new_compensators
 from rtahs.control.integrator import cdm_matrices, cdm_step
 
@@ -84,14 +86,15 @@ def apply_structure(controller_state, lhs_inverse, current_term, previous_term, 
 
 
 @nb.njit(cache=True)
-def tick(controller_state, compensators, guard_state, measurement, prescribed_next, applied_force, integrate: bool, out) -> None:
+def tick(controller_state, compensators, guard_state, sensor_filter, measurement, prescribed_next, applied_force, integrate: bool,
+         out) -> None:
     """Advance the controller one tick; ``out`` receives the recorded controller channels.
 
     ``prescribed_next`` is the plan's target for the next tick, used while ``integrate`` is false
     (before release) and for DOFs the structure does not integrate. ``applied_force`` is a
     numerical load on the target structure (e.g. the force that holds a free-vibration test at its
     initial displacement), added to the measured F_W. The state arguments are the one-element
-    record arrays held by ``Controller``.
+    record arrays held by ``Controller`` (``sensor_filter``: the skew correction's).
     """
     ctrl = controller_state[0]
     guard = guard_state[0]
@@ -105,8 +108,11 @@ def tick(controller_state, compensators, guard_state, measurement, prescribed_ne
                 ctrl.status = STATUS_RAMPING
                 safety.start_ramp(guard, ctrl.command)
 
-    ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
-    ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
+    if sensor_filter[0].enabled:
+        skew.wind_force(sensor_filter, measurement, ctrl.experimental_mass, ctrl.wind_force)  # Eq. 2.2, sensors aligned
+    else:
+        ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
+        ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
 
     work = ctrl.work
     target_now = work[W_TARGET_NOW]
@@ -201,6 +207,7 @@ class Controller:
         s["experimental_mass"] = experimental_mass
         s["integrate_dof"] = integrate_dof
         self.compensators = new_compensators(config.compensation, config.dt_s, ch.N_DOF)
+        self.sensor_filter = skew.new_sensor_filter(config.skew_correction, config.dt_s)
         self.guard = np.zeros(1, dtype=safety.SAFETY_DTYPE)
         g = self.guard[0]
         g["stroke_m"] = stroke_m
@@ -231,7 +238,7 @@ class Controller:
 
     def tick(self, measurement: np.ndarray, prescribed_next: np.ndarray, applied_force: np.ndarray, integrate: bool) -> np.ndarray:
         """One tick; returns the recorded controller channels (layout ``channels.OUT_*``)."""
-        tick(self.state, self.compensators, self.guard, measurement, prescribed_next, applied_force, integrate, self._out)
+        tick(self.state, self.compensators, self.guard, self.sensor_filter, measurement, prescribed_next, applied_force, integrate, self._out)
         return self._out
 
     def request_stop(self, rule: int = safety.RULE_OPERATOR_STOP, value: float = 0.0, limit: float = 0.0) -> bool:
