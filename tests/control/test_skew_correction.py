@@ -4,7 +4,8 @@
   thesis's largest excess, +0.16 points) shows the Eq. 4.7 excess (~+0.19 at 3 Hz, ~+0.32 at
   5 Hz) without it and is within 0.02 of the target damping with it;
 * the critical skew predicted by ``rtahs.analysis.hybrid_stability`` at 15 kg, 3 Hz with the
-  default compensator is within 20 % of the simulation's: 0.8x the prediction runs, 1.2x trips;
+  default compensator is within 20 % of the simulation's: 0.8x the prediction runs, 1.2x trips,
+  oscillating at the predicted phase crossover (~131 Hz);
 * the compensator the prediction assumes is where the simulated Improved AIC comes to rest;
 * the robust option (``lowpass_hz`` 60 Hz) keeps a 3 ms skew at 15 kg stable for the thesis's
   60 s, with or without the skew corrected, and the damping is within 0.03 of the target after
@@ -13,6 +14,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from rtahs import channels as ch
@@ -21,21 +23,37 @@ from rtahs.config import ControllerConfig
 from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.recording import Recording
 
-from .helpers import predicted_loop, prescribed_plan, rig_config, run, tapered_sine
+from .helpers import DT, predicted_loop, prescribed_plan, rig_config, run, tapered_sine
 
 TARGET_MASS_KG, TARGET_HZ = 15.0, 3.0
 
 
-def free_vibration(rig, controller: ControllerConfig, **params):
-    """A free-vibration run of the thesis's protocol (60 s, released from 10 mm): (status, metrics)."""
+def free_vibration_run(rig, controller: ControllerConfig, **params):
+    """A free-vibration run of the thesis's protocol (60 s, released from 10 mm): (outcome, plan, params)."""
     procedure = FreeVibration()
     params = procedure.Params(**{"mass_kg": TARGET_MASS_KG, "frequency_hz": TARGET_HZ, **params})
     controller = procedure.controller_for_run(params, controller)
     plan = procedure.prepare(params, rig, controller)
-    outcome = run(plan, rig, controller, seed=2021)
+    return run(plan, rig, controller, seed=2021), plan, params
+
+
+def free_vibration(rig, controller: ControllerConfig, **params):
+    """(status, metrics) of ``free_vibration_run``; (status, reason) when it did not finish."""
+    outcome, plan, params = free_vibration_run(rig, controller, **params)
     if outcome.status != "finished":
         return outcome.status, outcome.reason
-    return outcome.status, procedure.analyze(Recording.from_outcome(outcome, plan.metadata), params).metrics
+    return outcome.status, FreeVibration().analyze(Recording.from_outcome(outcome, plan.metadata), params).metrics
+
+
+def oscillation_hz(outcome, before_s: float = 0.5) -> float:
+    """The accelerometer's spectral peak above 20 Hz over the ``before_s`` before the trip."""
+    trip_tick = int(round(outcome.trip["time_s"] / DT))
+    accel = outcome.record[trip_tick - int(before_s / DT) : trip_tick, ch.MEAS_ACCEL_HEAVE_MS2]
+    n_fft = 2**14
+    spectrum = np.abs(np.fft.rfft((accel - accel.mean()) * np.hanning(accel.size), n_fft))
+    frequency = np.fft.rfftfreq(n_fft, DT)
+    above = frequency > 20.0
+    return float(frequency[above][np.argmax(spectrum[above])])
 
 
 def corrected(skew_ms: float, lowpass_hz: float | None = None) -> ControllerConfig:
@@ -76,11 +94,14 @@ def test_the_predicted_critical_skew_is_the_simulations_within_20_percent(predic
     accelerometer_ms = rig_config().accelerometer.delay_ms
     for factor, stable in ((0.8, True), (1.2, False)):
         rig = rig_config(load_cell={"delay_ms": accelerometer_ms + factor * predicted_critical_skew_ms})
-        status, result = free_vibration(rig, ControllerConfig(), damping_pct=0.2, duration_s=30.0)
+        outcome, _, _ = free_vibration_run(rig, ControllerConfig(), damping_pct=0.2, duration_s=30.0)
         if stable:
-            assert status == "finished", result
+            assert outcome.status == "finished", outcome.reason
         else:
-            assert status == "aborted" and "accelerometer" in result, (status, result)
+            assert outcome.status == "aborted" and "accelerometer" in outcome.reason, (outcome.status, outcome.reason)
+            predicted = hs.margins(predicted_loop(rig, ControllerConfig(), TARGET_MASS_KG, TARGET_HZ, 0.002))
+            assert predicted.gain_margin < 1.0
+            assert oscillation_hz(outcome) == pytest.approx(predicted.phase_crossover_hz, rel=0.03)  # the ~130 Hz that trips it
 
 
 def test_the_prediction_says_which_settings_hold_a_3_ms_skew():
