@@ -33,7 +33,9 @@ the high-frequency part (~100-150 Hz at 2 ms) is the residue multiplied by the c
 extrapolation |alpha - (alpha - 1) exp(-j w dt)| (about 12 at 120 Hz for alpha = 9): its
 crossing of +1 is the oscillation that trips the accelerometer at low target mass
 (``margins``: gain and phase margin above twice the structure's frequency).
-``critical_skew_s`` bisects on the load cell's delay for the largest stable skew.
+``critical_skew_s`` bisects on the load cell's delay for the largest stable skew;
+``converged_compensator`` gives the alpha and k at which Improved AIC comes to rest for a sine at
+the structure's frequency (the measured motion equal to the target, where TI and AI stop moving).
 
 Pure functions of plain numbers (numpy only); nothing of the controller or the rig is imported.
 """
@@ -111,16 +113,28 @@ def sensor_delay_response(delay_s: float, dt_s: float, z: np.ndarray) -> np.ndar
     return ((1.0 - fraction) + fraction / z) * z ** (-whole)
 
 
-def servo_velocity_response(servo: Servo, dt_s: float, omega: np.ndarray) -> np.ndarray:
-    """G_v: sampled motor velocity over the set-point sequence, at ``omega`` (rad/s, below pi/dt)."""
+def _sampled_servo(servo: Servo, dt_s: float, omega: np.ndarray, order: int) -> np.ndarray:
+    """The sampled response of the servo's ``order``-th derivative of position (0: position,
+    1: velocity) to the set-point sequence: the sum over aliases of (j w_n)^order G_c(j w_n) times
+    the interpolation's triangle and the delays."""
     total = np.zeros(omega.shape, dtype=complex)
     for n in range(-ALIASES, ALIASES + 1):
         w = omega + 2 * math.pi * n / dt_s
         s = 1j * w
         with np.errstate(divide="ignore", invalid="ignore"):
-            term = s * servo.position_response(s) * np.sinc(w * dt_s / (2 * math.pi)) ** 2 * np.exp(-s * (servo.transport_delay_s + dt_s))
-        total += np.where(w == 0.0, 0.0, term)  # G_c(0) = 1: the velocity of a constant set point is 0
+            term = s**order * servo.position_response(s) * np.sinc(w * dt_s / (2 * math.pi)) ** 2 * np.exp(-s * (servo.transport_delay_s + dt_s))
+        total += np.where(w == 0.0, 1.0 if order == 0 else 0.0, term)  # G_c(0) = 1: a constant set point is followed, still
     return total
+
+
+def servo_velocity_response(servo: Servo, dt_s: float, omega: np.ndarray) -> np.ndarray:
+    """G_v: sampled motor velocity over the set-point sequence, at ``omega`` (rad/s, below pi/dt)."""
+    return _sampled_servo(servo, dt_s, omega, 1)
+
+
+def servo_position_response(servo: Servo, dt_s: float, omega: np.ndarray) -> np.ndarray:
+    """Sampled motor position over the set-point sequence, at ``omega`` (rad/s, below pi/dt)."""
+    return _sampled_servo(servo, dt_s, omega, 0)
 
 
 def loop_gain(loop: HybridLoop, frequency_hz: np.ndarray) -> np.ndarray:
@@ -219,18 +233,6 @@ def critical_skew_s(loop: HybridLoop, largest_s: float = 0.01, tolerance_s: floa
         middle = 0.5 * (low + high)
         low, high = (middle, high) if is_stable(at(middle)) else (low, middle)
     return low
-
-
-def servo_position_response(servo: Servo, dt_s: float, omega: np.ndarray) -> np.ndarray:
-    """Sampled motor position over the set-point sequence at ``omega`` (as ``servo_velocity_response``)."""
-    total = np.zeros(omega.shape, dtype=complex)
-    for n in range(-ALIASES, ALIASES + 1):
-        w = omega + 2 * math.pi * n / dt_s
-        s = 1j * w
-        with np.errstate(divide="ignore", invalid="ignore"):
-            term = servo.position_response(s) * np.sinc(w * dt_s / (2 * math.pi)) ** 2 * np.exp(-s * (servo.transport_delay_s + dt_s))
-        total += np.where(w == 0.0, 1.0 if n == 0 else 0.0, term)
-    return total
 
 
 def converged_compensator(servo: Servo, dt_s: float, frequency_hz: float) -> tuple[float, float]:

@@ -4,6 +4,7 @@
   phase errors inside the Lagrange remainder bound |prod_k (D - k0 - k)| / 4! (w dt)^4 at 1-10 Hz;
 * a whole number of ticks is an exact delay; a negative skew delays the load cell instead;
 * the low-pass is a Butterworth: unit gain at 0 Hz, -3 dB at its cut-off, no start-up transient;
+* the enabled tick runs as plain Python (``NUMBA_DISABLE_JIT=1``) with the compiled bytes;
 * off by default: the fields are left out of a run's inputs, the kernel's state says disabled,
   and the controller's M_E / I_E come from the rig unless the controller sets them.
 """
@@ -11,6 +12,10 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +26,7 @@ from rtahs.control import skew
 from rtahs.execution import build_controller
 from rtahs.rig.simulated import SimulatedRig
 
-from .helpers import DT, free_vibration_plan, rig_config
+from .helpers import DT, free_vibration_plan, rig_config, run
 
 
 def run_line(config: SkewCorrectionConfig, force: np.ndarray, accel: np.ndarray, mass: float = 1.0) -> np.ndarray:
@@ -108,3 +113,26 @@ def test_the_controller_takes_m_e_and_i_e_from_its_config_else_from_the_rig():
     assert tuple(build_controller(ControllerConfig(), rig, plan).state["experimental_mass"][0]) == (2.974, 0.0232)
     config = ControllerConfig(experimental_mass_kg=3.1, experimental_inertia_kgm2=0.025)
     assert tuple(build_controller(config, rig, plan).state["experimental_mass"][0]) == (3.1, 0.025)
+
+
+NOJIT_RUN = """
+import sys
+import numpy as np
+sys.path.insert(0, {tests!r})
+from control.helpers import free_vibration_plan, rig_config, run
+from rtahs.config import ControllerConfig
+config = ControllerConfig.model_validate({{"skew_correction": {{"enabled": True, "skew_ms": -1.3, "lowpass_hz": 60.0}}}})
+outcome = run(free_vibration_plan(force_feedback=True, ramp_s=0.5, free_s=1.0), rig_config(), config)
+np.save({out!r}, outcome.record)
+"""
+
+
+def test_the_corrected_loop_runs_as_plain_python_with_the_same_results(tmp_path):
+    """``NUMBA_DISABLE_JIT=1`` (docs/architecture.md): the enabled path of the tick, as Python, gives the compiled bytes."""
+    out = tmp_path / "record.npy"
+    tests = str(Path(__file__).resolve().parents[1])
+    subprocess.run([sys.executable, "-c", NOJIT_RUN.format(tests=tests, out=str(out))], check=True,
+                   env={**os.environ, "NUMBA_DISABLE_JIT": "1"}, timeout=600)
+    config = ControllerConfig.model_validate({"skew_correction": {"enabled": True, "skew_ms": -1.3, "lowpass_hz": 60.0}})
+    compiled = run(free_vibration_plan(force_feedback=True, ramp_s=0.5, free_s=1.0), rig_config(), config).record
+    np.testing.assert_array_equal(np.load(out), compiled)
