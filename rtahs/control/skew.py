@@ -15,12 +15,14 @@ whenever D >= 1 (where the interpolator is most accurate):
     h_k = prod_{j != k} (D - k0 - j) / (k - j),   k, j in 0..3                       (Lagrange)
 
 It is exact for any cubic in time, so at 1-10 Hz (w dt <= 0.13) its phase and magnitude errors
-are below 1e-5 (``tests/control/test_skew.py``); its magnitude stays within [0.6, 1.0] up to the
-Nyquist frequency. A FIR has no state to converge and is stable for every delay. A Thiran
-all-pass was the alternative: flat magnitude, but its delay is only accurate near its order N
-(N - 0.5 < D < N + 0.5) and a delay below half a tick (a 1 ms skew is exactly half) puts its
-pole near the unit circle; a first-order (linear) interpolator is simpler but droops 0.2 % in
-magnitude at 10 Hz for D = 0.5 and its phase error grows with frequency. The delay line keeps
+are below 2e-5 (the Lagrange remainder; ``tests/control/test_skew.py``). Towards the Nyquist
+frequency it falls to 0 when D lies in the middle interval and rises to at most 1.19 when D < 1
+(1.08 at 130 Hz for D = 0.5); the stability prediction uses its exact response. A FIR has no
+state to converge and is stable for every delay. A Thiran all-pass was the alternative: flat
+magnitude and a maximally flat delay at 0 Hz, but recursive, with its pole at -(N - D)/(N + D)
+for order N: at order 1 a skew of a small fraction of a tick puts it next to -1 (ringing at the
+Nyquist frequency), and its state starts from nothing. A first-order (linear) interpolator is
+the simplest FIR but droops 0.2 % in magnitude at 10 Hz for D = 0.5. The delay line keeps
 ``HISTORY`` readings: taps up to 7 ticks back, |skew| up to ``SKEW_MAX_TICKS`` = 5 ticks (10 ms at 2 ms).
 
 **Low-pass** (``lowpass_hz``): a second-order Butterworth (bilinear transform, pre-warped at the
