@@ -9,7 +9,7 @@
     rtahs settings
     rtahs schema [--out FILE] [--procedures DIR]
     rtahs replay RUN_DIR [--check] [--compensation METHOD] [--set controller.KEY=VALUE ...] [--label NAME]
-    rtahs rig-server [--host 127.0.0.1] [--port 47800] [--lockstep | --realtime] [--drop-fraction F --seed S]
+    rtahs rig-server [--kind simulated] [--host 127.0.0.1] [--port 47800] [--lockstep | --realtime] [--drop-fraction F --seed S]
 
 Exit codes (the README lists them too): 0 all runs finished; 1 some run failed or aborted (or
 did not run: the failure limit stopped the campaign); 2 invalid input (one line on stderr, nothing
@@ -58,7 +58,8 @@ from rtahs.interrupt import OutputClosed, OutputConsole
 from rtahs.results import manifest
 from rtahs.results.journal import ABORTED, FAILED, FINISHED, INTERRUPTED
 from rtahs.results.layout import LOCK, RUNS_TABLE
-from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
+from rtahs.results.lock import CampaignLock, LockHeld, is_held, read_lock
+from rtahs.rig.registry import DEFAULT_KIND, servable
 
 if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once
     from rtahs.campaign.errors import CampaignError
@@ -373,13 +374,13 @@ def report(
 
 
 def _lock_note(out_dir: Path, in_use: str = "") -> str:
-    """A note on ``out_dir``'s lock: in use by a process that may be running (then ``in_use`` added:
-    what that means for the command), or stale; "" without one."""
+    """A note on ``out_dir``'s lock: held by a running process (then ``in_use`` added: what that
+    means for the command), or left behind by one that ended (free); "" without one."""
     holder = read_lock(out_dir)
     if holder is None:
         return ""
     held = f"pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')}"
-    if holder_may_run(holder, out_dir / LOCK):
+    if is_held(out_dir / LOCK):
         return f"note: {out_dir} is in use (lock: {held}){in_use}"
     return f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over"
 
@@ -536,8 +537,9 @@ def rig_server_command(
     drop_fraction: Annotated[float, typer.Option(help="Drop this fraction of tick datagrams, in [0, 0.5] (tests the client's resends).")] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of the dropped datagrams' generator.")] = 0,
     ramp_to_rest_s: Annotated[float, typer.Option(help="The watchdog's ramp of the motors to rest, in (0, 60] s.")] = 1.0,
+    kind: Annotated[str, typer.Option(help="The local rig kind to serve: one stepped tick by tick (today: simulated).")] = DEFAULT_KIND,
 ) -> None:
-    """Serve the simulated rig over UDP to a campaign with rig.kind: remote (docs/remote-rig.md); Ctrl-C stops."""
+    """Serve a local rig (the simulated one) over UDP to a campaign with rig.kind: remote (docs/remote-rig.md); Ctrl-C stops."""
     if not 0 <= port <= 65_535:
         _invalid(f"--port {port}: must be from 1 to 65535 (0: any free port)")
     if not 0 <= drop_fraction <= 0.5:
@@ -546,20 +548,24 @@ def rig_server_command(
         _invalid(f"--ramp-to-rest-s {ramp_to_rest_s:g}: must be in (0, 60] s")
     if not 0 <= seed < 2**63:
         _invalid(f"--seed {seed}: must be from 0 to 2**63 - 1")
+    try:
+        servable(kind)
+    except ValueError as error:
+        _invalid(f"--kind {error}")
     from rtahs.rig import server as rig_server
 
     try:
         sock = rig_server.bind(host, port)
     except OSError as error:
         _invalid(f"--host {host} --port {port}: cannot listen there: {error.strerror or error}")
-    rig_server.warm_up("simulated")
+    rig_server.warm_up(kind)
     bound_host, bound_port = sock.getsockname()[:2]
     mode = "real time" if realtime else "lock-step"
-    console.print(f"rtahs rig-server: serving a simulated rig on udp {bound_host}:{bound_port} ({mode}); Ctrl-C stops", markup=False,
+    console.print(f"rtahs rig-server: serving a {kind} rig on udp {bound_host}:{bound_port} ({mode}); Ctrl-C stops", markup=False,
                   soft_wrap=True)
     sys.stdout.flush()
     try:
-        rig_server.RigServer(sock, realtime=realtime, drop_fraction=drop_fraction, seed=seed, ramp_to_rest_s=ramp_to_rest_s).serve()
+        rig_server.RigServer(sock, kind=kind, realtime=realtime, drop_fraction=drop_fraction, seed=seed, ramp_to_rest_s=ramp_to_rest_s).serve()
     except KeyboardInterrupt:
         raise typer.Exit(EXIT_INTERRUPTED) from None
     finally:

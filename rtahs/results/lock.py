@@ -1,19 +1,31 @@
 """One rtahs process per results folder (a campaign, or ``rtahs report``): the folder's ``lock`` file.
 
-The lock is created with ``O_CREAT | O_EXCL`` (of two processes exactly one succeeds) and holds
-one JSON line: pid, host, start time and the command. A second process finds it and stops with
-``LockHeld`` (the CLI prints its one line and exits 2). A lock is *stale*, and is taken over with a
-warning, when it was written on this host and its process is gone: the pid is not running, or the
-pid now belongs to a process that started after the lock was written (a reused pid), or the file
-is unreadable and older than ``UNREADABLE_STALE_S`` (a crash between create and write). A lock
-from another host is never judged stale: its pid means nothing here. The take-over renames the
-stale file aside (atomic) and checks it moved the file it judged, so two processes taking over
-the same stale lock cannot both win. The lock is never read through a symbolic link, nor if it is
-not a regular file (``rtahs.results.atomic.NotRegularFile``: the CLI's file-system error, exit 3).
+The lock is the kernel's: an exclusive ``flock(2)`` on the file ``lock``, held while the
+descriptor that took it is open and released by the kernel when the process ends, however it
+ends (SIGKILL included). So a lock file a killed process left behind is simply free: the next
+process takes it as it is, without a warning and without judging pids, hosts or ages. The file
+holds one JSON line (pid, host, start time, command), written once the lock is held, for one
+purpose: a second process that finds the lock held stops with ``LockHeld``, whose one line names
+the holder (the CLI prints it and exits 2).
+
+- The file is never opened through a symbolic link nor if it is not a regular file
+  (``rtahs.results.atomic.NotRegularFile``: the CLI's file-system error, exit 3).
+- Release removes the file while the lock is still held, then closes it. A process that opened
+  the old file before it was removed, and gets its lock after, holds a lock on a file no longer
+  at the path: ``acquire`` checks that the file it locked is the one at the path, else tries again.
+- A JSON line whose write fails (a full disk) releases the lock and removes the file at once.
+- Forked children (``--jobs`` workers, the report's figure processes) share the lock with the
+  process that took it (one open file): the folder stays locked until the last of them is gone.
+  Only the process that took it releases it.
+- ``is_held`` asks whether a process holds the lock without taking it for longer than a
+  system call (a shared lock taken and dropped at once: ``--dry-run``'s and ``rtahs verify``'s
+  note); ``acquire`` that finds the lock busy asks again a few times over ``BUSY_RETRY_S``, so
+  such a look never makes a campaign refuse to start.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import socket
@@ -25,50 +37,38 @@ from rtahs.results.atomic import naming, open_regular, read_regular
 from rtahs.results.journal import now_iso
 from rtahs.results.layout import LOCK
 
-UNREADABLE_STALE_S = 60.0
-_HELD: set[Path] = set()  # the locks this process holds (a lock with our pid not among them is an earlier process's)
+BUSY_RETRY_S = (0.002, 0.01, 0.05)  # waits before asking a busy lock again (another process's is_held holds it for microseconds)
+_MOVED_RETRIES = 5  # a lock file released and made anew this many times while acquire looked: give up
 
 
 class LockHeld(Exception):
     """The results folder is in use by another live process; ``str()`` is one line for the user."""
 
 
-def _host() -> str:
-    return socket.gethostname()
-
-
-def _process_start_unix(pid: int) -> float | None:
-    """When process ``pid`` started (Unix time), from /proc; None where /proc cannot say."""
+def _locked(fd: int, operation: int) -> bool:
+    """Take ``flock(fd, operation | LOCK_NB)``; False when another open file holds a conflicting lock."""
     try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-        boot = next(float(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines() if line.startswith("btime "))
-        ticks = float(stat.rpartition(")")[2].split()[19])  # field 22, starttime, in clock ticks after boot
-        return boot + ticks / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError, StopIteration):
-        return None
-
-
-def _alive(pid: int, since_unix: float | None, path: Path) -> bool:
-    """Whether the process that wrote the lock ``path`` at ``since_unix`` is still running as ``pid``."""
-    if pid == os.getpid():
-        return path.resolve() in _HELD  # if this process does not hold it, an earlier one with our pid wrote it
-    if pid <= 0:
+        fcntl.flock(fd, operation | fcntl.LOCK_NB)
+    except BlockingIOError:
         return False
+    return True
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    """Whether the open file ``fd`` is still the file at ``path`` (not removed nor replaced)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        there = os.lstat(path)
+    except FileNotFoundError:
         return False
-    except PermissionError:
-        pass  # someone else's process: alive
-    started = _process_start_unix(pid)
-    reused = started is not None and since_unix is not None and started > since_unix + 1.0  # a younger process has the pid
-    return not reused
+    here = os.fstat(fd)
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 class CampaignLock:
     """The lock of one results folder, held from ``acquire`` to ``release`` (also a context manager).
 
-    ``warning`` is set (one line) when a stale lock was taken over.
+    ``warning`` stays "": no lock is taken over with a guess any more (see the module docstring);
+    callers that print it print nothing.
     """
 
     def __init__(self, out_dir: Path, command: str = "") -> None:
@@ -76,83 +76,64 @@ class CampaignLock:
         self.path = out_dir / LOCK
         self.command = command
         self.warning = ""
-        self._text = ""
+        self._fd: int | None = None
+        self._owner = 0  # the pid that took it: a forked child shares the lock and must not release it
 
     def acquire(self) -> Self:
+        """Take the lock, or raise ``LockHeld`` naming its holder."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        info = {"pid": os.getpid(), "host": _host(), "started": now_iso(), "started_unix": time.time(), "command": self.command}
-        text = json.dumps(info) + "\n"
-        for _ in range(5):
-            try:
-                fd = open_regular(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
-            except FileExistsError:
-                self._take_over_if_stale()
-                continue
-            try:
-                with naming(self.path):
-                    os.write(fd, text.encode())
-                    os.fsync(fd)
-            except BaseException:  # a full disk: no empty lock may stay behind to block the next process
-                self.path.unlink(missing_ok=True)
-                raise
-            finally:
+        for _ in range(_MOVED_RETRIES):
+            fd = open_regular(self.path, os.O_RDWR | os.O_CREAT)
+            if not self._take(fd):
+                holder = _parse(os.pread(fd, 4096, 0).decode("utf-8", "replace"))
                 os.close(fd)
-            self._text = text
-            _HELD.add(self.path.resolve())
+                raise LockHeld(f"{self.out_dir}: in use by another rtahs process ({_holder_line(holder)}); wait for it to finish")
+            if not _same_file(fd, self.path):  # released (removed) by its holder between our open and our lock
+                os.close(fd)
+                continue
+            self._write_holder(fd)
+            self._fd, self._owner = fd, os.getpid()
             return self
         raise LockHeld(f"{self.out_dir}: cannot take the lock {self.path} (it keeps changing hands)")
 
-    def _take_over_if_stale(self) -> None:
-        """Remove the lock if stale (setting ``warning``); raise ``LockHeld`` if it is held."""
+    @staticmethod
+    def _take(fd: int) -> bool:
+        """The exclusive lock on ``fd``, asked again over ``BUSY_RETRY_S`` while it is busy."""
+        for wait_s in (*BUSY_RETRY_S, None):
+            if _locked(fd, fcntl.LOCK_EX):
+                return True
+            if wait_s is not None:
+                time.sleep(wait_s)
+        return False
+
+    def _write_holder(self, fd: int) -> None:
+        """This process's JSON line in the held lock file; on failure the lock is removed and released."""
+        info = {"pid": os.getpid(), "host": socket.gethostname(), "started": now_iso(), "command": self.command}
         try:
-            text = read_regular(self.path).decode("utf-8", "replace")
-            age_s = time.time() - os.lstat(self.path).st_mtime
-        except FileNotFoundError:
-            return  # released meanwhile: try again
-        holder = _parse(text)
-        if holder is None:
-            if age_s < UNREADABLE_STALE_S:
-                raise LockHeld(f"{self.out_dir}: in use by another rtahs process (its lock {self.path} is being written); "
-                               f"wait, or delete {self.path} if no rtahs process is running")
-            why = f"unreadable lock, {age_s:.0f} s old"
-        else:
-            pid, host = holder.get("pid"), holder.get("host")
-            held = f"pid {pid} on host {host}, started {holder.get('started', '?')}"
-            command = " ".join(str(holder["command"]).split()) + ": " if holder.get("command") else ""  # one line
-            if holder_may_run(holder, self.path):
-                raise LockHeld(f"{self.out_dir}: in use by another rtahs process ({command}{held}); wait for it to finish, "
-                               f"or delete {self.path} if that process is gone")
-            why = f"{held}, is not running"
-        aside = self.path.with_name(f"{LOCK}.stale.{os.getpid()}")
-        try:
-            os.replace(self.path, aside)
-        except FileNotFoundError:
-            return
-        if read_regular(aside).decode("utf-8", "replace") != text:  # another process replaced it meanwhile: put it back
-            try:
-                os.link(aside, self.path)
-            except FileExistsError:
-                pass
-            aside.unlink(missing_ok=True)
-            return
-        aside.unlink(missing_ok=True)
-        self.warning = f"warning: {self.path}: took over a stale lock ({why})"
+            with naming(self.path):
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+                os.fsync(fd)
+        except BaseException:  # a full disk: no half-written lock file stays behind
+            self.path.unlink(missing_ok=True)
+            os.close(fd)
+            raise
 
     def release(self) -> None:
-        """Remove the lock if it is still this process's."""
-        if not self._text:
+        """Remove the lock file and release the lock (only in the process that took it)."""
+        if self._fd is None or os.getpid() != self._owner:
             return
-        _HELD.discard(self.path.resolve())
         try:
-            if read_regular(self.path).decode("utf-8", "replace") == self._text:
+            if _same_file(self._fd, self.path):
                 self.path.unlink()
-        except OSError:  # gone, or the folder became unwritable: a lock left behind is stale, taken over next time
+        except OSError:  # the folder became unwritable: the file stays, free once the descriptor is closed
             pass
-        self._text = ""
+        os.close(self._fd)
+        self._fd = None
 
     @property
     def held(self) -> bool:
-        return bool(self._text)
+        return self._fd is not None
 
     def __enter__(self) -> Self:
         return self.acquire()
@@ -169,13 +150,27 @@ def _parse(text: str) -> dict[str, Any] | None:
     return value if isinstance(value, dict) else None
 
 
-def holder_may_run(holder: dict[str, Any], path: Path) -> bool:
-    """Whether the process the lock ``path`` names (``holder``) may still be running: one on another
-    host or without a pid cannot be judged, so it may; one on this host must be alive as that pid."""
-    pid = holder.get("pid")
-    if holder.get("host") != _host() or not isinstance(pid, int):
-        return True
-    return _alive(pid, holder.get("started_unix"), path)
+def _holder_line(holder: dict[str, Any] | None) -> str:
+    """``COMMAND: pid N on host H, started T`` from a lock's JSON line (what of it there is)."""
+    if holder is None:
+        return "its lock is being written"
+    command = " ".join(str(holder["command"]).split()) + ": " if holder.get("command") else ""  # one line
+    return f"{command}pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started', '?')}"
+
+
+def is_held(path: Path) -> bool:
+    """Whether a process holds the lock file ``path`` now (False when there is none)."""
+    try:
+        fd = open_regular(path, os.O_RDONLY)
+    except FileNotFoundError:
+        return False
+    try:
+        free = _locked(fd, fcntl.LOCK_SH)
+        if free:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        return not free
+    finally:
+        os.close(fd)
 
 
 def read_lock(out_dir: Path) -> dict[str, Any] | None:

@@ -21,6 +21,11 @@ Capabilities:
 - ``in_campaigns``: a ``rig.kind`` a campaign may name (``rtahs.config.RigConfig.kind``); the
   replay rig is built from a run folder instead.
 
+What follows from them: ``SERVABLE_KINDS``, the rigs ``rtahs rig-server`` may serve (``--kind``):
+stepped tick by tick (the server steps one tick per command), built from a campaign's ``rig:``
+block (``in_campaigns``: the configuration travels with each run's ``RESET``) and not itself
+reached over the network (a server in front of a server is a proxy, not a rig).
+
 Backends are named by ``"module:attribute"`` and imported when first built or checked, so this
 module imports nothing of rtahs: ``rtahs.config`` takes its list of kinds from here, and
 validating a campaign imports no rig until a check runs. Building a rig must not touch hardware
@@ -83,6 +88,8 @@ BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
 BACKEND_MODULES: frozenset[str] = frozenset(name.partition(":")[0] for backend in BACKENDS.values()
                                            for name in (backend.rig, backend.check) if name)  # the code of every backend
 CAMPAIGN_KINDS: tuple[str, ...] = tuple(kind for kind, backend in BACKENDS.items() if backend.in_campaigns)
+SERVABLE_KINDS: tuple[str, ...] = tuple(kind for kind, backend in BACKENDS.items()
+                                        if backend.stepping == "tick" and backend.in_campaigns and not backend.networked)
 DEFAULT_KIND = "simulated"
 
 
@@ -92,6 +99,15 @@ def backend(kind: str) -> Backend:
         return BACKENDS[kind]
     except KeyError:
         raise KeyError(f"no rig backend {kind!r}; known: {', '.join(BACKENDS)}") from None
+
+
+def servable(kind: str) -> Backend:
+    """The backend ``rtahs rig-server`` serves for ``kind`` (``ValueError``, one line naming the
+    servable kinds, for another; see the module docstring)."""
+    if kind not in SERVABLE_KINDS:
+        raise ValueError(f"{kind!r} cannot be served; rtahs rig-server serves a rig stepped tick by tick that a campaign may name "
+                         f"and that is not itself networked: {', '.join(SERVABLE_KINDS)}")
+    return BACKENDS[kind]
 
 
 def is_hybrid(kind: str) -> bool:

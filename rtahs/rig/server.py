@@ -17,8 +17,21 @@ arrives and each ``MEASUREMENT`` about to leave is dropped with that probability
 generator seeded with ``seed``; handshakes, ``BYE`` and ``STATS`` are never dropped. Drops are
 counted and reported in the run's ``STATS``.
 
-``realtime``: the serving loop runs with what the OS grants (``rtahs.realtime``, on the lowest
-CPU allowed) and ramps at the wall clock; ``lockstep`` (default) does neither.
+**Which rigs** (``--kind``): any backend ``rtahs.rig.registry.SERVABLE_KINDS`` names (stepped
+tick by tick, built from a campaign's ``rig:`` block, not itself networked); today that is the
+simulated rig alone.
+
+**Clocks.** The server answers each command as it comes, in real time as in lock-step: it never
+steps the rig by its own clock. The run's one clock is the controller's paced loop (``rtahs
+campaign --realtime`` sends a command every Δt of the wall clock and trips ``deadline_overrun``
+when it falls behind), so a served simulated rig advances at the wall clock's pace exactly when
+the controller does, and its data are the local rig's either way. A second clock here would
+drift from the controller's and need a rule for a tick without a command; the watchdog is that
+rule. What runs on the server's wall clock is what the server does alone: the watchdog
+(``timeout_ms`` of ``time.monotonic`` without a command) and, with ``realtime``, the ramp to rest
+that follows it, one set point every Δt, as motors would move (lock-step ramps at once). With
+``realtime`` the serving loop also takes what the OS grants (``rtahs.realtime``, on the lowest
+CPU allowed).
 """
 
 from __future__ import annotations
@@ -40,9 +53,8 @@ from rtahs.config import ConfigError, RigConfig
 from rtahs.realtime import realtime_means, wait_until_ns
 from rtahs.rig import protocol as wire
 from rtahs.rig.base import Rig
-from rtahs.rig.simulated import SimulatedRig
+from rtahs.rig.registry import DEFAULT_KIND, servable
 
-SERVABLE: dict[str, Callable[[RigConfig, float], Rig]] = {"simulated": SimulatedRig}  # rigs stepped tick by tick
 IDLE_POLL_S = 0.5  # how often an idle server wakes (nothing to watch)
 
 
@@ -68,10 +80,12 @@ class _Run:
 
 
 class RigServer:
-    """Serves ``kind`` rigs on ``sock`` (bound) until interrupted; see the module docstring."""
+    """Serves ``kind`` rigs on ``sock`` (bound) until interrupted; see the module docstring.
+    ``ValueError`` (one line) for a kind that cannot be served."""
 
-    def __init__(self, sock: socket.socket, *, kind: str = "simulated", realtime: bool = False, drop_fraction: float = 0.0,
+    def __init__(self, sock: socket.socket, *, kind: str = DEFAULT_KIND, realtime: bool = False, drop_fraction: float = 0.0,
                  seed: int = 0, ramp_to_rest_s: float = 1.0, log: Callable[[str], None] | None = None) -> None:
+        servable(kind)
         self.sock, self.kind, self.realtime = sock, kind, realtime
         self.drop_fraction, self.ramp_to_rest_s = drop_fraction, ramp_to_rest_s
         self._rng = np.random.default_rng(seed)
@@ -145,7 +159,7 @@ class RigServer:
             self._ramp_to_rest(f"run {reset.run} was started")
         try:
             config = RigConfig.model_validate_json(json.dumps({**json.loads(reset.rig_json), "kind": self.kind}))
-            rig = SERVABLE[self.kind](config, self._link.dt_s)
+            rig = build_served(self.kind, config, self._link.dt_s)
             rig.reset(seed=reset.seed, n_ticks=reset.n_ticks, initial_position=np.array(reset.initial_position))
         except (ValueError, ValidationError, ConfigError) as exc:
             self.sock.sendto(wire.pack_refused(f"run {reset.run}'s rig: {' '.join(str(exc).split())}"), address)
@@ -220,9 +234,16 @@ def bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+def build_served(kind: str, config: RigConfig, dt_s: float) -> Rig:
+    """The local rig of a servable ``kind`` for ``config`` (``ValueError`` for another kind)."""
+    rig = servable(kind).build(config, dt_s)
+    assert isinstance(rig, Rig)  # a servable backend steps tick by tick
+    return rig
+
+
 def warm_up(kind: str) -> None:
     """Step a default rig of ``kind`` once, so that its compiled code is loaded before the first client."""
-    rig = SERVABLE[kind](RigConfig(), 0.002)
+    rig = build_served(kind, RigConfig(kind=kind), 0.002)
     rig.reset(seed=0, n_ticks=2, initial_position=np.zeros(ch.N_DOF))
     rig.read()
     rig.command(np.zeros(ch.N_DOF))

@@ -53,3 +53,13 @@ def test_the_grep_finds_a_comparison() -> None:  # the patterns above do catch w
     for line in ('if rig.kind == "conventional":', 'x = "simulated" != kind', 'if run.rig.kind not in PARALLEL:',
                  'PARALLEL = ("simulated", "conventional")'):
         assert any(pattern.search(line) for pattern in COMPARISONS), line
+
+
+def test_the_servable_kinds_follow_from_the_capabilities() -> None:
+    from rtahs.rig.registry import SERVABLE_KINDS, servable
+
+    expected = [kind for kind, b in BACKENDS.items() if b.stepping == "tick" and b.in_campaigns and not b.networked]
+    assert list(SERVABLE_KINDS) == expected == ["simulated"]  # docs/remote-rig.md says so
+    assert servable("simulated") is backend("simulated")
+    with pytest.raises(ValueError, match="serves a rig stepped tick by tick .*: simulated$"):
+        servable("conventional")
