@@ -15,8 +15,12 @@ tick finish and asks the controller for the ramp to rest (``Controller.request_s
 ends at rest with status ``interrupted``. The compiled free run cannot be stopped inside: it is
 over in milliseconds, so the caller honours a stop when it returns.
 
-A paced (``realtime``) run first ticks copies of the controller (and of a simulated rig) once, so
-that every compiled path is loaded before the clock starts, then runs inside
+A paced (``realtime``) run first does, before the clock starts, everything the loop would
+otherwise do for the first time: it ticks copies of the controller (and of a simulated rig) once,
+so that every compiled path is loaded (a cold one took 434 ms at tick 0), hands its sink an empty
+chunk (the process's first Arrow conversion and write: 3 ms, measured, at the first hand-over 4 s
+in) and writes every page of the loop's arrays (untouched, they cost a page fault every 26 ticks
+of the first chunk). Then it runs inside
 ``rtahs.realtime.realtime_means`` (SCHED_FIFO, mlockall, a frozen garbage collector, one CPU:
 what the OS grants, reported in ``timing``). A tick that starts more than
 ``controller.safety.overrun_ms`` behind its schedule trips ``deadline_overrun``; a remote rig
@@ -191,6 +195,7 @@ def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *,
     applied = plan.applied_force_array()
     if realtime:
         _warm_up(rig, controller, plan, applied)
+        sink(np.zeros((0, ch.N_RECORD)))  # the sink's first-time work (module docstring), before the clock
     with realtime_means(last_cpu()) if realtime else nullcontext({}) as granted:
         n_done, compute_ns, late_ns = _stepped_loop(plan, rig, controller, applied, realtime, stop_requested, sink, before_tick)
     dt_ns = int(round(config.dt_s * 1e9))
@@ -221,9 +226,10 @@ def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.n
     """The ticks of ``run_stepped``: ticks done, and each tick's compute time and lateness (ns)."""
     config = controller.config
     ticks, lhs, current, previous, scale = _segment_arrays(plan, config.dt_s)
-    chunk = np.zeros((CHUNK_TICKS, ch.N_RECORD))
-    compute_ns = np.zeros(plan.n_ticks, dtype=np.int64)
-    late_ns = np.zeros(plan.n_ticks, dtype=np.int64)
+    # np.full writes every page now (np.zeros maps pages the loop would fault in one by one)
+    chunk = np.full((CHUNK_TICKS, ch.N_RECORD), 0.0)
+    compute_ns = np.full(plan.n_ticks, 0, dtype=np.int64)
+    late_ns = np.full(plan.n_ticks, 0, dtype=np.int64)
     dt_ns = int(round(config.dt_s * 1e9))
     overrun_ns = int(round(config.safety.overrun_ms * 1e6))
     k = filled = 0
@@ -296,7 +302,8 @@ def execute(plan: RunPlan, rig: Rig | PlanRig, config: ControllerConfig, seed: i
     module docstring and ``run_stepped``).
 
     ``sink`` takes the record as the run goes, in chunks of consecutive ticks (ticks x
-    ``channels.N_RECORD``, float64; the array is valid only during the call), and the outcome's
+    ``channels.N_RECORD``, float64; the array is valid only during the call; a paced run's first
+    chunk, before its clock starts, has no tick), and the outcome's
     ``record`` is then empty: a long run's memory does not grow with its length. Without a sink
     the outcome holds every tick's record.
     """

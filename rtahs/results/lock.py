@@ -112,7 +112,7 @@ class CampaignLock:
         try:
             with naming(self.path):
                 os.ftruncate(fd, 0)
-                os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+                os.write(fd, (json.dumps(info) + "\n").encode())  # at offset 0: the file was just opened
                 os.fsync(fd)
         except BaseException:  # a full disk: no half-written lock file stays behind
             self.path.unlink(missing_ok=True)

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
@@ -21,7 +24,7 @@ from typer.testing import CliRunner
 from rtahs.campaign import provenance
 from rtahs.results.journal import last_states, read_journal, Journal
 from rtahs.results.layout import JOURNAL
-from rtahs.results.lock import CampaignLock, LockHeld
+from rtahs.results.lock import CampaignLock, LockHeld, is_held, read_lock
 from rtahs.campaign.plan import load_campaign, plan_runs
 from rtahs.campaign.runner import run_campaign
 from rtahs.campaign.actions import plan_actions, stale_runs
@@ -213,70 +216,91 @@ def test_aborted_runs_count_as_failures(project, write_campaign, basic):
 
 # --- the lock ------------------------------------------------------------------------------------
 
-def dead_pid() -> int:
-    child = subprocess.Popen([sys.executable, "-c", "pass"])
-    child.wait()
-    return child.pid
+HOLDER = """
+import sys
+from pathlib import Path
+from rtahs.results.lock import CampaignLock
+lock = CampaignLock(Path(sys.argv[1]), sys.argv[2]).acquire()
+print("held", flush=True)
+sys.stdin.read()
+"""
 
 
-def write_lock(out: Path, **fields) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    info = {"pid": os.getppid(), "host": socket.gethostname(), "started": "2025-01-01T00:00:00.000Z", "started_unix": 1e10, "command": "x"}
-    (out / "lock").write_text(json.dumps(info | fields) + "\n")
+@contextmanager
+def held_elsewhere(out: Path, command: str = "x") -> Iterator[subprocess.Popen]:
+    """Another process holding ``out``'s lock until the block ends."""
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(out), command], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        yield holder
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def killed_holder(out: Path) -> int:
+    """The pid of a process that took ``out``'s lock and was SIGKILLed holding it (its lock file left)."""
+    with held_elsewhere(out) as holder:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    return holder.pid
 
 
 def test_a_live_lock_stops_a_second_process_with_one_line(project, write_campaign, basic):
     write_campaign(basic)
     out = Path("out") / "basic"
-    write_lock(out)
-    result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out"])
-    assert result.exit_code == 2 and result.stdout == ""
-    assert result.stderr == (f"out/basic: in use by another rtahs process (x: pid {os.getppid()} on host {socket.gethostname()}, started "
-                             "2025-01-01T00:00:00.000Z); wait for it to finish, or delete out/basic/lock if that process is gone\n")
-    assert sorted(p.name for p in out.iterdir()) == ["lock"]  # nothing written
+    with held_elsewhere(out) as holder:
+        started = read_lock(out)["started"]
+        result = cli.invoke(app, ["campaign", "test.yaml", "--out", "out"])
+        assert result.exit_code == 2 and result.stdout == ""
+        assert result.stderr == (f"out/basic: in use by another rtahs process (x: pid {holder.pid} on host {socket.gethostname()}, started "
+                                 f"{started}); wait for it to finish\n")
+        assert sorted(p.name for p in out.iterdir()) == ["lock"]  # nothing written
 
 
-@pytest.mark.parametrize("fields, stale", [
-    ({"pid": "dead"}, True),
-    ({"started_unix": 0.0}, True),  # the pid is alive but its process started after the lock: reused
-    ({"host": "elsewhere"}, False),  # another host's pid means nothing here
-    ({}, False),
-])
-def test_stale_locks_are_taken_over_with_a_warning(project, fields, stale):
+def test_a_sigkilled_holder_leaves_a_lock_the_next_process_takes_without_a_warning(project):
     out = project / "out"
-    write_lock(out, **({"pid": dead_pid()} if fields.get("pid") == "dead" else fields))
-    lock = CampaignLock(out, "me")
-    if not stale:
-        with pytest.raises(LockHeld, match="in use by another rtahs process"):
-            lock.acquire()
-        return
-    with lock:
-        assert lock.warning.startswith(f"warning: {out}/lock: took over a stale lock (pid ")
-        assert lock.warning.endswith("is not running)")
+    pid = killed_holder(out)
+    assert read_lock(out)["pid"] == pid and not is_held(out / "lock")  # the file stays, the kernel released the lock
+    with CampaignLock(out, "me") as lock:
+        assert lock.warning == "" and is_held(out / "lock")
         assert json.loads((out / "lock").read_text())["pid"] == os.getpid()
     assert not (out / "lock").exists()
 
 
-def test_dry_run_tells_a_stale_lock_from_a_live_one(project, write_campaign, basic):
-    path = write_campaign(basic)
-    out = project / "results" / "basic"
-    write_lock(out, pid=dead_pid())
-    dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
-    assert dry.exit_code == 0 and "has a stale lock" in dry.stdout and "not running): the campaign takes it over" in dry.stdout
-    write_lock(out)  # the test runner's parent, alive
-    dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
-    assert dry.exit_code == 0 and f"note: {out} is in use (lock: pid {os.getppid()}" in dry.stdout
-
-
-def test_unreadable_lock(project):
+@pytest.mark.parametrize("text", ["", "{not json", json.dumps({"pid": 1, "host": "elsewhere", "started": "2025-01-01T00:00:00.000Z"})])
+def test_a_lock_file_nobody_holds_is_taken_whatever_it_says(project, text):
     out = project / "out"
     out.mkdir()
-    (out / "lock").write_text("")
-    with pytest.raises(LockHeld, match="is being written"):
-        CampaignLock(out).acquire()
-    os.utime(out / "lock", (1, 1))
-    with CampaignLock(out) as lock:
-        assert "unreadable lock" in lock.warning
+    (out / "lock").write_text(text)  # torn by a crash, or naming a live pid on another host: no guess either way
+    with CampaignLock(out, "me") as lock:
+        assert lock.warning == "" and read_lock(out)["command"] == "me"
+
+
+def test_dry_run_tells_a_left_over_lock_from_a_held_one(project, write_campaign, basic):
+    path = write_campaign(basic)
+    out = project / "results" / "basic"
+    pid = killed_holder(out)
+    dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
+    assert dry.exit_code == 0 and f"has a stale lock (pid {pid} " in dry.stdout and "not running): the campaign takes it over" in dry.stdout
+    with held_elsewhere(out) as holder:
+        dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
+        assert dry.exit_code == 0 and f"note: {out} is in use (lock: pid {holder.pid}" in dry.stdout
+        with pytest.raises(LockHeld):  # the dry run's look at the lock left it held
+            CampaignLock(out).acquire()
+
+
+def test_a_forked_child_shares_the_lock_and_does_not_release_it(project):
+    out = project / "out"
+    with CampaignLock(out, "parent") as lock:
+        child = os.fork()
+        if child == 0:
+            lock.release()  # a worker's stray release: nothing happens
+            os._exit(0)
+        os.waitpid(child, 0)
+        assert (out / "lock").exists() and is_held(out / "lock")
+        with pytest.raises(LockHeld, match=r"\(parent: pid "):
+            CampaignLock(out, "other").acquire()
 
 
 def test_one_lock_per_folder(project):
