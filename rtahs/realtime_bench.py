@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -142,7 +141,7 @@ def remote_figures(workdir: Path) -> dict[str, Any]:
                 raise RuntimeError(f"rtahs rig-server did not start: {line.strip()!r}")
             results = _campaign(workdir, workdir / "remote", "--set", "rig.kind=remote", "--set", f"rig.remote.port={port.group(1)}")
         finally:
-            server.send_signal(signal.SIGINT)
+            server.terminate()  # SIGTERM: the run is over (SIGINT is ignored in a shell's background job)
             server.wait(timeout=30)
         figures = run_figures(results)
     return figures | load
