@@ -114,7 +114,7 @@ def test_first_ctrl_c_ramps_the_stepped_run_to_rest_and_keeps_what_finished(lab)
     assert second.returncode == 2, second
     assert second.stdout == "" and second.stderr.count("\n") == 1
     assert second.stderr.startswith(f"out/tiny: in use by another rtahs process (rtahs campaign campaigns/tiny.yaml --out out --realtime: pid {process.pid} on host ")
-    assert "delete out/tiny/lock if that process is gone" in second.stderr
+    assert second.stderr.endswith("); wait for it to finish\n")  # the kernel's lock: held while that process lives
     wait_for(out / "journal.jsonl", "started", 2, process)
     time.sleep(0.5)
     sent = time.perf_counter()
