@@ -33,7 +33,7 @@ from pydantic import Field
 from rtahs import plots
 from rtahs.analysis import flutter as analytic
 from rtahs.analysis.modal import era_modes
-from rtahs.config import ControllerConfig, Model, RigConfig
+from rtahs.config import ControllerConfig, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
