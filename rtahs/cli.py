@@ -62,7 +62,7 @@ from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
 
 if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once
     from rtahs.campaign.errors import CampaignError
-    from rtahs.campaign.plan import Campaign, Run
+    from rtahs.campaign.plan import Campaign, Planned, Run
     from rtahs.campaign.result import CampaignResult
 
 MAX_JOBS = 256  # worker processes: far more than any workstation's cores, far fewer than a typo's 10**9
@@ -145,14 +145,19 @@ def _jobs_in_range(value: int) -> int:
     return value
 
 
-def _plan(path: str, sets: list[str] | None, procedures: Path | None) -> tuple[Campaign, list[Run]]:
-    """The campaign and all its runs, validated and prepared; invalid input exits 2."""
+def _plan(path: str, sets: list[str] | None, procedures: Path | None, out: Path | None = None, resume: bool = True) -> tuple[Campaign, Planned]:
+    """The campaign and all its runs, validated and prepared; invalid input exits 2. With ``out``
+    (the results root), the values later steps take from earlier ones are those stored there."""
     from rtahs.campaign.errors import CampaignError
-    from rtahs.campaign.plan import load_campaign, plan_runs
+    from rtahs.campaign.plan import load_campaign, plan_campaign
 
     try:
         campaign = load_campaign(path, sets=sets or [], procedures_dir=procedures)
-        return campaign, plan_runs(campaign)
+        if out is None:
+            return campaign, plan_campaign(campaign)
+        from rtahs.campaign.stages import plan_stored
+
+        return campaign, plan_stored(campaign, out / campaign.spec.name, resume=resume)
     except CampaignError as error:
         _invalid(error)
 
@@ -168,22 +173,30 @@ def _varied(run: Run) -> str:
     return varied_text(run)
 
 
-def _print_runs(campaign: Campaign, runs: list[Run]) -> None:
+def _print_runs(campaign: Campaign, planned: Planned) -> None:
     from rich.table import Table
 
+    from rtahs.campaign.plan import waiting_lines
+
+    runs = planned.runs
     table = Table(title=f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}")
     for column in ("step", "#", "run_id", "procedure", "varied"):
         table.add_column(column, overflow="fold")
     for run in runs:
         table.add_row(run.step, str(run.index), run.run_id, run.procedure, _varied(run))
     console.print(table)
+    for line in waiting_lines(planned):  # validated too, with the values they take at their defaults
+        console.print(line, markup=False, soft_wrap=True)
 
 
-def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: bool) -> None:
-    """What a run of the command would do, one plain line per run (greppable, never wrapped); with
-    ``--fresh`` first whether it may delete at all (a foreign file exits 2 before anything is listed)."""
+def _print_actions(campaign: Campaign, planned: Planned, out_dir: Path, resume: bool) -> None:
+    """What a run of the command would do, one plain line per run (greppable, never wrapped), then
+    one per step that waits for an earlier step's result; with ``--fresh`` first whether it may
+    delete at all (a foreign file exits 2 before anything is listed)."""
     from rtahs.campaign.actions import plan_actions, stale_runs
+    from rtahs.campaign.plan import waiting_lines
 
+    runs = planned.runs
     deletion = None if resume else _fresh_deletion(out_dir)
     actions = plan_actions(out_dir, runs, resume=resume)
     stale = stale_runs(out_dir, runs)
@@ -199,11 +212,14 @@ def _print_actions(campaign: Campaign, runs: list[Run], out_dir: Path, resume: b
     for action in actions:
         run = action.run
         say(f"  {action!s:<{width}}  {run.step} [{run.index}] {run.run_id}  {_varied(run)}".rstrip())
+    for line in waiting_lines(planned):
+        say(f"  {line}")
     note = "(deleted by --fresh)" if not resume else "(stored, no longer in the campaign: kept, not in the tables)"
     for run in stale:
         say(f"  {'stale':<{width}}  {run}  {note}")
     kinds = Counter(action.tally for action in actions)
-    say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(stale)} stale" if stale else ""))
+    say(", ".join(f"{n} {kind}" for kind, n in kinds.items()) + (f", {len(planned.waiting)} waiting" if planned.waiting else "")
+        + (f", {len(stale)} stale" if stale else ""))
     if deletion is not None:
         _print_deletion(out_dir, deletion, say)
 
@@ -294,21 +310,24 @@ def campaign_command(
     limit = 1 if not keep_going else max_failures
     try:
         from rtahs.campaign.display import status_tables
-        from rtahs.campaign.runner import run_campaign
+        from rtahs.campaign.stages import run_in_stages
 
-        campaign, runs = _plan(path, sets, procedures)
+        campaign, planned = _plan(path, sets, procedures, out, resume)
     except KeyboardInterrupt:
         typer.echo("interrupted while checking the campaign: nothing was run or written", err=True)
         raise typer.Exit(rtahs.EXIT_INTERRUPTED) from None
     out_dir = out / campaign.spec.name
     if dry_run:
-        _print_actions(campaign, runs, out_dir, resume)
+        _print_actions(campaign, planned, out_dir, resume)
         return
     command = _command(path, out, jobs, sets, realtime, procedures, not keep_going, max_failures)
+    from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.plan import waiting_lines
+
     try:
-        result = run_campaign(campaign, runs, out_dir, resume=resume, realtime=realtime, jobs=jobs, max_failures=limit,
-                              command=command + ("" if resume else " --fresh"))
-    except (LockHeld, manifest.ForeignFile) as error:
+        result, planned = run_in_stages(campaign, planned, out_dir, resume=resume, realtime=realtime, jobs=jobs, max_failures=limit,
+                                        command=command + ("" if resume else " --fresh"))
+    except (LockHeld, manifest.ForeignFile, CampaignError) as error:  # CampaignError: a value taken from an earlier step
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
         typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)
@@ -316,13 +335,16 @@ def campaign_command(
     for table in status_tables(result, campaign.spec.name):
         console.print(table)
     console.print(_summary(campaign.spec.name, result), markup=False, soft_wrap=True)
+    for line in waiting_lines(planned):  # not run: a run they wait for did not finish
+        console.print(f"not run, {line}", markup=False, soft_wrap=True)
     gate_failed = False
     if not result.stopped and (out_dir / RUNS_TABLE).is_file():  # the session ended with its tables and report
         console.print(f"report: {out_dir / 'report' / 'index.html'}", markup=False, soft_wrap=True)
         gate_failed = _gates(out_dir)
-    if result.stopped or any(status != FINISHED for status in result.statuses.values()):
+    if result.stopped or planned.waiting or any(status != FINISHED for status in result.statuses.values()):
         console.print(f"resume with: {command}", markup=False, soft_wrap=True)
-    raise typer.Exit(EXIT_FAILED if strict and gate_failed and result.exit_code == 0 else result.exit_code)
+    exit_code = EXIT_FAILED if result.exit_code == 0 and planned.waiting else result.exit_code
+    raise typer.Exit(EXIT_FAILED if strict and gate_failed and exit_code == 0 else exit_code)
 
 
 @app.command()

@@ -7,6 +7,11 @@ Resolution of each run's inputs (later wins)::
                 then procedure.controller_for_run
     params:     Params defaults <- procedures/<name>.yaml params <- step.params <- grid params.* <- replicate
 
+A value of a step's block written ``{from: <step>.<metric>}`` (``campaign.taken``) is the metric
+of that earlier step's one run, once it is stored (``plan_campaign``'s ``results``); until then
+that step and every step after it wait: their runs are validated and prepared with the field at
+its default, but not run (``Planned.waiting``).
+
 Each resolved model is validated and ``procedure.prepare`` is called once per run, so that every
 mistake, down to a physics limit the procedure checks (``PlanError``), is a ``CampaignError`` at
 the line that supplied the value before any folder exists. ``run_id`` hashes a run's resolved
@@ -16,8 +21,8 @@ inputs, so a resumed campaign recognises finished runs.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +35,7 @@ from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
+from rtahs.campaign.taken import Taken, check_takes, takes, without_takes
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.results.identity import run_id_of, sha256_of
 from rtahs.rig.registry import check_rig_config
@@ -59,11 +65,42 @@ class Run:
     controller: ControllerConfig
     seed: int
     grid: dict[str, Any]
+    taken: dict[str, tuple[str, Any]] = field(default_factory=dict)  # key -> (step.metric, value) taken from an earlier step
 
 
 def varied_text(run: Run, separator: str = ", ") -> str:
-    """What ``run``'s step varies for it, as ``mass_kg=20.0, rig.load_cell.noise_n=0.01`` (``params.`` left out)."""
-    return separator.join(f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items())
+    """What ``run``'s step varies for it, as ``mass_kg=20.0, rig.load_cell.noise_n=0.01`` (``params.`` left out),
+    then what it takes from earlier steps, as ``controller.compensation.alpha=9.0 (from delay_id.delay_ms)``."""
+    return separator.join([f"{key.removeprefix('params.')}={format_value(value)}" for key, value in run.grid.items()] +
+                          [f"{key.removeprefix('params.')}={format_value(value)} (from {source})" for key, (source, value) in run.taken.items()])
+
+
+@dataclass(frozen=True)
+class Result:
+    """What the plan may know of a step's one run: its stored ``metrics``, or None and ``why`` not."""
+
+    metrics: Mapping[str, Any] | None
+    why: str = ""
+
+
+def nothing_stored(run: Run) -> Result:
+    """The ``results`` of a campaign planned without a results folder (``rtahs validate``, ``--fresh``)."""
+    return Result(None, "not run yet")
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A campaign's runs: those ready to run, in order, and those that wait for a result.
+
+    ``waiting`` are the runs of the first step that takes a value no stored result gives yet,
+    and of every step after it, validated and prepared with the taken values at their fields'
+    defaults: their ids are not final. ``why`` says, per waiting step that takes a value, what it
+    waits for (``controller.compensation.alpha from delay_id.delay_ms: waits for delay_id [0] 3f2a... (not run yet)``).
+    """
+
+    runs: list[Run]
+    waiting: list[Run] = field(default_factory=list)
+    why: dict[str, list[str]] = field(default_factory=dict)
 
 
 def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir: Path | None = None) -> Campaign:
@@ -81,6 +118,8 @@ def load_campaign(path: str | Path, *, sets: Sequence[str] = (), procedures_dir:
         if step.procedure not in definitions:
             definitions[step.procedure] = load_definition(directory, step.procedure)
     _check_references(document, spec, definitions)
+    metrics = {step.name: (definitions[step.procedure].spec.procedure, definitions[step.procedure].procedure.METRICS) for step in spec.steps}
+    check_takes(document, spec, metrics)
     return Campaign(spec, document, definitions, file)
 
 
@@ -102,38 +141,96 @@ def _check_references(document: Document, spec: CampaignSpec, definitions: dict[
             raise from_validation(exc, procedure.Reference, lambda loc: document.locate(join(where, *loc))) from None
 
 
-def plan_runs(campaign: Campaign) -> list[Run]:
-    """Every run of the campaign in order (steps, grid points, replicates), validated and prepared."""
-    runs: list[Run] = []
+def plan_runs(campaign: Campaign, results: Callable[[Run], Result] = nothing_stored) -> list[Run]:
+    """Every run of the campaign that is ready to run, in order (``plan_campaign``'s ``runs``)."""
+    return plan_campaign(campaign, results).runs
+
+
+def plan_campaign(campaign: Campaign, results: Callable[[Run], Result] = nothing_stored) -> Planned:
+    """Every run of the campaign in order (steps, grid points, replicates), validated and prepared.
+
+    ``results`` gives the stored result of an earlier step's run that a later step takes a value
+    from; from the first step that takes one it does not give, the runs wait (``Planned``).
+    """
+    ready: list[Run] = []
+    waiting: list[Run] = []
+    why: dict[str, list[str]] = {}
+    by_step: dict[str, list[Run]] = {}
     first_with: dict[str, Run] = {}
     for i, step in enumerate(campaign.spec.steps):
         definition = campaign.definitions[step.procedure]
         if step.replicates > 1 and REPLICATE not in definition.procedure.Params.model_fields:
             raise campaign.document.error(f"steps.{i}.replicates", step.replicates,
                                           f"procedure kind {definition.spec.procedure!r} has no 'replicate' parameter; must be 1")
+        taken = takes(step, f"steps.{i}")
+        values: dict[str, Any] = {}
+        for take in taken:
+            result = results(by_step[take.step][0]) if not waiting else Result(None)
+            if result.metrics is None:
+                if not waiting:  # the first step that waits: say for what (the later ones wait for it)
+                    source = by_step[take.step][0]
+                    why.setdefault(step.name, []).append(f"{take.key} from {take.source}: waits for {source.step} [0] {source.run_id} "
+                                                         f"({result.why})")
+            else:
+                values[take.key] = _metric(campaign.document, take, result.metrics)
+        pending = bool(waiting) or len(values) < len(taken)
         replicates = range(step.replicates) if step.replicates > 1 else [None]
+        runs = by_step.setdefault(step.name, [])
         for index, (point, replicate) in enumerate(itertools.product(step.grid.points(), replicates)):
-            run = _resolve(campaign, i, index, definition, point, replicate)
+            run = _resolve(campaign, i, index, definition, point, replicate, taken, None if pending else values)
+            runs.append(run)
+            if pending:
+                waiting.append(run)
+                continue
             if run.run_id in first_with:
                 twin = first_with[run.run_id]
                 raise campaign.document.error(f"steps.{i}", step.name,
                                               f"run {index} has the same inputs as run {twin.index} of step {twin.step!r}")
             first_with[run.run_id] = run
-            runs.append(run)
-    return runs
+            ready.append(run)
+    return Planned(ready, waiting, why)
+
+
+def waiting_lines(planned: Planned) -> list[str]:
+    """What waits, one line per waiting step: ``waiting  cases [108 runs]  controller.x from calibration.skew_ms (...)``."""
+    counts: dict[str, int] = {}
+    for run in planned.waiting:
+        counts[run.step] = counts.get(run.step, 0) + 1
+    first = next(iter(planned.why), "")
+    return [f"waiting  {step} [{n} run{'s' if n != 1 else ''}]  " +
+            ("; ".join(planned.why[step]) if step in planned.why else f"after step {first!r}") for step, n in counts.items()]
+
+
+def _metric(document: Document, take: Taken, metrics: Mapping[str, Any]) -> Any:
+    """The metric ``take`` names among a stored run's ``metrics``."""
+    if take.metric not in metrics:
+        raise document.error(take.where, take.source, f"the stored run of step {take.step!r} has no metric {take.metric!r}")
+    return metrics[take.metric]
 
 
 def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefinition,
-             point: tuple[GridValue, ...], replicate: int | None) -> Run:
+             point: tuple[GridValue, ...], replicate: int | None, taken: list[Taken], values: Mapping[str, Any] | None) -> Run:
+    """One run's inputs; ``values`` are the ones it takes from earlier steps (by key), None while
+    it waits: then each taken field keeps its default (checked to be a field)."""
     document, step = campaign.document, campaign.spec.steps[i]
     here = f"steps.{i}"
     layers = {section: Layered((document, join(here, section))) for section in SECTIONS}
     layers["rig"].overlay(campaign.spec.rig, document, "rig")
-    layers["rig"].overlay(step.rig, document, join(here, "rig"))
+    layers["rig"].overlay(without_takes(step.rig), document, join(here, "rig"))
     layers["controller"].overlay(campaign.spec.controller, document, "controller")
-    layers["controller"].overlay(step.controller, document, join(here, "controller"))
+    layers["controller"].overlay(without_takes(step.controller), document, join(here, "controller"))
     layers["params"].overlay(definition.spec.params, definition.document, "params")
-    layers["params"].overlay(step.params, document, join(here, "params"))
+    layers["params"].overlay(without_takes(step.params), document, join(here, "params"))
+    procedure = definition.procedure
+    models = {"params": procedure.Params, "rig": RigConfig, "controller": ControllerConfig}
+    for take in taken:
+        if values is None:
+            found, value = value_at(layers[take.section].validate(models[take.section]).model_dump(mode="json"), take.path)
+            if not found:
+                raise document.error(take.where.removesuffix(".from"), NO_VALUE, f"no such field of {take.section} to take {take.source} into")
+        else:
+            value = values[take.key]
+        layers[take.section].put(take.path, value, document, take.where)
     grid = {}
     for value in point:
         layers[value.section].put(value.path, value.value, document, join(here, value.source))
@@ -141,7 +238,6 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     if replicate is not None:
         layers["params"].put((REPLICATE,), replicate, document, join(here, "replicates"))
         grid[join("params", REPLICATE)] = replicate
-    procedure = definition.procedure
     params = layers["params"].validate(procedure.Params)
     rig = layers["rig"].validate(RigConfig)
     controller = layers["controller"].validate(ControllerConfig)
@@ -156,7 +252,8 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
               "controller": controller.model_dump(mode="json"), "seed": seed}
     run_id = run_id_of(inputs)
-    return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid)
+    return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid,
+               {take.key: (take.source, values[take.key]) for take in taken} if values is not None else {})
 
 
 def _located(exc: ConfigError, layers: dict[str, Layered]) -> CampaignError:

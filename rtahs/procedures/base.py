@@ -200,6 +200,7 @@ class Procedure(ABC):
     Params: ClassVar[type[Model]]
     Reference: ClassVar[type[Model]] = NoReference  # what ``compare`` reads from the campaign's reference for a step
     INPUT_COLUMNS: ClassVar[dict[str, str]] = {}  # a varied input (params.mass_kg) -> the metric column that holds it (mass_kg)
+    METRICS: ClassVar[tuple[str, ...]] = ()  # the metrics of ``analyze`` a later step may take ({from: step.metric}); none by default
 
     def rig_for_run(self, params: Model, rig: RigConfig) -> RigConfig:
         """The rig configuration this run needs (e.g. the tunnel's wind speed); default unchanged."""

@@ -68,6 +68,7 @@ class DelayIdentification(Procedure):
     description = "Random-signal delay identification: H1 frequency response and phase-slope delay (Eq. 3.1)"
     Params = DelayIdentificationParams
     Reference = DelayIdentificationReference
+    METRICS = ("delay_ms", "phase_slope_deg_per_hz", "magnitude_mean", "coherent_bins")
 
     def prepare(self, params: DelayIdentificationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s

@@ -6,10 +6,11 @@ from rtahs.procedures.base import Procedure
 from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.force_balance import ForceBalance
 from rtahs.procedures.free_vibration import FreeVibration
+from rtahs.procedures.sensor_calibration import SensorCalibration
 from rtahs.procedures.sine_sweep import SineSweep
 from rtahs.procedures.viv import Viv
 
-PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv())}
+PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(), SensorCalibration())}
 
 
 def get_procedure(kind: str) -> Procedure:
