@@ -24,9 +24,9 @@ import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 from pydantic_core import to_jsonable_python
 
 from rtahs.campaign.definitions import ProcedureDefinition, available, find_procedures_dir, load_definition
@@ -211,7 +211,7 @@ def _metric(document: Document, take: Taken, metrics: Mapping[str, Any]) -> Any:
 def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefinition,
              point: tuple[GridValue, ...], replicate: int | None, taken: list[Taken], values: Mapping[str, Any] | None) -> Run:
     """One run's inputs; ``values`` are the ones it takes from earlier steps (by key), None while
-    it waits: then each taken field keeps its default (checked to be a field)."""
+    it waits: then each taken field keeps its default (it is checked to be a field)."""
     document, step = campaign.document, campaign.spec.steps[i]
     here = f"steps.{i}"
     layers = {section: Layered((document, join(here, section))) for section in SECTIONS}
@@ -224,13 +224,10 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     procedure = definition.procedure
     models = {"params": procedure.Params, "rig": RigConfig, "controller": ControllerConfig}
     for take in taken:
-        if values is None:
-            found, value = value_at(layers[take.section].validate(models[take.section]).model_dump(mode="json"), take.path)
-            if not found:
-                raise document.error(take.where.removesuffix(".from"), NO_VALUE, f"no such field of {take.section} to take {take.source} into")
-        else:
-            value = values[take.key]
-        layers[take.section].put(take.path, value, document, take.where)
+        if not _is_field(models[take.section], take.path):
+            raise document.error(take.where.removesuffix(".from"), NO_VALUE, f"no such field of {take.section} to take {take.source} into")
+        if values is not None:
+            layers[take.section].put(take.path, values[take.key], document, take.where)
     grid = {}
     for value in point:
         layers[value.section].put(value.path, value.value, document, join(here, value.source))
@@ -254,6 +251,20 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     run_id = run_id_of(inputs)
     return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid,
                {take.key: (take.source, values[take.key]) for take in taken} if values is not None else {})
+
+
+def _is_field(model: type[BaseModel], path: tuple[str, ...]) -> bool:
+    """Whether ``path`` names a field of ``model`` (through its nested models, an optional one too)."""
+    for n, name in enumerate(path):
+        info = model.model_fields.get(name)
+        if info is None:
+            return False
+        if n + 1 < len(path):
+            nested = [t for t in (info.annotation, *get_args(info.annotation)) if isinstance(t, type) and issubclass(t, BaseModel)]
+            if not nested:
+                return False
+            model = nested[0]
+    return True
 
 
 def _located(exc: ConfigError, layers: dict[str, Layered]) -> CampaignError:

@@ -301,6 +301,21 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
 
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+TAKEN_VALUE = "TakenValue"
+
+
+def _allow_taken_values(defs: dict[str, Any]) -> None:
+    """Let every field of the rig, controller and parameter models in ``defs`` (all they hold
+    yet) be a value taken from an earlier step, ``{from: <step>.<metric>}`` (``campaign.taken``);
+    a field that is itself a model keeps its schema. Where such a value may stand (a step's
+    blocks only, after the step it names) is the loader's to say."""
+    for definition in defs.values():
+        for name, field in definition.get("properties", {}).items():
+            if not (set(field) <= {"$ref", "description", "default", "title"} and "$ref" in field):
+                definition["properties"][name] = {"anyOf": [field, {"$ref": f"#/$defs/{TAKEN_VALUE}"}]}
+    defs[TAKEN_VALUE] = {"type": "object", "properties": {"from": {"type": "string", "pattern": r"^[a-z0-9_]+\.[a-z0-9_]+$"}},
+                         "required": ["from"], "additionalProperties": False,
+                         "description": "A value taken from an earlier step's result: {from: <step>.<metric>}"}
 
 
 def campaign_json_schema(params: dict[str, type[BaseModel]]) -> dict[str, Any]:
@@ -328,12 +343,14 @@ def campaign_json_schema(params: dict[str, type[BaseModel]]) -> dict[str, Any]:
         return {"$ref": f"#/$defs/{model.__name__}"}
 
     settings = {"rig": ref(RigConfig), "controller": ref(ControllerConfig)}
+    step_params = {name: ref(model) for name, model in sorted(params.items())}
+    _allow_taken_values(defs)
     root = CampaignSpec.model_json_schema(ref_template="#/$defs/{model}")
     defs.update(root.pop("$defs"))
     step = defs["StepSpec"]
     step["properties"].update(settings)
     step["allOf"] = [{"if": {"properties": {"procedure": {"const": name}}, "required": ["procedure"]},
-                      "then": {"properties": {"params": ref(model)}}} for name, model in sorted(params.items())]
+                      "then": {"properties": {"params": schema}}} for name, schema in step_params.items()]
     root["properties"].update(settings)
     root["properties"]["include"] = {"type": "array", "items": {"type": "string", "pattern": r"\.ya?ml$"},
                                      "description": "Campaign files whose steps and references come first, in order"}

@@ -15,6 +15,7 @@ run again.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -53,10 +54,14 @@ def run_in_stages(campaign: Campaign, planned: Planned, out_dir: Path, *, resume
     session's, with what the earlier ones ran counted as run, not kept), and the last plan (its
     ``waiting`` holds what was not run)."""
     result = run_campaign(campaign, planned.runs, out_dir, resume=resume, **options)
-    while planned.waiting and not result.stopped and all(status == FINISHED for status in result.statuses.values()):
+    while planned.waiting and not result.stopped:
         again = plan_stored(campaign, out_dir)
-        if len(again.runs) == len(planned.runs):  # nothing more could be planned
-            break
+        if len(again.runs) == len(planned.runs):  # nothing more could be planned: what waits, and why now
+            return result, again
+        if not all(status == FINISHED for status in result.statuses.values()):  # a next session would run them again
+            first = planned.waiting[0].step
+            return result, replace(planned, why={first: [f"an earlier run did not finish ({result.count(FINISHED)} of "
+                                                        f"{len(result.statuses)} did); resume to run it, then this step"]})
         planned = again
         result = _merged(result, run_campaign(campaign, planned.runs, out_dir, resume=True, **options))
     return result, planned

@@ -32,6 +32,14 @@ def value_row(table: str, inputs: str, row: str, column: str, ours: float, thesi
             "difference": result.difference, "criterion": f"± {_g(tolerance)}", "verdict": result.verdict}
 
 
+def target_row(table: str, inputs: str, row: str, column: str, ours: float, target: float, tolerance: float, thesis: str) -> dict:
+    """Ours held to the ``target`` it was meant to reach within ``tolerance`` (the difference is
+    ours - target), with the thesis's own result shown beside it as ``thesis`` (text: ``0.36 uncorrected``)."""
+    result = check(Bound(reference=float(target), tolerance=tolerance), float(ours))
+    return {"table": table, "inputs": inputs, "row": row, "column": column, "ours": float(ours), "thesis": thesis,
+            "difference": result.difference, "criterion": f"target {_g(float(target))} ± {_g(tolerance)}", "verdict": result.verdict}
+
+
 def at_most_row(table: str, inputs: str, row: str, column: str, ours: float, bound: float, *, thesis_value: bool = False) -> dict:
     """Ours held to at most ``bound``: a bound the thesis states (shown as ``≤ 1``), or with
     ``thesis_value`` the thesis's own result as the value to beat (shown as the value)."""

@@ -102,9 +102,15 @@ def _parse_key(key: str, frequency_hz: float) -> tuple[float | None, float]:
 
 
 class FreeVibrationReference(Model):
-    """The thesis's Table 4.1: measured damping per (f_t, zeta_t, M), measured frequency per (f_t, M)."""
+    """The thesis's Table 4.1: measured damping per (f_t, zeta_t, M), measured frequency per (f_t, M).
+
+    ``damping_uncorrected_pct`` holds the same cells for a campaign that corrects the sensor skew
+    (campaigns/free_vibration_corrected.yaml): the thesis's values are then set beside ours and
+    the target, and ours is held to the target, not to them.
+    """
 
     damping_measured_pct: dict[Annotated[str, condition_key("Hz", "pct", "kg")], DampingPct] = {}
+    damping_uncorrected_pct: dict[Annotated[str, condition_key("Hz", "pct", "kg")], DampingPct] = {}
     frequency_measured_hz: dict[Annotated[str, condition_key("Hz", "kg")], Annotated[float, Field(gt=0, le=1000)]] = {}
 
 
@@ -210,8 +216,10 @@ class FreeVibration(Procedure):
         """Table 4.1 in its shape: zeta_m per target damping (rows) and (f_t, M) (columns), f_m per
         (f_t, M), means of replicates, per group of the step's other varied inputs."""
         damping_agreement_pct = 0.05  # zeta_m agrees with Table 4.1's within 0.05 points (its values vary 0.01-0.08 between masses)
+        corrected_agreement_pct = 0.02  # corrected, zeta_m is within 0.02 points of zeta_t (issue 14)
         frequency_agreement_hz = 0.02  # f_m within 0.02 Hz (Table 4.1 gives 3.00-3.01)
         damping = step.reference.get("damping_measured_pct", {})
+        uncorrected = step.reference.get("damping_uncorrected_pct", {})
         frequency = step.reference.get("frequency_measured_hz", {})
         means = self.summarize(step)["table_4_1"]
         rows = []
@@ -221,6 +229,10 @@ class FreeVibration(Procedure):
             if key in damping:
                 rows.append(comparison.value_row("Table 4.1: ζ_m (%)", inputs, f"ζ_t {zeta_t:g} %", column, row["damping_measured_pct"],
                                                  damping[key], damping_agreement_pct))
+            if key in uncorrected:
+                rows.append(comparison.target_row("Table 4.1 corrected: ζ_m (%) against ζ_t, the thesis's uncorrected beside it", inputs,
+                                                  f"ζ_t {zeta_t:g} %", column, row["damping_measured_pct"], zeta_t, corrected_agreement_pct,
+                                                  f"{uncorrected[key]:g} uncorrected"))
         for _, group in means.groupby([*step.varied, "frequency_target_hz", "mass_kg"], sort=False):
             f_t, mass = group["frequency_target_hz"].iloc[0], group["mass_kg"].iloc[0]
             key = f"{f_t:g}Hz_{mass:g}kg"
