@@ -47,6 +47,10 @@ pd = LazyModule("pandas")  # imported when a run is analysed or a step tabulated
 
 FRF_COLUMNS = ["dof", "frequency_hz", "magnitude", "phase_deg", "coherence", "used"]
 SUMMARY_COLUMNS = ["skew_ms", "skew_uncertainty_ms", "mass_kg", "mass_uncertainty_kg", "inertia_kgm2", "inertia_uncertainty_kgm2"]
+# what the rig's configuration says (its sensor delays' difference, its specimen), set beside the
+# identified values as force_balance sets the configured coefficients: an oracle for gates, never
+# offered to later steps (METRICS), which take what was measured
+CONFIGURED = ("skew_configured_ms", "mass_configured_kg", "inertia_configured_kgm2")
 
 
 class SensorCalibrationParams(ProcedureParams):
@@ -95,8 +99,10 @@ class SensorCalibration(Procedure):
         for dof, unit in ((ch.HEAVE, 1e-3), (ch.PITCH, 1e-3 / rig.specimen.support_arm_m)):  # mm at the supports
             target[:, dof] = band_limited_random(n_ticks + 1, dt, params.f_min_hz, params.f_max_hz, params.peak_amplitude_mm * unit,
                                                  params.taper_s, rng)
+        configured = {"skew_configured_ms": rig.load_cell.delay_ms - rig.accelerometer.delay_ms,
+                      "mass_configured_kg": rig.specimen.mass_kg, "inertia_configured_kgm2": rig.specimen.inertia_kgm2}
         return RunPlan(n_ticks=n_ticks, dt_s=dt, prescribed_target=target, release_tick=n_ticks + 1,
-                       integrate_dof=(False, False), segments=(), force_feedback=False)
+                       integrate_dof=(False, False), segments=(), force_feedback=False, metadata=configured)
 
     def analyze(self, recording: Recording, params: SensorCalibrationParams) -> RunAnalysis:
         heave = self._identify(recording, params, "force_lift_n", "accel_heave_ms2")
@@ -106,7 +112,7 @@ class SensorCalibration(Procedure):
             "mass_kg": heave.gain, "mass_uncertainty_kg": heave.gain_uncertainty,
             "inertia_kgm2": pitch.gain, "inertia_uncertainty_kgm2": pitch.gain_uncertainty,
             "pitch_skew_ms": pitch.skew_ms, "coherent_bins": float(heave.n_points),
-        }
+        } | {name: float(recording.metadata[name]) for name in CONFIGURED}
         tables = pd.concat([_frf_table("heave", heave, params), _frf_table("pitch", pitch, params)], ignore_index=True)
         return RunAnalysis(metrics, {"frf": tables})
 
@@ -116,7 +122,7 @@ class SensorCalibration(Procedure):
                         params.segment_ticks, params.f_min_hz, params.f_max_hz, params.min_coherence)
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
-        return {"": finished_runs(step, ["run_id", *SUMMARY_COLUMNS]), "frf": run_tables(step, "frf", FRF_COLUMNS + ["run_id"])}
+        return {"": finished_runs(step, ["run_id", *SUMMARY_COLUMNS, *CONFIGURED]), "frf": run_tables(step, "frf", FRF_COLUMNS + ["run_id"])}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Each identified value beside the reference's, within three standard uncertainties (or,

@@ -55,7 +55,9 @@ def test_the_mass_follows_the_specimen(mass_factor):
 
 def test_the_metrics_later_steps_may_take_are_the_ones_analyze_gives():
     procedure = registry.get_procedure("sensor_calibration")
-    assert set(calibrate()[1]) == set(procedure.METRICS)
+    rig, metrics = calibrate(3.0, 1.5, 1.1)
+    assert set(metrics) == set(procedure.METRICS) | {"skew_configured_ms", "mass_configured_kg", "inertia_configured_kgm2"}
+    assert (metrics["skew_configured_ms"], metrics["mass_configured_kg"]) == (1.5, rig.specimen.mass_kg)  # beside, never taken
     delay = registry.get_procedure("delay_identification")
     assert set(run_procedure("delay_identification", duration_s=20.0).metrics) == set(delay.METRICS)
 
