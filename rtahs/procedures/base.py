@@ -52,6 +52,21 @@ def check_run_ticks(field: str, value: float, n_ticks: int, dt_s: float) -> int:
     return n_ticks
 
 
+def random_record_ticks(params: Model, dt_s: float) -> int:
+    """The ticks of a random-signal record (``duration_s``) whose band is [``f_min_hz``,
+    ``f_max_hz``] and whose frequency response is averaged over Welch segments of
+    ``segment_ticks`` (delay identification, sensor calibration); PlanError unless the band is
+    below the Nyquist frequency and in order, the run not too long (``check_run_ticks``), and the
+    record holds at least two segments."""
+    if params.f_max_hz >= 0.5 / dt_s:
+        raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt_s:g} Hz")
+    check_below(params, "f_min_hz", "f_max_hz")
+    n_ticks = check_run_ticks("params.duration_s", params.duration_s, int(round(params.duration_s / dt_s)), dt_s)
+    if n_ticks < 2 * params.segment_ticks:
+        raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt_s:g} s)")
+    return n_ticks
+
+
 def check_inside_stroke(field: str, displacement_mm: float, rig: RigConfig) -> None:
     """PlanError unless a displacement the procedure will command stays inside the motors' stroke."""
     if displacement_mm >= rig.motor.stroke_mm:

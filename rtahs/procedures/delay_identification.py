@@ -21,15 +21,13 @@ from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures.base import (
     input_label,
+    random_record_ticks,
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
-    check_below,
     check_inside_stroke,
-    check_run_ticks,
     finished_runs,
     run_tables,
 )
@@ -72,13 +70,8 @@ class DelayIdentification(Procedure):
 
     def prepare(self, params: DelayIdentificationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        if params.f_max_hz >= 0.5 / dt:
-            raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
-        check_below(params, "f_min_hz", "f_max_hz")
+        n_ticks = random_record_ticks(params, dt)
         check_inside_stroke("params.peak_amplitude_mm", params.peak_amplitude_mm, rig)
-        n_ticks = check_run_ticks("params.duration_s", params.duration_s, int(round(params.duration_s / dt)), dt)
-        if n_ticks < 2 * params.segment_ticks:
-            raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt:g} s)")
         dof = ch.DOF_NAMES.index(params.dof)
         unit = 1e-3 if dof == ch.HEAVE else 1e-3 / rig.specimen.support_arm_m  # mm at the supports
         target = np.zeros((n_ticks + 1, ch.N_DOF))

@@ -25,17 +25,15 @@ from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
     Figure,
-    PlanError,
     Procedure,
     ProcedureParams,
     RunAnalysis,
     StepResults,
-    check_below,
     check_inside_stroke,
-    check_run_ticks,
     finished_runs,
     in_the_wind,
     input_label,
+    random_record_ticks,
     run_tables,
 )
 from rtahs.recording import Recording
@@ -87,13 +85,8 @@ class SensorCalibration(Procedure):
 
     def prepare(self, params: SensorCalibrationParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        if params.f_max_hz >= 0.5 / dt:
-            raise PlanError("params.f_max_hz", params.f_max_hz, f"must be below the Nyquist frequency {0.5 / dt:g} Hz")
-        check_below(params, "f_min_hz", "f_max_hz")
+        n_ticks = random_record_ticks(params, dt)
         check_inside_stroke("params.peak_amplitude_mm", 2 * params.peak_amplitude_mm, rig)  # heave and pitch add at a support
-        n_ticks = check_run_ticks("params.duration_s", params.duration_s, int(round(params.duration_s / dt)), dt)
-        if n_ticks < 2 * params.segment_ticks:
-            raise PlanError("params.duration_s", params.duration_s, f"must hold at least two FRF segments ({2 * params.segment_ticks * dt:g} s)")
         rng = np.random.default_rng(params.signal_seed)
         target = np.zeros((n_ticks + 1, ch.N_DOF))
         for dof, unit in ((ch.HEAVE, 1e-3), (ch.PITCH, 1e-3 / rig.specimen.support_arm_m)):  # mm at the supports
@@ -169,6 +162,6 @@ class SensorCalibration(Procedure):
 
 def _frf_table(dof: str, fit: Calibration, params: SensorCalibrationParams) -> pd.DataFrame:
     """The estimate over the excited band (outside it H is noise), with the bins the fit used."""
-    shown = fit.frf.frequency_hz <= params.f_max_hz
+    shown = (fit.frf.frequency_hz >= params.f_min_hz) & (fit.frf.frequency_hz <= params.f_max_hz)
     return pd.DataFrame({"dof": dof, "frequency_hz": fit.frf.frequency_hz[shown], "magnitude": fit.frf.magnitude[shown],
                          "phase_deg": fit.phase_deg[shown], "coherence": fit.frf.coherence[shown], "used": fit.used[shown]})
