@@ -141,9 +141,10 @@ def _check_references(document: Document, spec: CampaignSpec, definitions: dict[
             raise from_validation(exc, procedure.Reference, lambda loc: document.locate(join(where, *loc))) from None
 
 
-def plan_runs(campaign: Campaign, results: Callable[[Run], Result] = nothing_stored) -> list[Run]:
-    """Every run of the campaign that is ready to run, in order (``plan_campaign``'s ``runs``)."""
-    return plan_campaign(campaign, results).runs
+def plan_runs(campaign: Campaign) -> list[Run]:
+    """Every run of the campaign that is ready to run without a stored result, in order (all of
+    them in a campaign whose steps take no value from earlier ones)."""
+    return plan_campaign(campaign).runs
 
 
 def plan_campaign(campaign: Campaign, results: Callable[[Run], Result] = nothing_stored) -> Planned:
