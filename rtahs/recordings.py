@@ -104,6 +104,10 @@ steps:
     procedure: viv
     rig: {kind: conventional}
     params: {duration_s: 4.0, measure_s: 2.0}
+  # Sensor calibration without wind, random heave and pitch over 2-20 Hz: three 1024-tick segments.
+  - name: sensor_calibration
+    procedure: sensor_calibration
+    params: {duration_s: 4.5, segment_ticks: 1024, taper_s: 0.5}
 """
 
 
