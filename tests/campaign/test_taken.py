@@ -137,3 +137,13 @@ def test_a_source_step_of_several_runs_is_refused(write_campaign):
     text = CHAIN.replace("params: {initial_mm: 4.0}", "params: {initial_mm: 4.0}\n        grid: {product: {mass_kg: [1.0, 2.0]}}")
     with pytest.raises(CampaignError, match="step 'first' has 2 runs; a value is taken from a step of one run"):
         load_campaign(write_campaign(text))
+
+
+def test_fresh_deletes_first_and_the_waiting_step_still_takes_the_new_result(write_campaign):
+    path = write_campaign(CHAIN)
+    assert campaign([str(path)])[0].exit_code == 0
+    dry, text = campaign([str(path), "--fresh", "--dry-run"])
+    assert dry.exit_code == 0 and "(not run yet)" in text  # what is stored is deleted first: nothing to take
+    ran, text = campaign([str(path), "--fresh"])
+    assert ran.exit_code == 0, ran.output
+    assert "chain: 3 finished (0 kept from before)" in text
