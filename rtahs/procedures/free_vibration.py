@@ -36,6 +36,7 @@ from rtahs.config import CompensationMethod, ControllerConfig, Model, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
+    PlanError,
     input_label,
     DampingPct,
     DisplacementMm,
@@ -164,12 +165,22 @@ class FreeVibration(Procedure):
         check_inside_stroke("params.initial_displacement_mm", params.initial_displacement_mm, rig)
         check_below(params, "end_fraction", "start_fraction")
         check_stability(params.mass_kg, params.frequency_hz, dt)
+        correction = controller.skew_correction
+        if params.correct_sensor_skew and correction.enabled:
+            raise PlanError("params.correct_sensor_skew", True, "must be false when controller.skew_correction is enabled: "
+                                                                "the skew would be corrected twice (target lowered and sensors aligned)")
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)
+        load_cell_s, accelerometer_s = rig.load_cell.delay_ms * 1e-3, rig.accelerometer.delay_ms * 1e-3
+        if correction.enabled:  # Eq. 2.2 then sees the sensors aligned by skew_ms: the later one's delay is what remains
+            if correction.skew_ms >= 0:
+                accelerometer_s += correction.skew_ms * 1e-3
+            else:
+                load_cell_s -= correction.skew_ms * 1e-3
         plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind) and params.force_feedback,
                              skew_correction_pct=params.damping_pct - structural_pct, experimental_mass_kg=rig.specimen.mass_kg,
-                             load_cell_delay_s=rig.load_cell.delay_ms * 1e-3, accelerometer_delay_s=rig.accelerometer.delay_ms * 1e-3)
+                             load_cell_delay_s=load_cell_s, accelerometer_delay_s=accelerometer_s)
         return plan
 
     def analyze(self, recording: Recording, params: FreeVibrationParams) -> RunAnalysis:

@@ -148,3 +148,27 @@ def test_without_compensation_the_prediction_includes_the_motors_lag():
     assert abs(m["damping_measured_pct"] - m["damping_predicted_pct"]) <= 0.005, m
     assert m["damping_predicted_pct"] < 0.2 + 0.97 * eq_4_7_pct(3.0, 15.0)  # visibly below the zero-lag prediction
 
+
+
+def test_the_controllers_skew_correction_and_the_target_lowering_are_not_both_allowed():
+    from rtahs.config import ControllerConfig
+    from rtahs.procedures.registry import get_procedure
+
+    procedure = get_procedure("free_vibration")
+    params = procedure.Params(mass_kg=15.0, correct_sensor_skew=True)
+    controller = ControllerConfig.model_validate({"skew_correction": {"enabled": True, "skew_ms": 1.0}})
+    with pytest.raises(PlanError, match="corrected twice"):
+        procedure.prepare(params, DEFAULT, controller)
+
+
+def test_with_the_skew_corrected_eq_4_7_predicts_no_added_damping():
+    """The controller delays the accelerometer by the skew: Eq. 4.7 then sees equal delays."""
+    from rtahs.config import ControllerConfig
+    from rtahs.procedures.free_vibration import predicted_damping_pct
+    from rtahs.procedures.registry import get_procedure
+
+    procedure = get_procedure("free_vibration")
+    controller = ControllerConfig.model_validate({"skew_correction": {"enabled": True, "skew_ms": 1.0}})
+    plan = procedure.prepare(procedure.Params(mass_kg=15.0), DEFAULT, controller)
+    assert plan.metadata["accelerometer_delay_s"] == pytest.approx(plan.metadata["load_cell_delay_s"]) == pytest.approx(2e-3)
+    assert predicted_damping_pct(0.2, 3.0, 15.0, 0.0, plan.metadata) == pytest.approx(0.2, abs=1e-12)
