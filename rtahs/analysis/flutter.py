@@ -42,8 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
-from scipy.special import hankel2
 
 __all__ = [
     "DERIVATIVE_NAMES",
@@ -77,6 +75,8 @@ def theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
     """Theodorsen's function ``C(k) = H1(k) / (H1(k) + i H0(k))`` (Hankel functions of the second
     kind) of the reduced frequency ``k = b omega / U`` > 0 (b the half-chord). C(0+) = 1,
     C(inf) = 1/2."""
+    from scipy.special import hankel2  # here, not at import: validating a campaign imports no scipy
+
     k = np.asarray(k, dtype=float)
     if np.any(~(k > 0)) or not np.all(np.isfinite(k)):
         raise ValueError(f"reduced frequency k must be finite and > 0, got {k}")
@@ -252,6 +252,8 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
                   derivatives: Derivatives = flat_plate_derivatives) -> FlutterPoint | None:
     """The lowest speed on or inside the grid ``wind_speeds_m_s`` at which a mode's p-k damping
     crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative."""
+    from scipy.optimize import brentq  # here, not at import: validating a campaign imports no scipy
+
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
     modes = pk_modes(section, speeds, derivatives)
     found: FlutterPoint | None = None

@@ -19,6 +19,7 @@ from typing import Any
 
 from rtahs.campaign import fingerprint
 from rtahs.campaign.plan import Run
+from rtahs.procedures.registry import ended_as_designed
 from rtahs.results.journal import FINISHED, STARTED, last_states, read_journal
 from rtahs.results.layout import JOURNAL, RUNS_DIR, RUN_JSON, run_dir
 from rtahs.results.store import read_json
@@ -83,7 +84,7 @@ def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> 
         stored = check_run(directory, hashes) if (directory / RUN_JSON).exists() else None
         intact = stored is not None and stored.intact
         status = None if stored is None or stored.record is None else str(stored.record.get("status"))
-        if status == FINISHED:
+        if status is not None and ended_as_designed(run.procedure, status):
             assert stored is not None and stored.record is not None
             kind, why = _finished_action(run, stored.record, stored.problems)
         elif run.run_id in last:

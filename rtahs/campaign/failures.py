@@ -16,9 +16,10 @@ class FailureLimit:
     failures: int = 0
     reached: bool = False
 
-    def count(self, status: str) -> bool:
-        """Count a run that ended with ``status``; True when this run reaches the limit (once)."""
-        if status not in (FAILED, ABORTED):
+    def count(self, status: str, by_design: bool = False) -> bool:
+        """Count a run that ended with ``status``; True when this run reaches the limit (once). A
+        run that ended as its procedure designs (``by_design``: a flutter run's trip) is not counted."""
+        if status not in (FAILED, ABORTED) or by_design:
             return False
         self.failures += 1
         if self.max_failures is None or self.failures < self.max_failures or self.reached:

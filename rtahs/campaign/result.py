@@ -10,6 +10,7 @@ from pathlib import Path
 
 from rtahs.campaign.actions import StaleRun
 from rtahs.campaign.plan import Run
+from rtahs.procedures.registry import ended_as_designed
 from rtahs.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from rtahs.results.journal import FINISHED
 
@@ -44,9 +45,17 @@ class CampaignResult:
         return self.stopped == STOPPED_INTERRUPTED
 
     @property
+    def every_run_done(self) -> bool:
+        """Every run finished, or ended in a trip its procedure counts as a result: a resumed
+        session would keep them all."""
+        procedures = {run.run_id: run.procedure for run in self.runs}
+        return all(s == FINISHED or (run_id in procedures and ended_as_designed(procedures[run_id], s))
+                   for run_id, s in self.statuses.items())
+
+    @property
     def complete(self) -> bool:
-        """Every run finished and nothing failed: a re-run would keep everything."""
-        return not self.stopped and not self.problems and all(s == FINISHED for s in self.statuses.values())
+        """Every run done (``every_run_done``) and nothing failed: a re-run would keep everything."""
+        return not self.stopped and not self.problems and self.every_run_done
 
     def count(self, status: str) -> int:
         return sum(1 for s in self.statuses.values() if s == status)

@@ -68,6 +68,7 @@ from rtahs.campaign.summaries import rebuild
 from rtahs.exits import EXIT_INTERRUPTED
 from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
 from rtahs.plots import preload as preload_report
+from rtahs.procedures.registry import ended_as_designed
 from rtahs.report.document import build_report
 from rtahs.results import manifest
 from rtahs.results.atomic import storage_failure
@@ -374,7 +375,7 @@ class _Session:
         if status != FINISHED:
             self.result.reasons[run.run_id] = reason
             self.console.print(f"{run.step} [{run.index}] {run.run_id} {status}: {reason}", markup=False, soft_wrap=True)
-        if self.limit.count(status) and self.result.count(NOT_RUN) > len(self.in_flight):
+        if self.limit.count(status, ended_as_designed(run.procedure, status)) and self.result.count(NOT_RUN) > len(self.in_flight):
             self.console.print(f"stopping: {self.limit.failures} run(s) failed or aborted ({self.limit.flag}); no further run starts",
                                markup=False, soft_wrap=True)
         if run.run_id not in self.reanalyze:  # a re-analysis simulated nothing now

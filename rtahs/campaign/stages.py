@@ -58,7 +58,7 @@ def run_in_stages(campaign: Campaign, planned: Planned, out_dir: Path, *, resume
         again = plan_stored(campaign, out_dir)
         if len(again.runs) == len(planned.runs):  # nothing more could be planned: what waits, and why now
             return result, again
-        if not all(status == FINISHED for status in result.statuses.values()):  # a next session would run them again
+        if not result.every_run_done:  # a next session would run them again
             first = planned.waiting[0].step
             return result, replace(planned, why={first: [f"an earlier run did not finish ({result.count(FINISHED)} of "
                                                         f"{len(result.statuses)} did); resume to run it, then this step"]})

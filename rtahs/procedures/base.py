@@ -215,6 +215,10 @@ class Procedure(ABC):
     Params: ClassVar[type[Model]]
     Reference: ClassVar[type[Model]] = NoReference  # what ``compare`` reads from the campaign's reference for a step
     INPUT_COLUMNS: ClassVar[dict[str, str]] = {}  # a varied input (params.mass_kg) -> the metric column that holds it (mass_kg)
+    # a safety trip ends a run of this procedure as a measurement, not as a failure (flutter: above the
+    # flutter speed the response grows until a limit stops it): such an aborted run is kept on resume,
+    # is not counted by the failure policy and leaves the exit code 0 (``registry.ended_as_designed``)
+    TRIP_IS_RESULT: ClassVar[bool] = False
     METRICS: ClassVar[tuple[str, ...]] = ()  # the metrics of ``analyze`` a later step may take ({from: step.metric}); none by default
 
     def rig_for_run(self, params: Model, rig: RigConfig) -> RigConfig:

@@ -103,6 +103,7 @@ class Flutter(Procedure):
     description = "Flutter: coupled heave-pitch free vibrations over wind speed, modes by ERA, flutter speed"
     Params = FlutterParams
     INPUT_COLUMNS = {"params.wind_speed_m_s": "wind_speed_m_s", "params.replicate": "replicate"}
+    TRIP_IS_RESULT = True  # above the flutter speed the response grows until the safety layer or the catch stops it
 
     def rig_for_run(self, params: FlutterParams, rig: RigConfig) -> RigConfig:
         return in_the_wind(self.name, rig, wind_speed_m_s=params.wind_speed_m_s)

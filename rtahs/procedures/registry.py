@@ -10,6 +10,7 @@ from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.procedures.sensor_calibration import SensorCalibration
 from rtahs.procedures.sine_sweep import SineSweep
 from rtahs.procedures.viv import Viv
+from rtahs.results.journal import ABORTED, FINISHED
 
 PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(),
                                                          SensorCalibration(), Flutter())}
@@ -21,3 +22,9 @@ def get_procedure(kind: str) -> Procedure:
         return PROCEDURES[kind]
     except KeyError:
         raise KeyError(f"unknown procedure kind {kind!r}; known: {', '.join(sorted(PROCEDURES))}") from None
+
+
+def ended_as_designed(kind: str, status: str) -> bool:
+    """Whether a run of procedure ``kind`` that ended with ``status`` is a result: finished, or
+    aborted by a safety trip where the procedure counts a trip as a measurement (``TRIP_IS_RESULT``)."""
+    return status == FINISHED or (status == ABORTED and get_procedure(kind).TRIP_IS_RESULT)

@@ -10,7 +10,7 @@ circulatory and damping forces join F_wind, evaluated at the start of each sub-s
 
 **The catch.** The rig has no controller to trip, but its model cannot travel past the motors'
 stroke (``rig.motor.stroke_mm``, as |heave| + e |pitch|): a catch (snubbers and a brake) takes it
-there and brings it to rest over ``CATCH_RAMP_S`` (half-cosine); the run ends ``aborted`` with a
+one encoder count (at least 1 um) inside it, so that no reading passes the stroke, and brings it to rest over ``CATCH_RAMP_S`` (half-cosine); the run ends ``aborted`` with a
 ``stroke`` safety event, as a hybrid run's trip does. A response that grows (flutter, a galloping
 section) is thus stopped and recorded, never integrated to absurd amplitudes.
 Only displacement is measured (a laser sensor, quantised like the encoders): the recording's
@@ -137,10 +137,11 @@ class ConventionalRig:
                                 for s in plan.segments])
         ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)
         record = np.zeros((plan.n_ticks, ch.N_RECORD))
-        catch_m = self.config.motor.stroke_mm * 1e-3
+        resolution_m = self.config.motor.encoder_resolution_um * 1e-6
+        catch_m = self.config.motor.stroke_mm * 1e-3 - max(resolution_m, 1e-6)  # one count inside: a rounded reading stays inside
         caught = _run(transitions, ticks, plan.prescribed_target, plan.applied_force_array(), plan.release_tick,
                       np.array(plan.integrate_dof, dtype=np.uint8), wind_load, self.tunnel.viv_state(), self.config.tunnel.wind_speed_m_s,
-                      self.config.motor.encoder_resolution_um * 1e-6, self.config.specimen.support_arm_m, catch_m,
+                      resolution_m, self.config.specimen.support_arm_m, catch_m,
                       max(1, round(CATCH_RAMP_S / self.dt_s)), self.dt_s, record)
         if caught < 0:
             return RunOutcome(record, self.dt_s, "finished", "", "", pacing="conventional")

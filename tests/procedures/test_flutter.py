@@ -50,7 +50,10 @@ def test_flutter_speed_on_both_rigs_and_trips_above_it(tmp_path):
     speeds = "[12.0, 15.0, 16.0, 16.5, 17.0, 18.0]"
     result = CliRunner().invoke(app, ["campaign", str(CAMPAIGN), "--out", str(tmp_path), "--jobs", "2", "--strict",
                                       "--set", f"steps.0.grid.product.wind_speed_m_s={speeds}"])
-    assert result.exit_code == 0, result.output  # --strict: both flutter-speed gates pass
+    assert result.exit_code == 0, result.output  # --strict: both flutter-speed gates pass; a trip above flutter is a result
+    again = CliRunner().invoke(app, ["campaign", str(CAMPAIGN), "--out", str(tmp_path), "--jobs", "2",
+                                     "--set", f"steps.0.grid.product.wind_speed_m_s={speeds}"])
+    assert again.exit_code == 0 and "(12 kept from before" in again.output, again.output  # resume keeps the tripped runs too
     folder = tmp_path / "flutter"
     table = pd.read_csv(folder / "summary" / "flutter_flutter.csv").set_index("rig")
     analytic = table["flutter_speed_analytic_m_s"].iloc[0]
