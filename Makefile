@@ -16,7 +16,7 @@ help:
 	@echo "make free-vibration   the main job: 108-case free-vibration campaign + report (simulated rig)"
 	@echo "make test             set up .venv and run the tests (TESTS=path to run some)"
 	@echo "make test-cpus        the tests once per OpenBLAS kernel (Haswell, Sandybridge, Prescott)"
-	@echo "make bench            speed benchmark -> results/bench/bench.json"
+	@echo "make bench            speed benchmark -> results/bench/bench.json (BENCH_ARGS=\"--skip-large --repeats 3\" to shorten)"
 	@echo "make crash-test       the 108-case campaign SIGKILLed 10 times and resumed -> results/crash_test/"
 	@echo "make recordings       regenerate the golden recordings in tests/data/recordings"
 	@echo "make <campaign>        run a campaign: $(CAMPAIGNS)"
@@ -49,7 +49,7 @@ test-cpus: $(STAMP)
 	OPENBLAS_CORETYPE=$$kernel $(MAKE) --no-print-directory test || exit 1; done
 
 bench: $(STAMP)
-	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench
+	$(BIN)/python -m rtahs.bench --out $(RESULTS)/bench $(BENCH_ARGS)
 
 crash-test: $(STAMP)
 	$(BIN)/python -m rtahs.crashtest --out $(RESULTS)/crash_test --jobs $(JOBS)

@@ -1,6 +1,29 @@
 """Speed benchmark (``make bench``): ratios, not absolute times, on this machine.
 
-Measures, each as simulated seconds per wall second where that applies:
+First the figures issue 13 asks for (``headline`` in bench.json, each against its target):
+
+* ``rtahs --help`` and ``rtahs validate campaigns/free_vibration.yaml``: wall time of a fresh process;
+* the per-run cost beyond the compiled loop with one job: the slope of the ``--jobs 1`` wall time
+  from the 108-case campaign to the 324-case one (the same cases, 9 replicates instead of 3:
+  ``--set steps.0.replicates=9``) less the median run's compiled loop (run.json ``timing.wall_s``);
+  and, inside a run, the median of ``timing.run_wall_s - timing.wall_s`` (prepare, rig, storage,
+  analysis, run.json);
+* the 108-case campaign, a fresh ``rtahs campaign`` process with ``--jobs 2``, storage and report
+  included: simulated seconds per wall second;
+* the 324-case campaign: ``--jobs 2`` against ``--jobs 1`` (the ratio of the medians);
+* optional parts written by others, each skipped with a note when absent: the Dask executor on the
+  324-case campaign (if ``rtahs campaign --help`` offers ``--executor``) and the real-time figures
+  (``rtahs.realtime_bench.realtime_figures(workdir)``).
+
+Every trial records the machine's load from other processes (``machine_load``): busy jiffies of the
+whole machine (``/proc/stat``) less this trial's own CPU time (this process and every child it
+reaped: the campaign and its workers), over the trial's wall time, in cores. A headline is the
+median of the *quiet* trials only (load from others at most ``QUIET_LOAD_CORES``); how many were
+dropped is stated beside it, and with no quiet trial at all the median of every trial is given,
+flagged ``quiet: false``. Trials of the two settings compared alternate, so that a burst of load
+spoils both alike.
+
+Then, as before:
 
 * one 60 s free-vibration run in the compiled free run (median of repeats), against the simplest
   honest alternative measured in the same process: the same run stepped tick by tick from a
@@ -9,17 +32,12 @@ Measures, each as simulated seconds per wall second where that applies:
   a whole stepped loop tick (read + tick + command);
 * peak memory (VmHWM, fresh processes: ``rtahs.memory``) of a 3600 s free-vibration run against a
   60 s one, as a ratio: run and storage alone (the time series streamed), and with the analysis;
-* the 108-case free-vibration campaign, storage and report included, with ``--jobs 1`` and
-  ``--jobs 2``, alternately ``--repeats`` times each (the median is reported, every trial listed):
-  - as a user runs it, a fresh ``rtahs campaign`` process each time: wall time, simulated-time
-    ratio, where the time went (start-up, runs, tables and report, exit: from the journal), peak
-    memory, bytes on disk, and whether the two give the same bytes;
-  - through ``run_campaign`` in this already warm process (imports, compiled code and plotting
-    loaded; forked workers inherit them), as each step of a multi-step campaign after the first
-    sees it: the part of the work that ``--jobs`` can share.
-
+* the 108-case campaign as a user runs it (``campaign_cli``: wall time, simulated-time ratio, where
+  the time went from the journal, peak memory, bytes on disk, and whether ``--jobs 1`` and ``2``
+  give the same bytes) and through ``run_campaign`` in this already warm process
+  (``campaign_in_process``: what every step of a multi-step campaign after the first sees);
 * the command line's start-up: wall and CPU time of fresh ``rtahs --help``, ``rtahs procedures``
-  and ``rtahs validate campaigns/free_vibration.yaml`` processes (median of ``--repeats`` x 3);
+  and ``rtahs validate campaigns/free_vibration.yaml`` processes (``--repeats`` x 3 each);
 * the same campaign cold, with an empty compile cache (a temporary ``XDG_CACHE_HOME``), with
   ``--jobs 1`` and ``--jobs 2``: the first run compiles the kernels once, in the parent before
   the workers are forked, so ``--jobs 2`` is not slower (``--skip-cold`` leaves it out).
@@ -34,8 +52,11 @@ import os
 import shutil
 import subprocess
 import sys
+import importlib.util
+import resource
 import tempfile
 import time
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 
@@ -55,6 +76,58 @@ from rtahs.rig.simulated import SimulatedRig
 
 PROJECT = Path(__file__).resolve().parent.parent
 CAMPAIGN = PROJECT / "campaigns" / "free_vibration.yaml"
+LARGE_CAMPAIGN = ("--set", "steps.0.replicates=9")  # the 108 cases x 3 more replicates: 324 runs
+QUIET_LOAD_CORES = 0.25  # a trial is quiet when other processes kept at most this many cores busy, on average
+TARGETS = {  # issue 13, on this 2-core machine: (what, the bound, "max" or "min")
+    "help_wall_s": ("rtahs --help, wall [s]", 0.3, "max"),
+    "validate_wall_s": ("rtahs validate campaigns/free_vibration.yaml, wall [s]", 0.6, "max"),
+    "per_run_beyond_loop_ms": ("per-run cost beyond the compiled loop, --jobs 1 [ms]", 10.0, "max"),
+    "campaign108_jobs2_realtime_ratio": ("108 cases, fresh process, --jobs 2, storage and report [x real time]", 2000.0, "min"),
+    "campaign324_speedup_jobs2_over_jobs1": ("324 cases, --jobs 2 over --jobs 1 [x]", 1.7, "min"),
+    "dask_overhead_over_jobs2": ("324 cases, Dask LocalCluster over local --jobs 2 [x]", 1.25, "max"),
+}
+
+
+def busy_s(stat_line: str, clock_ticks_per_s: float) -> float:
+    """Busy CPU seconds of the whole machine since boot from ``/proc/stat``'s ``cpu`` line: user,
+    nice, system, irq, softirq and steal (guest time is counted in user already; idle and iowait
+    are not busy)."""
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (int(v) for v in stat_line.split()[1:9])
+    return (user + nice + system + irq + softirq + steal) / clock_ticks_per_s
+
+
+def _machine_busy_s() -> float:
+    with open("/proc/stat") as stat:
+        return busy_s(stat.readline(), os.sysconf("SC_CLK_TCK"))
+
+
+def _own_cpu_s() -> float:
+    """CPU seconds of this process and of every child it has reaped (a campaign and its workers)."""
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+@contextmanager
+def machine_load():
+    """Measures the block: yields a dict filled on exit with ``wall_s``, ``cpu_s`` (its own CPU time:
+    this process and the children it reaped) and ``other_load_cores``, the cores other processes
+    kept busy meanwhile, on average (``(machine busy - own) / wall``; ~0.01 s a jiffy each)."""
+    measured: dict[str, float] = {}
+    busy, own, started = _machine_busy_s(), _own_cpu_s(), time.perf_counter()
+    yield measured
+    wall = time.perf_counter() - started
+    cpu = _own_cpu_s() - own
+    measured.update(wall_s=wall, cpu_s=cpu, other_load_cores=max(0.0, (_machine_busy_s() - busy - cpu) / wall))
+
+
+def quiet_median(trials: list[dict], key: str = "wall_s") -> dict[str, object]:
+    """The median of ``key`` over the quiet trials (``other_load_cores`` <= ``QUIET_LOAD_CORES``),
+    with how many were dropped; over every trial, flagged ``quiet: False``, when none was quiet."""
+    quiet = [t for t in trials if t["other_load_cores"] <= QUIET_LOAD_CORES]
+    used = quiet or trials
+    return {key: float(np.median([t[key] for t in used])), "quiet": bool(quiet), "quiet_trials": len(quiet),
+            "dropped_trials": len(trials) - len(quiet), "quiet_load_cores": QUIET_LOAD_CORES,
+            "other_load_cores_trials": [t["other_load_cores"] for t in trials], f"{key}_trials": [t[key] for t in trials]}
 
 
 def _free_vibration_plan():
@@ -136,29 +209,37 @@ def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, flo
             "exit_s": ended_at - end}
 
 
-def campaign_cli(jobs: int, workdir: Path) -> dict[str, float]:
-    """The 108-case campaign as a user runs it: a fresh ``rtahs campaign`` process, report included,
-    into an empty results folder (the previous trial's is deleted first, outside the timing)."""
-    out = workdir / f"jobs{jobs}"
+def _run_costs_ms(records: list[dict]) -> dict[str, float]:
+    """Median per run of the compiled loop (run.json ``timing.wall_s``) and of the rest of the run
+    (``run_wall_s`` less it: prepare, rig, storage, analysis, run.json) [ms]."""
+    loops = [float(r["timing"]["wall_s"]) for r in records]
+    beyond = [float(r["timing"]["run_wall_s"]) - float(r["timing"]["wall_s"]) for r in records]
+    return {"loop_ms_median_run": 1e3 * float(np.median(loops)), "beyond_loop_ms_median_run": 1e3 * float(np.median(beyond))}
+
+
+def campaign_cli(jobs: int, workdir: Path, *extra: str, label: str = "") -> dict[str, float]:
+    """The 108-case campaign (with ``extra`` options: ``LARGE_CAMPAIGN``, an executor) as a user runs
+    it: a fresh ``rtahs campaign`` process, report included, into an empty results folder (the
+    previous trial's is deleted first, outside the timing), with the machine's load meanwhile."""
+    out = workdir / f"{label}jobs{jobs}"
     shutil.rmtree(out, ignore_errors=True)
-    command = campaign_argv(CAMPAIGN, out, jobs)
+    command = campaign_argv(CAMPAIGN, out, jobs, *extra)
     launched_at = time.time()
-    started = time.perf_counter()
-    with tempfile.TemporaryFile() as log:
+    with tempfile.TemporaryFile() as log, machine_load() as load:
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT)
         _, status, usage = os.wait4(process.pid, 0)  # this process's own peak memory, its workers' included
-        wall = time.perf_counter() - started
         ended_at = time.time()
         process.returncode = os.waitstatus_to_exitcode(status)
         if process.returncode != 0:
             log.seek(0)
-            raise RuntimeError(f"campaign with --jobs {jobs} exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
+            raise RuntimeError(f"campaign {' '.join(extra)} with --jobs {jobs} exited {process.returncode}: "
+                               f"{log.read()[-2000:].decode(errors='replace')}")
     results = out / "free_vibration"
     records = _run_records(results)
     simulated, disk_bytes = _simulated_s(records), _disk_bytes(results)
     return {
-        "jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall,
-        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(records),
+        "jobs": jobs, **load, "runs": len(records), "simulated_s": simulated, "realtime_ratio": simulated / load["wall_s"],
+        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(records), **_run_costs_ms(records),
         "peak_memory_mb_largest_process": usage.ru_maxrss / 1024,  # parent or one worker (wait4: the maximum, not the sum)
         "disk_mb": disk_bytes / 1e6,
         "disk_bytes_per_simulated_s": disk_bytes / simulated,
@@ -174,39 +255,37 @@ def campaign_in_process(jobs: int, workdir: Path) -> dict[str, float]:
     campaign_plan = load_campaign(CAMPAIGN)
     results = workdir / f"warm{jobs}" / "free_vibration"
     shutil.rmtree(results, ignore_errors=True)  # an empty folder, as campaign_cli
-    started = time.perf_counter()
-    outcome = run_campaign(campaign_plan, plan_runs(campaign_plan), results, progress=False, jobs=jobs)
-    wall = time.perf_counter() - started
+    with machine_load() as load:
+        outcome = run_campaign(campaign_plan, plan_runs(campaign_plan), results, progress=False, jobs=jobs)
     if not outcome.complete:
         raise RuntimeError(f"in-process campaign with jobs={jobs} did not complete: {outcome.statuses}")
     simulated = _simulated_s(_run_records(results))
-    return {"jobs": jobs, "wall_s": wall, "simulated_s": simulated, "realtime_ratio": simulated / wall}
+    return {"jobs": jobs, **load, "simulated_s": simulated, "realtime_ratio": simulated / load["wall_s"]}
 
 
 START_UP_COMMANDS = {"help": ["--help"], "procedures": ["procedures"], "validate": ["validate", str(CAMPAIGN)]}
 
 
 def _process_times(command: list[str], env: dict[str, str] | None = None) -> dict[str, float]:
-    """Wall and CPU (user + system, its children's included) seconds of one fresh process that must exit 0."""
-    with tempfile.TemporaryFile() as log:
-        started = time.perf_counter()
+    """Wall and CPU (user + system, its children's included) seconds of one fresh process that must
+    exit 0, and the load from other processes meanwhile (``machine_load``)."""
+    with tempfile.TemporaryFile() as log, machine_load() as load:
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT, env=env)
-        _, status, usage = os.wait4(process.pid, 0)
-        wall = time.perf_counter() - started
+        _, status, _ = os.wait4(process.pid, 0)
         process.returncode = os.waitstatus_to_exitcode(status)  # reaped by wait4: Popen must not wait again
         if process.returncode != 0:
             log.seek(0)
             raise RuntimeError(f"{' '.join(command)} exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
-    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime}
+    return load
 
 
-def cli_start_up(repeats: int) -> dict[str, dict[str, float]]:
-    """Median wall and CPU time of each start-up command (``START_UP_COMMANDS``) in fresh processes, every wall time listed."""
+def cli_start_up(repeats: int) -> dict[str, dict[str, object]]:
+    """Wall and CPU time of each start-up command (``START_UP_COMMANDS``) in fresh processes: the
+    median of the quiet trials (``quiet_median``), every trial listed."""
     section = {}
     for name, args in START_UP_COMMANDS.items():
         trials = [_process_times([sys.executable, "-m", "rtahs.cli", *args]) for _ in range(repeats)]
-        section[name] = {"wall_s": float(np.median([t["wall_s"] for t in trials])), "cpu_s": float(np.median([t["cpu_s"] for t in trials])),
-                         "wall_s_trials": [t["wall_s"] for t in trials]}
+        section[name] = quiet_median(trials) | {"cpu_s": quiet_median(trials, "cpu_s")["cpu_s"]}
     return section
 
 
@@ -223,16 +302,19 @@ def cold_campaign(workdir: Path) -> dict[str, float]:
 
 
 def _alternating(measure, workdir: Path, repeats: int) -> dict[str, dict]:
-    """``measure(jobs, workdir)`` for jobs 1 and 2, alternately, ``repeats`` times each; the run with
-    the median wall time of each, every wall time, and the ratio of the medians."""
+    """``measure(jobs, workdir)`` for jobs 1 and 2, alternately, ``repeats`` times each. Per setting:
+    the trial whose wall time is the median of the quiet ones (``quiet_median``: the median itself,
+    the quiet and dropped counts, every trial's wall time and load); and the ratio of the medians."""
     trials: dict[int, list[dict]] = {1: [], 2: []}
     for _ in range(repeats):
         for jobs in trials:
             trials[jobs].append(measure(jobs, workdir))
     section = {}
     for jobs, runs in trials.items():
-        median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
-        section[f"jobs{jobs}"] = dict(median, wall_s_trials=[r["wall_s"] for r in runs])
+        headline = quiet_median(runs)
+        quiet = [r for r in runs if r["other_load_cores"] <= QUIET_LOAD_CORES] or runs
+        typical = min(quiet, key=lambda r: abs(r["wall_s"] - headline["wall_s"]))  # its phases and costs
+        section[f"jobs{jobs}"] = dict(typical, **headline)
     section["speedup_jobs2_over_jobs1"] = section["jobs1"]["wall_s"] / section["jobs2"]["wall_s"]
     return section
 
@@ -247,6 +329,88 @@ def amdahl_bound(jobs1: dict[str, float]) -> dict[str, float]:
             "estimated_best_speedup_with_2_jobs": jobs1["wall_s"] / (serial + (jobs1["wall_s"] - serial) / 2)}
 
 
+def large_campaign(jobs: int, workdir: Path) -> dict[str, float]:
+    """The 324-case campaign (``LARGE_CAMPAIGN``) as a user runs it (``campaign_cli``)."""
+    return campaign_cli(jobs, workdir, *LARGE_CAMPAIGN, label="large")
+
+
+def _offers_executor() -> bool:
+    """Whether ``rtahs campaign --help`` offers ``--executor`` (issue 13 part 3, written elsewhere)."""
+    shown = subprocess.run([sys.executable, "-m", "rtahs.cli", "campaign", "--help"], capture_output=True, text=True, cwd=PROJECT,
+                           env=os.environ | {"COLUMNS": "200"}, check=False)
+    return "--executor" in shown.stdout
+
+
+CLUSTER_START = """import time; started = time.perf_counter()
+from distributed import Client, LocalCluster
+with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster, Client(cluster):
+    print(time.perf_counter() - started)
+"""
+
+
+def dask_campaign(workdir: Path, repeats: int, local_jobs2_wall_s: float) -> dict[str, object]:
+    """The 324-case campaign with ``--executor dask --jobs 2`` (a LocalCluster of 2 workers), fresh
+    processes: the quiet median, its overhead over local ``--jobs 2`` with and without the cluster's
+    own start-up (timed apart: a fresh process that imports ``distributed`` and starts and closes
+    such a cluster), and whether its results are the bytes of ``--jobs 1``. Skipped with a note
+    where the command offers no ``--executor``."""
+    if not _offers_executor():
+        return {"skipped": "not available: `rtahs campaign --help` offers no --executor"}
+    trials = [campaign_cli(2, workdir, *LARGE_CAMPAIGN, "--executor", "dask", label="dask") for _ in range(repeats)]
+    headline = quiet_median(trials)
+    started = subprocess.run([sys.executable, "-c", CLUSTER_START], capture_output=True, text=True, check=True, cwd=PROJECT)
+    cluster_start_s = float(started.stdout.split()[-1])
+    return headline | {
+        "cluster_start_s": cluster_start_s,
+        "overhead_over_jobs2": headline["wall_s"] / local_jobs2_wall_s,
+        "overhead_over_jobs2_without_cluster_start": (headline["wall_s"] - cluster_start_s) / local_jobs2_wall_s,
+        "identical_to_jobs1": not differences(workdir / "largejobs1" / "free_vibration", workdir / "daskjobs2" / "free_vibration"),
+    }
+
+
+def realtime_section(workdir: Path) -> dict[str, object]:
+    """``rtahs.realtime_bench.realtime_figures(workdir)`` where that module exists (written elsewhere), else a note."""
+    if importlib.util.find_spec("rtahs.realtime_bench") is None:
+        return {"skipped": "not available: no module rtahs.realtime_bench"}
+    return importlib.import_module("rtahs.realtime_bench").realtime_figures(workdir)
+
+
+def _target(name: str, value: float, quiet: bool) -> dict[str, object]:
+    what, bound, kind = TARGETS[name]
+    return {"what": what, "value": value, "target": bound, "met": value <= bound if kind == "max" else value >= bound, "quiet": quiet}
+
+
+def headline(report: dict) -> dict[str, object]:
+    """The issue's figures, each with its target and whether it was met (``TARGETS``), from the
+    sections measured; a figure whose section was left out is absent."""
+    figures: dict[str, object] = {}
+    if "cli_start_up" in report:
+        for name, command in (("help_wall_s", "help"), ("validate_wall_s", "validate")):
+            measured = report["cli_start_up"][command]
+            figures[name] = _target(name, measured["wall_s"], measured["quiet"])
+    small, large = report.get("campaign_cli"), report.get("campaign_large")
+    if small:
+        jobs2 = small["jobs2"]
+        figures["campaign108_jobs2_realtime_ratio"] = _target("campaign108_jobs2_realtime_ratio", jobs2["simulated_s"] / jobs2["wall_s"],
+                                                              jobs2["quiet"])
+    if small and large:
+        one, many = small["jobs1"], large["jobs1"]
+        slope_ms = 1e3 * (many["wall_s"] - one["wall_s"]) / (many["runs"] - one["runs"])
+        figures["per_run_beyond_loop_ms"] = _target("per_run_beyond_loop_ms", slope_ms - many["loop_ms_median_run"],
+                                                    one["quiet"] and many["quiet"])
+        figures["per_run_beyond_loop_ms"]["inside_a_run_ms"] = many["beyond_loop_ms_median_run"]  # the run's own share of it
+    if large:
+        figures["campaign324_speedup_jobs2_over_jobs1"] = _target("campaign324_speedup_jobs2_over_jobs1", large["speedup_jobs2_over_jobs1"],
+                                                                  large["jobs1"]["quiet"] and large["jobs2"]["quiet"])
+    dask = report.get("campaign_dask", {})
+    if "overhead_over_jobs2" in dask:
+        figures["dask_overhead_over_jobs2"] = _target("dask_overhead_over_jobs2", dask["overhead_over_jobs2_without_cluster_start"],
+                                                      dask["quiet"])
+    elif dask:
+        figures["dask_overhead_over_jobs2"] = dask
+    return figures
+
+
 def _rows(prefix: str, value: object):
     """(dotted name, leaf value) of a nested report; lists of numbers printed as they are."""
     if isinstance(value, dict):
@@ -257,38 +421,48 @@ def _rows(prefix: str, value: object):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
-    parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--skip-campaign", action="store_true", help="leave out every campaign")
+    parser.add_argument("--skip-large", action="store_true", help="leave out the 324-case campaign (~2-3 min) and the Dask one")
     parser.add_argument("--skip-cold", action="store_true", help="leave out the campaign with an empty compile cache (~1-2 min)")
-    parser.add_argument("--repeats", type=int, default=5, help="campaigns per jobs setting, alternating (median reported)")
+    parser.add_argument("--skip-memory", action="store_true", help="leave out the peak-memory ratios (~1 min)")
+    parser.add_argument("--repeats", type=int, default=5, help="campaigns per jobs setting, alternating (median of the quiet ones)")
     args = parser.parse_args()
-    report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "quiet_load_cores": QUIET_LOAD_CORES}}
+    report["cli_start_up"] = cli_start_up(3 * args.repeats)
     report["single_run"] = single_run()
     report["single_run_stepped_python_loop"] = single_run(run_stepped, repeats=3)
     report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
-    report["memory"] = {"run_and_storage": memory.growth(analyse=False),
-                        "run_storage_and_analysis": {name: memory.growth(procedure=name) for name in memory.PROBES}}
-    report["cli_start_up"] = cli_start_up(3 * args.repeats)
-    if not args.skip_campaign:
-        workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
-        try:
+    if not args.skip_memory:
+        report["memory"] = {"run_and_storage": memory.growth(analyse=False),
+                            "run_storage_and_analysis": {name: memory.growth(procedure=name) for name in memory.PROBES}}
+    workdir = Path(tempfile.mkdtemp(prefix="rtahs-bench-"))
+    try:
+        if not args.skip_campaign:
             report["campaign_cli"] = _alternating(campaign_cli, workdir, args.repeats)
             report["campaign_cli"]["amdahl"] = amdahl_bound(report["campaign_cli"]["jobs1"])
             report["campaign_cli"]["identical_jobs1_jobs2"] = not differences(workdir / "jobs1" / "free_vibration",
                                                                               workdir / "jobs2" / "free_vibration")
+            if not args.skip_large:
+                report["campaign_large"] = _alternating(large_campaign, workdir, args.repeats)
+                report["campaign_large"]["identical_jobs1_jobs2"] = not differences(workdir / "largejobs1" / "free_vibration",
+                                                                                    workdir / "largejobs2" / "free_vibration")
+                report["campaign_dask"] = dask_campaign(workdir, args.repeats, report["campaign_large"]["jobs2"]["wall_s"])
             if not args.skip_cold:
                 report["campaign_cold_cache"] = cold_campaign(workdir)
             campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting
             report["campaign_in_process"] = _alternating(campaign_in_process, workdir, args.repeats)
-        finally:
-            shutil.rmtree(workdir, ignore_errors=True)
+        report["realtime"] = realtime_section(workdir)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    report = {"headline": headline(report), **report}
     write_json(args.out / "bench.json", report)
-    print(f"{'measure':56s} value")
+    print(f"{'measure':64s} value")
     for name, value in _rows("", report):
-        print(f"{name:56s} {value:.4g}" if isinstance(value, float) else f"{name:56s} {value}")
+        print(f"{name:64s} {value:.4g}" if isinstance(value, float) else f"{name:64s} {value}")
     print(f"written {args.out / 'bench.json'}")
 
 

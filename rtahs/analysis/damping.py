@@ -14,6 +14,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rtahs.analysis.peaks import find_peaks
+
 __all__ = ["DecayFit", "peak_frequency_hz", "band_spectrum_by_blocks", "log_decrement", "equivalent_damping_ratio", "searchsorted_multiples"]
 
 _MIN_FFT_POINTS = 2**17
@@ -230,7 +232,8 @@ def log_decrement(
 
     Method:
       1. initial amplitude A0 = the largest |x| sample within the first period;
-      2. positive peaks by ``scipy.signal.find_peaks`` with a minimum spacing of 0.7 period, each
+      2. positive peaks by ``find_peaks`` (``rtahs.analysis.peaks``: ``scipy.signal.find_peaks``'s
+         peaks, in numpy) with a minimum spacing of 0.7 period, each
          refined by a least-squares parabola over +-1/16 period of samples (at least the 3 samples
          around it) -- wider than a 3-point parabola so the sensor noise averages out;
       3. the peaks used run from the first one at or below ``start_fraction * A0`` to the first
@@ -272,9 +275,7 @@ def log_decrement(
         raise ValueError("x is zero over its first cycle: no initial amplitude")
 
     half = max(1, int(round(period_samples * _REFINE_HALF_PERIOD_FRACTION)))
-    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
-
-    peaks, _ = signal.find_peaks(y, height=0.0, distance=max(1, int(0.7 * period_samples)))
+    peaks = find_peaks(y, height=0.0, distance=max(1, int(0.7 * period_samples)))  # scipy.signal's, without its import
     peaks = peaks[(peaks >= i0) & (peaks >= half) & (peaks < y.size - half)]
     amplitude, shift = _refine_peaks(y, peaks, half)
     times = t[peaks] + shift * dt

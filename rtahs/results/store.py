@@ -29,6 +29,10 @@ from rtahs.recording import UNITS, Recording
 from rtahs.results.atomic import claim, naming, write_bytes, write_with
 
 COMPRESSION = "zstd"
+# zstd's level: a run's time series is written once per run, on the campaign's critical path, at
+# level 1 (a 60 s run: 7.5 ms instead of 19 ms at level 3, 1 % larger; the values are the same,
+# the bytes are not those of rtahs before this level); the tables (runs.parquet, tick timing) at 3
+TIMESERIES_LEVEL, TABLE_LEVEL = 1, 3
 FLOAT_FORMAT = "%.10g"
 ROW_GROUP_TICKS = 65_536  # rows per row group of a time series: ~6 MB of channels, 131 s at 2 ms
 PARTIAL_SUFFIX = ".partial.arrows"  # a time series being streamed (Arrow IPC stream)
@@ -79,11 +83,12 @@ def read_table_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _parquet_options(schema: pa.Schema) -> dict[str, Any]:
-    """Parquet with zstd; float columns byte-stream-split (sensor noise defeats dictionaries and
-    plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
+def _parquet_options(schema: pa.Schema, level: int = TABLE_LEVEL) -> dict[str, Any]:
+    """Parquet with zstd at ``level``; float columns byte-stream-split (sensor noise defeats
+    dictionaries and plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster
+    to write)."""
     floats = [f.name for f in schema if pa.types.is_floating(f.type)]
-    return {"compression": COMPRESSION, "compression_level": 3, "use_dictionary": [f.name for f in schema if f.name not in floats],
+    return {"compression": COMPRESSION, "compression_level": level, "use_dictionary": [f.name for f in schema if f.name not in floats],
             "column_encoding": dict.fromkeys(floats, "BYTE_STREAM_SPLIT")}
 
 
@@ -105,7 +110,7 @@ def _timeseries_schema(fields: list[pa.Field], dt_s: float, metadata_json: str, 
 
 def _write_row_groups(file: BinaryIO, schema: pa.Schema, tables: Iterable[pa.Table]) -> None:
     """``tables`` (each at most ``ROW_GROUP_TICKS`` rows, contiguous) as one Parquet file, a row group each."""
-    with pq.ParquetWriter(file, schema, **_parquet_options(schema)) as writer:
+    with pq.ParquetWriter(file, schema, **_parquet_options(schema, TIMESERIES_LEVEL)) as writer:
         for table in tables:
             writer.write_table(table, row_group_size=ROW_GROUP_TICKS)
 
