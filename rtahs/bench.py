@@ -5,9 +5,10 @@ First the figures issue 13 asks for (``headline`` in bench.json, each against it
 * ``rtahs --help`` and ``rtahs validate campaigns/free_vibration.yaml``: wall time of a fresh process;
 * the per-run cost beyond the compiled loop with one job: the slope of the ``--jobs 1`` wall time
   from the 108-case campaign to the 324-case one (the same cases, 9 replicates instead of 3:
-  ``--set steps.0.replicates=9``) less the median run's compiled loop (run.json ``timing.wall_s``);
-  and, inside a run, the median of ``timing.run_wall_s - timing.wall_s`` (prepare, rig, storage,
-  analysis, run.json);
+  ``--set steps.0.replicates=9``) less the median run's compiled loop (``compiled_loop``: the
+  kernel alone, ns a tick, times the run's ticks); and the run's own share of it, the median
+  ``timing.run_wall_s`` less the loop (prepare, rig, storage, analysis, run.json: the runner's
+  journal and tables aside);
 * the 108-case campaign, a fresh ``rtahs campaign`` process with ``--jobs 2``, storage and report
   included: simulated seconds per wall second;
 * the 324-case campaign: ``--jobs 2`` against ``--jobs 1`` (the ratio of the medians);
@@ -62,7 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtahs import memory
+from rtahs import execution, memory
 from rtahs.campaign.compare import differences
 from rtahs.cli import campaign_argv
 from rtahs.config import ControllerConfig, RigConfig
@@ -152,6 +153,33 @@ def single_run(run=execute, repeats: int = 7) -> dict[str, float]:
     return {"simulated_s": plan.duration_s, "wall_s": wall, "realtime_ratio": plan.duration_s / wall}
 
 
+def compiled_loop(repeats: int = 7) -> dict[str, float]:
+    """The compiled loop alone (``execution._free_run``, timed around each of its calls in this
+    process: the rig's block inputs and the sink are outside it) over one 60 s free-vibration run,
+    in ns a tick: the median and the least of ``repeats`` (after one that loads it), with the load."""
+    plan, rig_config, controller = _free_vibration_plan()
+    rig = SimulatedRig(rig_config, controller.dt_s)
+    kernel, spent_ns = execution._free_run, []
+
+    def timed(*args):
+        started = time.perf_counter_ns()
+        done = kernel(*args)
+        spent_ns[-1] += time.perf_counter_ns() - started
+        return done
+
+    execution._free_run = timed  # run_free looks it up at each call
+    try:
+        with machine_load() as load:
+            for _ in range(repeats + 1):
+                spent_ns.append(0)
+                execute(plan, rig, controller, seed=1, sink=lambda chunk: None)
+    finally:
+        execution._free_run = kernel
+    per_tick = np.array(spent_ns[1:]) / plan.n_ticks
+    return {"ns_per_tick": float(np.median(per_tick)), "ns_per_tick_least": float(per_tick.min()),
+            "other_load_cores": load["other_load_cores"]}
+
+
 def tick_timing() -> dict[str, float]:
     plan, rig_config, controller_config = _free_vibration_plan()
     rig = SimulatedRig(rig_config, controller_config.dt_s)
@@ -209,12 +237,11 @@ def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, flo
             "exit_s": ended_at - end}
 
 
-def _run_costs_ms(records: list[dict]) -> dict[str, float]:
-    """Median per run of the compiled loop (run.json ``timing.wall_s``) and of the rest of the run
-    (``run_wall_s`` less it: prepare, rig, storage, analysis, run.json) [ms]."""
-    loops = [float(r["timing"]["wall_s"]) for r in records]
-    beyond = [float(r["timing"]["run_wall_s"]) - float(r["timing"]["wall_s"]) for r in records]
-    return {"loop_ms_median_run": 1e3 * float(np.median(loops)), "beyond_loop_ms_median_run": 1e3 * float(np.median(beyond))}
+def _run_costs(records: list[dict]) -> dict[str, float]:
+    """The median run's wall time inside the runner (run.json ``timing.run_wall_s``: prepare, rig,
+    loop, storage, analysis, run.json) [ms] and its ticks."""
+    return {"run_ms_median": 1e3 * float(np.median([float(r["timing"]["run_wall_s"]) for r in records])),
+            "ticks_median_run": float(np.median([float(r["simulated_s"]) / float(r["controller"]["dt_s"]) for r in records]))}
 
 
 def campaign_cli(jobs: int, workdir: Path, *extra: str, label: str = "") -> dict[str, float]:
@@ -239,7 +266,7 @@ def campaign_cli(jobs: int, workdir: Path, *extra: str, label: str = "") -> dict
     simulated, disk_bytes = _simulated_s(records), _disk_bytes(results)
     return {
         "jobs": jobs, **load, "runs": len(records), "simulated_s": simulated, "realtime_ratio": simulated / load["wall_s"],
-        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(records), **_run_costs_ms(records),
+        **_phases(results, launched_at, ended_at), "first_run_extra_s": _first_run_extra_s(records), **_run_costs(records),
         "peak_memory_mb_largest_process": usage.ru_maxrss / 1024,  # parent or one worker (wait4: the maximum, not the sum)
         "disk_mb": disk_bytes / 1e6,
         "disk_bytes_per_simulated_s": disk_bytes / simulated,
@@ -393,12 +420,13 @@ def headline(report: dict) -> dict[str, object]:
         jobs2 = small["jobs2"]
         figures["campaign108_jobs2_realtime_ratio"] = _target("campaign108_jobs2_realtime_ratio", jobs2["simulated_s"] / jobs2["wall_s"],
                                                               jobs2["quiet"])
-    if small and large:
+    if small and large and "compiled_loop" in report:
         one, many = small["jobs1"], large["jobs1"]
         slope_ms = 1e3 * (many["wall_s"] - one["wall_s"]) / (many["runs"] - one["runs"])
-        figures["per_run_beyond_loop_ms"] = _target("per_run_beyond_loop_ms", slope_ms - many["loop_ms_median_run"],
-                                                    one["quiet"] and many["quiet"])
-        figures["per_run_beyond_loop_ms"]["inside_a_run_ms"] = many["beyond_loop_ms_median_run"]  # the run's own share of it
+        loop_ms = report["compiled_loop"]["ns_per_tick"] * many["ticks_median_run"] / 1e6
+        figures["per_run_beyond_loop_ms"] = _target("per_run_beyond_loop_ms", slope_ms - loop_ms, one["quiet"] and many["quiet"])
+        figures["per_run_beyond_loop_ms"] |= {"slope_ms_per_run": slope_ms, "compiled_loop_ms_per_run": loop_ms,
+                                              "inside_a_run_ms": many["run_ms_median"] - loop_ms}  # the run's own share, runner aside
     if large:
         figures["campaign324_speedup_jobs2_over_jobs1"] = _target("campaign324_speedup_jobs2_over_jobs1", large["speedup_jobs2_over_jobs1"],
                                                                   large["jobs1"]["quiet"] and large["jobs2"]["quiet"])
@@ -436,6 +464,7 @@ def main() -> None:
     report["single_run"]["speedup_over_python_loop"] = (report["single_run"]["realtime_ratio"]
                                                         / report["single_run_stepped_python_loop"]["realtime_ratio"])
     report["tick"] = tick_timing()
+    report["compiled_loop"] = compiled_loop()
     if not args.skip_memory:
         report["memory"] = {"run_and_storage": memory.growth(analyse=False),
                             "run_storage_and_analysis": {name: memory.growth(procedure=name) for name in memory.PROBES}}

@@ -35,19 +35,20 @@ def test_no_quiet_trial_gives_every_trials_median_flagged():
     assert (result["wall_s"], result["quiet"], result["dropped_trials"]) == (3.0, False, 3)
 
 
-def campaign(wall1, wall2, runs, loop_ms, quiet=True):
-    return {"jobs1": {"wall_s": wall1, "runs": runs, "loop_ms_median_run": loop_ms, "beyond_loop_ms_median_run": 4.0, "quiet": quiet,
+def campaign(wall1, wall2, runs, quiet=True):
+    return {"jobs1": {"wall_s": wall1, "runs": runs, "run_ms_median": 9.0, "ticks_median_run": 31250.0, "quiet": quiet,
                       "simulated_s": runs * 62.5},
             "jobs2": {"wall_s": wall2, "runs": runs, "simulated_s": runs * 62.5, "quiet": quiet},
             "speedup_jobs2_over_jobs1": wall1 / wall2}
 
 
 def test_headline_figures_and_targets():
-    report = {"campaign_cli": campaign(3.0, 2.5, 108, 6.0), "campaign_large": campaign(6.24, 3.6, 324, 6.0, quiet=False),
-              "campaign_dask": {"skipped": "not available"}}
+    report = {"campaign_cli": campaign(3.0, 2.5, 108), "campaign_large": campaign(6.24, 3.6, 324, quiet=False),
+              "campaign_dask": {"skipped": "not available"}, "compiled_loop": {"ns_per_tick": 192.0}}
     figures = bench.headline(report)
     per_run = figures["per_run_beyond_loop_ms"]
-    assert per_run["value"] == pytest.approx(1e3 * (6.24 - 3.0) / 216 - 6.0)  # 15 ms a run, less its 6 ms loop
+    assert per_run["value"] == pytest.approx(1e3 * (6.24 - 3.0) / 216 - 6.0)  # 15 ms a run, less its loop: 192 ns x 31250 ticks
+    assert per_run["inside_a_run_ms"] == pytest.approx(9.0 - 6.0)
     assert (per_run["met"], per_run["quiet"]) == (True, False)
     assert figures["campaign108_jobs2_realtime_ratio"]["value"] == pytest.approx(108 * 62.5 / 2.5)
     assert figures["campaign108_jobs2_realtime_ratio"]["met"]

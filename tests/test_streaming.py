@@ -103,9 +103,11 @@ def test_a_trip_in_a_later_block_ends_the_streamed_run_where_the_whole_run_ends(
     assert record.tobytes() == reference.record.tobytes()
 
 
-def test_streamed_file_is_the_file_written_whole(tmp_path, monkeypatch):
-    """Several row groups (made small here), one file: the same bytes as ``write_timeseries``."""
-    monkeypatch.setattr(store, "ROW_GROUP_TICKS", 3000)
+@pytest.mark.parametrize("row_group_ticks", [3000, store.ROW_GROUP_TICKS])
+def test_streamed_file_is_the_file_written_whole(tmp_path, monkeypatch, row_group_ticks):
+    """Several row groups (made small here: the stream read back) or one (the batches kept in
+    memory), one file: the same bytes as ``write_timeseries``."""
+    monkeypatch.setattr(store, "ROW_GROUP_TICKS", row_group_ticks)
     plan, rig, controller = switching_plan(), windy_rig(), controller_config("improved_aic")
     metadata = dict(plan.metadata, note=np.float64(1.5))
     writer = store.TimeseriesWriter(tmp_path / "streamed" / "timeseries.parquet", DT, metadata)
@@ -116,7 +118,7 @@ def test_streamed_file_is_the_file_written_whole(tmp_path, monkeypatch):
     whole = run_free(plan, SimulatedRig(rig, DT), controller, 4)
     store.write_timeseries(tmp_path / "whole.parquet", Recording.from_outcome(whole, metadata))
     assert writer.path.read_bytes() == (tmp_path / "whole.parquet").read_bytes()
-    assert pq.ParquetFile(writer.path).num_row_groups == -(-plan.n_ticks // 3000)
+    assert pq.ParquetFile(writer.path).num_row_groups == -(-plan.n_ticks // row_group_ticks)
     assert streamed.n_ticks == plan.n_ticks and streamed.metadata["note"] == 1.5 and streamed.status == "finished"
     for k, c in enumerate(ch.RECORD_CHANNELS):
         assert streamed[c.name].tobytes() == whole.record[:, k].astype(np.float32).tobytes()

@@ -139,7 +139,10 @@ class TimeseriesWriter:
     the call returns: a process killed later leaves every chunk before the one it was writing
     readable (``read_partial_timeseries``). ``finish`` turns the stream into ``path`` (Parquet,
     row groups of ``ROW_GROUP_TICKS``, the run's status and reason; written atomically) and removes
-    the stream. Memory: one chunk while writing, one row group while finishing.
+    the stream. A run of at most one row group (every thesis run) keeps its chunks' batches too,
+    and ``finish`` writes them without reading the stream back (the same bytes: one row group of
+    the same values); a longer run drops them when it outgrows the row group and is read back.
+    Memory: at most one row group while writing and while finishing.
     """
 
     def __init__(self, path: Path, dt_s: float, metadata: dict[str, Any]) -> None:
@@ -147,6 +150,7 @@ class TimeseriesWriter:
         self.partial = partial_path(path)
         self._metadata_json = json.dumps(jsonable(metadata))
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
+        self._batches: list[pa.RecordBatch] | None = []  # the run's batches while it fits in one row group
         path.parent.mkdir(parents=True, exist_ok=True)
         claim(self.partial)  # in the results folder's manifest before it exists (--fresh may delete it)
         with naming(self.partial):  # Arrow's errors name no file
@@ -159,11 +163,15 @@ class TimeseriesWriter:
         the file (handed to the OS) when this returns."""
         time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
         channels = np.ascontiguousarray(chunk.T, dtype=np.float32)  # one pass: a contiguous row per channel
-        columns = [pa.array(time_s)] + [pa.array(row) for row in channels]
+        batch = pa.RecordBatch.from_arrays([pa.array(time_s)] + [pa.array(row) for row in channels], schema=self._schema)
         with naming(self.partial):
-            self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
+            self._stream.write_batch(batch)
             self._file.flush()
         self.n_ticks += chunk.shape[0]
+        if self._batches is not None and self.n_ticks <= ROW_GROUP_TICKS:
+            self._batches.append(batch)  # its arrays are this call's own (float32 copies), not the caller's chunk
+        else:
+            self._batches = None
 
     def close(self) -> None:
         """End the stream (its end-of-stream marker written) and leave it as the partial time series."""
@@ -177,8 +185,13 @@ class TimeseriesWriter:
         stored (``read_timeseries(path)``)."""
         self.close()
         schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
-        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
-            write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
+        if self._batches is not None:  # one row group at most, in memory: as _row_groups would give it (not combined: the same bytes)
+            kept = [pa.Table.from_batches(self._batches, schema=self._schema)] if self._batches else []
+            self._batches = None
+            write_with(self.path, lambda file: _write_row_groups(file, schema, kept))
+        else:
+            with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
+                write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
         return read_timeseries(self.path)
