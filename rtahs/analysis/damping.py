@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rtahs.analysis.chirp_z import ChirpZ
 from rtahs.analysis.peaks import find_peaks
 
 __all__ = ["DecayFit", "peak_frequency_hz", "band_spectrum_by_blocks", "log_decrement", "equivalent_damping_ratio", "searchsorted_multiples"]
@@ -135,10 +136,16 @@ def _centred(record: NDArray, window: str) -> NDArray[np.float64]:
     centred = np.array(record, dtype=np.float64)
     centred -= centred.mean()
     if window != "boxcar":  # a boxcar is ones: multiplying by it changes no bit
-        from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
-
-        centred *= signal.get_window(window, record.size, fftbins=True)
+        centred *= _window(window, record.size)
     return centred
+
+
+def _window(window: str, n: int) -> NDArray[np.float64]:
+    """``scipy.signal.get_window(window, n, fftbins=True)``, scipy.signal imported only here: a
+    decay's boxcar needs none (importing it costs ~0.5 s and ~45 MB in each process)."""
+    from scipy import signal
+
+    return signal.get_window(window, n, fftbins=True)
 
 
 def band_spectrum_by_blocks(record: NDArray, window: str, n_fft: int, lo: int, hi: int,
@@ -147,18 +154,16 @@ def band_spectrum_by_blocks(record: NDArray, window: str, n_fft: int, lo: int, h
     (what ``np.fft.rfft(_centred(record, window), n=n_fft)[lo:hi + 1]`` computes), by blocks.
 
     Each block of ``block_samples`` samples is widened to float64 alone and its DFT at the band's
-    bins is a chirp z-transform (``scipy.signal.CZT``, exact on the DFT's grid):
+    bins is a chirp z-transform (``chirp_z.ChirpZ``: ``scipy.signal.CZT``'s, exact on the DFT's grid):
     ``X[k] = sum_b exp(-2 pi i k s_b / n_fft) CZT_b[k]`` for blocks starting at sample ``s_b``,
     the phase taken from the integer ``k s_b mod n_fft``, so it stays exact for any record.
     Memory: one block, its transform and the band's bins; a window other than the boxcar is
     built once over the record (float64, as ``_centred`` does). Agrees with the one-FFT form to
     ~1e-12 of the peak magnitude (``tests/analysis``).
     """
-    from scipy import signal  # imported on first use: scipy.signal costs ~1 s at start-up
-
     bins = np.arange(lo, hi + 1, dtype=np.int64)
-    chirp = signal.CZT(block_samples, m=bins.size, w=np.exp(-2j * np.pi / n_fft), a=np.exp(2j * np.pi * lo / n_fft))
-    weights = None if window == "boxcar" else signal.get_window(window, record.size, fftbins=True)
+    chirp = ChirpZ(block_samples, bins.size, np.exp(-2j * np.pi / n_fft), np.exp(2j * np.pi * lo / n_fft))
+    weights = None if window == "boxcar" else _window(window, record.size)
     mean = np.mean(record, dtype=np.float64)
     spectrum = np.zeros(bins.size, dtype=np.complex128)
     block = np.empty(block_samples)
