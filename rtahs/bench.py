@@ -49,12 +49,12 @@ Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machin
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import resource
 import shutil
 import subprocess
 import sys
-import importlib.util
-import resource
 import tempfile
 import time
 from contextlib import contextmanager
@@ -426,7 +426,8 @@ def headline(report: dict) -> dict[str, object]:
         loop_ms = report["compiled_loop"]["ns_per_tick"] * many["ticks_median_run"] / 1e6
         figures["per_run_beyond_loop_ms"] = _target("per_run_beyond_loop_ms", slope_ms - loop_ms, one["quiet"] and many["quiet"])
         figures["per_run_beyond_loop_ms"] |= {"slope_ms_per_run": slope_ms, "compiled_loop_ms_per_run": loop_ms,
-                                              "inside_a_run_ms": many["run_ms_median"] - loop_ms}  # the run's own share, runner aside
+                                              "inside_a_run_ms": many["run_ms_median"] - loop_ms,  # the run's own share, runner aside
+                                              "in_compiled_loops": (slope_ms - loop_ms) / loop_ms}  # load slows both alike: comparable
     if large:
         figures["campaign324_speedup_jobs2_over_jobs1"] = _target("campaign324_speedup_jobs2_over_jobs1", large["speedup_jobs2_over_jobs1"],
                                                                   large["jobs1"]["quiet"] and large["jobs2"]["quiet"])

@@ -49,6 +49,7 @@ def test_headline_figures_and_targets():
     per_run = figures["per_run_beyond_loop_ms"]
     assert per_run["value"] == pytest.approx(1e3 * (6.24 - 3.0) / 216 - 6.0)  # 15 ms a run, less its loop: 192 ns x 31250 ticks
     assert per_run["inside_a_run_ms"] == pytest.approx(9.0 - 6.0)
+    assert per_run["in_compiled_loops"] == pytest.approx((1e3 * (6.24 - 3.0) / 216 - 6.0) / 6.0)
     assert (per_run["met"], per_run["quiet"]) == (True, False)
     assert figures["campaign108_jobs2_realtime_ratio"]["value"] == pytest.approx(108 * 62.5 / 2.5)
     assert figures["campaign108_jobs2_realtime_ratio"]["met"]
