@@ -29,6 +29,10 @@ from rtahs.recording import UNITS, Recording
 from rtahs.results.atomic import claim, naming, write_bytes, write_with
 
 COMPRESSION = "zstd"
+# zstd's level: a run's time series is written once per run, on the campaign's critical path, at
+# level 1 (a 60 s run: 7.5 ms instead of 19 ms at level 3, 1 % larger; the values are the same,
+# the bytes are not those of rtahs before this level); the tables (runs.parquet, tick timing) at 3
+TIMESERIES_LEVEL, TABLE_LEVEL = 1, 3
 FLOAT_FORMAT = "%.10g"
 ROW_GROUP_TICKS = 65_536  # rows per row group of a time series: ~6 MB of channels, 131 s at 2 ms
 PARTIAL_SUFFIX = ".partial.arrows"  # a time series being streamed (Arrow IPC stream)
@@ -79,11 +83,12 @@ def read_table_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _parquet_options(schema: pa.Schema) -> dict[str, Any]:
-    """Parquet with zstd; float columns byte-stream-split (sensor noise defeats dictionaries and
-    plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
+def _parquet_options(schema: pa.Schema, level: int = TABLE_LEVEL) -> dict[str, Any]:
+    """Parquet with zstd at ``level``; float columns byte-stream-split (sensor noise defeats
+    dictionaries and plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster
+    to write)."""
     floats = [f.name for f in schema if pa.types.is_floating(f.type)]
-    return {"compression": COMPRESSION, "compression_level": 3, "use_dictionary": [f.name for f in schema if f.name not in floats],
+    return {"compression": COMPRESSION, "compression_level": level, "use_dictionary": [f.name for f in schema if f.name not in floats],
             "column_encoding": dict.fromkeys(floats, "BYTE_STREAM_SPLIT")}
 
 
@@ -105,7 +110,7 @@ def _timeseries_schema(fields: list[pa.Field], dt_s: float, metadata_json: str, 
 
 def _write_row_groups(file: BinaryIO, schema: pa.Schema, tables: Iterable[pa.Table]) -> None:
     """``tables`` (each at most ``ROW_GROUP_TICKS`` rows, contiguous) as one Parquet file, a row group each."""
-    with pq.ParquetWriter(file, schema, **_parquet_options(schema)) as writer:
+    with pq.ParquetWriter(file, schema, **_parquet_options(schema, TIMESERIES_LEVEL)) as writer:
         for table in tables:
             writer.write_table(table, row_group_size=ROW_GROUP_TICKS)
 
@@ -134,7 +139,10 @@ class TimeseriesWriter:
     the call returns: a process killed later leaves every chunk before the one it was writing
     readable (``read_partial_timeseries``). ``finish`` turns the stream into ``path`` (Parquet,
     row groups of ``ROW_GROUP_TICKS``, the run's status and reason; written atomically) and removes
-    the stream. Memory: one chunk while writing, one row group while finishing.
+    the stream. A run of at most one row group (every thesis run) keeps its chunks' batches too,
+    and ``finish`` writes them without reading the stream back (the same bytes: one row group of
+    the same values); a longer run drops them when it outgrows the row group and is read back.
+    Memory: at most one row group while writing and while finishing.
     """
 
     def __init__(self, path: Path, dt_s: float, metadata: dict[str, Any]) -> None:
@@ -142,6 +150,7 @@ class TimeseriesWriter:
         self.partial = partial_path(path)
         self._metadata_json = json.dumps(jsonable(metadata))
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
+        self._batches: list[pa.RecordBatch] | None = []  # the run's batches while it fits in one row group
         path.parent.mkdir(parents=True, exist_ok=True)
         claim(self.partial)  # in the results folder's manifest before it exists (--fresh may delete it)
         with naming(self.partial):  # Arrow's errors name no file
@@ -154,11 +163,15 @@ class TimeseriesWriter:
         the file (handed to the OS) when this returns."""
         time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
         channels = np.ascontiguousarray(chunk.T, dtype=np.float32)  # one pass: a contiguous row per channel
-        columns = [pa.array(time_s)] + [pa.array(row) for row in channels]
+        batch = pa.RecordBatch.from_arrays([pa.array(time_s)] + [pa.array(row) for row in channels], schema=self._schema)
         with naming(self.partial):
-            self._stream.write_batch(pa.RecordBatch.from_arrays(columns, schema=self._schema))
+            self._stream.write_batch(batch)
             self._file.flush()
         self.n_ticks += chunk.shape[0]
+        if self._batches is not None and self.n_ticks <= ROW_GROUP_TICKS:
+            self._batches.append(batch)  # its arrays are this call's own (float32 copies), not the caller's chunk
+        else:
+            self._batches = None
 
     def close(self) -> None:
         """End the stream (its end-of-stream marker written) and leave it as the partial time series."""
@@ -172,8 +185,13 @@ class TimeseriesWriter:
         stored (``read_timeseries(path)``)."""
         self.close()
         schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
-        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
-            write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
+        if self._batches is not None:  # one row group at most, in memory: as _row_groups would give it (not combined: the same bytes)
+            kept = [pa.Table.from_batches(self._batches, schema=self._schema)] if self._batches else []
+            self._batches = None
+            write_with(self.path, lambda file: _write_row_groups(file, schema, kept))
+        else:
+            with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
+                write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
         return read_timeseries(self.path)
