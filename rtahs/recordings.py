@@ -108,6 +108,16 @@ steps:
   - name: sensor_calibration
     procedure: sensor_calibration
     params: {duration_s: 4.5, segment_ticks: 1024, taper_s: 0.5}
+  # Flutter's coupled decay at 8 m/s on the hybrid rig, the tunnel's self-excited flat plate on: a
+  # stiffer section (2 and 4 Hz) so that 3.5 s identify both modes.
+  - name: flutter
+    procedure: flutter
+    rig:
+      tunnel:
+        self_excited: {model: flat_plate}
+        coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
+        viv: {enabled: false, shedding_lift_coefficient: 0.0}
+    params: {wind_speed_m_s: 8.0, frequency_heave_hz: 2.0, frequency_pitch_hz: 4.0, duration_s: 4.0, settle_s: 0.5, lead_in_s: 0.5, hold_s: 0.2}
 """
 
 

@@ -37,6 +37,8 @@ from rtahs.config import ControllerConfig, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
 from rtahs.procedures.base import (
+    CONVENTIONAL,
+    HYBRID,
     DampingPct,
     Figure,
     Procedure,
@@ -219,10 +221,10 @@ class Flutter(Procedure):
                 rows.append(comparison.value_row("Flutter speed (m/s)", label, row["rig"], "p-k analysis (Theodorsen)",
                                                  row["flutter_speed_m_s"], row["flutter_speed_analytic_m_s"],
                                                  0.03 * row["flutter_speed_analytic_m_s"]))
-        conventional = table[table["rig"] == "conventional"]["flutter_speed_m_s"].dropna()
-        hybrid = table[table["rig"] == "hybrid"]["flutter_speed_m_s"].dropna()
+        conventional = table[table["rig"] == CONVENTIONAL]["flutter_speed_m_s"].dropna()
+        hybrid = table[table["rig"] == HYBRID]["flutter_speed_m_s"].dropna()
         if len(conventional) == 1 and len(hybrid) == 1:
-            rows.append(comparison.value_row("Flutter speed (m/s)", "", "hybrid", "conventional rig", float(hybrid.iloc[0]),
+            rows.append(comparison.value_row("Flutter speed (m/s)", "", HYBRID, "conventional rig", float(hybrid.iloc[0]),
                                              float(conventional.iloc[0]), 0.05 * float(conventional.iloc[0])))
         return comparison.frame(rows)
 
