@@ -203,10 +203,13 @@ def waiting_lines(planned: Planned) -> list[str]:
 
 
 def _metric(document: Document, take: Taken, metrics: Mapping[str, Any]) -> Any:
-    """The metric ``take`` names among a stored run's ``metrics``."""
+    """The value ``take`` takes from a stored run's ``metrics``: the metric it names, times its scale."""
     if take.metric not in metrics:
         raise document.error(take.where, take.source, f"the stored run of step {take.step!r} has no metric {take.metric!r}")
-    return metrics[take.metric]
+    metric = metrics[take.metric]
+    if take.scale != 1.0 and (isinstance(metric, bool) or not isinstance(metric, (int, float))):
+        raise document.error(take.where, take.source, f"the metric {take.metric!r} of step {take.step!r} is {metric!r}, not a number to scale")
+    return take.value(metric)
 
 
 def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefinition,

@@ -313,9 +313,10 @@ def _allow_taken_values(defs: dict[str, Any]) -> None:
         for name, field in definition.get("properties", {}).items():
             if not (set(field) <= {"$ref", "description", "default", "title"} and "$ref" in field):
                 definition["properties"][name] = {"anyOf": [field, {"$ref": f"#/$defs/{TAKEN_VALUE}"}]}
-    defs[TAKEN_VALUE] = {"type": "object", "properties": {"from": {"type": "string", "pattern": r"^[a-z0-9_]+\.[a-z0-9_]+$"}},
+    defs[TAKEN_VALUE] = {"type": "object", "properties": {"from": {"type": "string", "pattern": r"^[a-z0-9_]+\.[a-z0-9_]+$"},
+                                                          "scale": {"type": "number"}},
                          "required": ["from"], "additionalProperties": False,
-                         "description": "A value taken from an earlier step's result: {from: <step>.<metric>}"}
+                         "description": "A value taken from an earlier step's result: {from: <step>.<metric>, scale: factor (optional)}"}
 
 
 def campaign_json_schema(params: dict[str, type[BaseModel]]) -> dict[str, Any]:

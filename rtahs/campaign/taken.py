@@ -9,6 +9,10 @@ the one key ``from`` naming an earlier step and one of the metrics its procedure
       controller:
         compensation: {alpha: {from: delay_id.delay_ms}}   # any field, at any depth
 
+An optional ``scale`` multiplies the value, for a result in other units than the field's: the
+compensator's initial delay ``alpha`` is in ticks, the delay identification's ``delay_ms`` in
+milliseconds, so at 2 ms a tick ``alpha: {from: identification.delay_ms, scale: 0.5}``.
+
 The earlier step must have exactly one run (no grid, no replicates): its metric is then one
 number, without a rule to pick among runs. The value is the metric of that run as stored in its
 ``run.json`` once it has finished and would be kept by a resumed session (intact, same code);
@@ -35,8 +39,10 @@ from rtahs.campaign.loader import Document, join
 from rtahs.campaign.schema import SECTIONS, CampaignSpec, StepSpec
 
 FROM = "from"
+SCALE = "scale"
 SOURCE = re.compile(r"^([a-z0-9_]+)\.([a-z0-9_]+)$")  # <step>.<metric>
 SOURCE_FORM = "{from: <step>.<metric>}"
+MAX_SCALE = 1e9  # a scale is a unit conversion: finite, non-zero, at most this (or its inverse) in magnitude
 
 
 @dataclass(frozen=True)
@@ -44,7 +50,8 @@ class Taken:
     """One value a step takes from an earlier step's result.
 
     ``section`` is params, rig or controller and ``path`` the field in it; ``step`` and
-    ``metric`` name the result; ``where`` is the document path of the ``from:`` entry.
+    ``metric`` name the result; ``where`` is the document path of the ``from:`` entry; ``scale``
+    multiplies the metric.
     """
 
     section: str
@@ -52,6 +59,7 @@ class Taken:
     step: str
     metric: str
     where: str
+    scale: float = 1.0
 
     @property
     def key(self) -> str:
@@ -60,8 +68,21 @@ class Taken:
 
     @property
     def source(self) -> str:
-        """``<step>.<metric>`` as written."""
-        return f"{self.step}.{self.metric}"
+        """``<step>.<metric>`` as written (and ``x scale`` where scaled)."""
+        return f"{self.step}.{self.metric}" + (f" x {self.scale:g}" if self.scale != 1.0 else "")
+
+    def value(self, metric: float) -> float:
+        """The field's value from the metric: the metric times ``scale``."""
+        return metric * self.scale if self.scale != 1.0 else metric
+
+
+def _scale_of(value: Mapping[str, Any]) -> float | None:
+    """The entry's ``scale`` (1 if none), or None if it is not a finite non-zero number within
+    ``MAX_SCALE`` of 1 (a bool is not a number here)."""
+    scale = value.get(SCALE, 1.0)
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale == 0:
+        return None
+    return float(scale) if 1 / MAX_SCALE <= abs(scale) <= MAX_SCALE else None
 
 
 def is_taken(value: Any) -> bool:
@@ -90,8 +111,9 @@ def takes(step: StepSpec, here: str) -> list[Taken]:
     for section in SECTIONS:
         for path, value in _entries(getattr(step, section)):
             match = SOURCE.fullmatch(value[FROM]) if isinstance(value[FROM], str) else None
-            if match is not None and len(value) == 1:
-                taken.append(Taken(section, path, match[1], match[2], join(here, section, *path, FROM)))
+            scale = _scale_of(value)
+            if match is not None and scale is not None and set(value) <= {FROM, SCALE}:
+                taken.append(Taken(section, path, match[1], match[2], join(here, section, *path, FROM), scale))
     return taken
 
 
@@ -118,9 +140,13 @@ def check_takes(document: Document, spec: CampaignSpec, metrics_of: Mapping[str,
 
 def _check_take(document: Document, spec: CampaignSpec, index: Mapping[str, int], metrics_of: Mapping[str, tuple[str, tuple[str, ...]]],
                 i: int, where: str, value: Mapping[str, Any]) -> None:
-    extra = sorted(str(key) for key in value if key != FROM)
+    extra = sorted(str(key) for key in value if key not in (FROM, SCALE))
     if extra:
-        raise document.error(join(where, extra[0]), NO_VALUE, f"a value taken from an earlier step is {SOURCE_FORM} alone")
+        raise document.error(join(where, extra[0]), NO_VALUE, f"a value taken from an earlier step is {SOURCE_FORM}, "
+                                                              f"with an optional {SCALE}: nothing else")
+    if _scale_of(value) is None:
+        raise document.error(join(where, SCALE), value[SCALE], f"must be a finite number, not zero, of magnitude within "
+                                                               f"[{1 / MAX_SCALE:g}, {MAX_SCALE:g}]")
     source = value[FROM]
     match = SOURCE.fullmatch(source) if isinstance(source, str) else None
     at = join(where, FROM)

@@ -124,7 +124,10 @@ def test_validate_lists_what_waits(write_campaign):
     ("{from: third.peak_mm}", "'third' is step 2, after this one: a step takes results only from a step before it"),
     ("{from: first.peak_cm}", "procedure kind 'plain' (step 'first') has no metric 'peak_cm'; allowed: one of peak_mm"),
     ("{from: first}", "must be <step>.<metric>"),
-    ("{from: first.peak_mm, scale: 2}", "steps.1.params.initial_mm.scale: a value taken from an earlier step is {from: <step>.<metric>} alone"),
+    ("{from: first.peak_mm, factor: 2}", "steps.1.params.initial_mm.factor: a value taken from an earlier step is {from: <step>.<metric>}, "
+                                         "with an optional scale: nothing else"),
+    ("{from: first.peak_mm, scale: 0}", "steps.1.params.initial_mm.scale = 0: must be a finite number, not zero"),
+    ("{from: first.peak_mm, scale: yes}", "steps.1.params.initial_mm.scale = True: must be a finite number, not zero"),
 ])
 def test_bad_from_entries_are_one_line(write_campaign, step, expected):
     text = CHAIN.replace("{from: first.peak_mm}", step) + "      - {name: third, procedure: plain}\n"
@@ -147,3 +150,16 @@ def test_fresh_deletes_first_and_the_waiting_step_still_takes_the_new_result(wri
     ran, text = campaign([str(path), "--fresh"])
     assert ran.exit_code == 0, ran.output
     assert "chain: 3 finished (0 kept from before)" in text
+
+
+def test_a_scaled_value_is_the_metric_times_its_scale(write_campaign):
+    """A unit conversion, e.g. the identified delay in ms into the compensator's alpha in ticks."""
+    path = write_campaign(CHAIN.replace("{from: first.peak_mm}", "{from: first.peak_mm, scale: 0.5}"))
+    ran, _ = campaign([str(path)])
+    assert ran.exit_code == 0, ran.output
+    out = path.parent.parent / "results" / "chain"
+    first_id = plan_campaign(load_campaign(path)).runs[0].run_id
+    peak = stored_json(out, first_id)["metrics"]["peak_mm"]
+    _, text = campaign([str(path), "--dry-run"])
+    seconds = [line for line in text.splitlines() if " second [" in line]
+    assert len(seconds) == 2 and all(f"initial_mm={peak * 0.5!r} (from first.peak_mm x 0.5)" in line for line in seconds), text
