@@ -166,9 +166,9 @@ class FreeVibration(Procedure):
         check_below(params, "end_fraction", "start_fraction")
         check_stability(params.mass_kg, params.frequency_hz, dt)
         correction = controller.skew_correction
-        if params.correct_sensor_skew and correction.enabled:
-            raise PlanError("params.correct_sensor_skew", True, "must be false when controller.skew_correction is enabled: "
-                                                                "the skew would be corrected twice (target lowered and sensors aligned)")
+        if params.correct_sensor_skew and correction.enabled and correction.skew_ms != 0:
+            raise PlanError("params.correct_sensor_skew", True, "must be false when controller.skew_correction aligns the sensors "
+                                                                "(skew_ms != 0): the skew would be corrected twice (target lowered and sensors aligned)")
         structural_pct = structural_damping_pct(params.damping_pct, params.frequency_hz, params.mass_kg, rig, params.correct_sensor_skew)
         plan = released_heave_plan(params.mass_kg, params.frequency_hz, structural_pct, params.initial_displacement_mm, params.lead_in_s,
                                    params.hold_s, params.release_s, params.duration_s, params.force_feedback, dt)

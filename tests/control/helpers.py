@@ -120,26 +120,3 @@ def refined_peaks(x: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     curvature = y0 - 2 * y1 + y2
     shift = 0.5 * (y0 - y2) / curvature
     return (k + shift) * dt_s, y1 - 0.25 * (y0 - y2) * shift
-
-
-def predicted_loop(rig: RigConfig, controller: ControllerConfig, mass_kg: float, frequency_hz: float, damping_ratio: float):
-    """The hybrid loop of ``rtahs.analysis.hybrid_stability`` for this rig, controller and target
-    structure: the servo from ``rig.motor``, the sensors' delays, M_E from the controller (else the
-    specimen), the skew correction's filters as ``rtahs.control.skew`` builds them, and the
-    compensator where Improved AIC comes to rest at the structure's frequency."""
-    from rtahs.analysis import hybrid_stability as hs
-    from rtahs.control.skew import new_sensor_filter
-
-    motor = rig.motor
-    servo = hs.Servo(motor.transport_delay_ms * 1e-3, motor.bandwidth_hz, motor.velocity_bandwidth_hz, motor.damping_ratio)
-    alpha, gain = hs.converged_compensator(servo, controller.dt_s, frequency_hz)
-    state = new_sensor_filter(controller.skew_correction, controller.dt_s)[0]
-    filters = {"accelerometer_filter": hs.IDENTITY, "force_filter": hs.IDENTITY, "lowpass": hs.IDENTITY}
-    if state["enabled"]:
-        line = (tuple([0.0] * int(state["offset_ticks"]) + list(state["taps"])), (1.0,))
-        filters["force_filter" if state["delay_force"] else "accelerometer_filter"] = line
-        if state["lowpass"]:
-            filters["lowpass"] = (tuple(state["lowpass_b"]), tuple(state["lowpass_a"]))
-    experimental = rig.specimen.mass_kg if controller.experimental_mass_kg is None else controller.experimental_mass_kg
-    return hs.HybridLoop(controller.dt_s, mass_kg, frequency_hz, damping_ratio, servo, rig.load_cell.delay_ms * 1e-3,
-                         rig.accelerometer.delay_ms * 1e-3, rig.specimen.mass_kg, experimental, alpha=alpha, gain=gain, **filters)

@@ -20,10 +20,11 @@ import pytest
 from rtahs import channels as ch
 from rtahs.analysis import hybrid_stability as hs
 from rtahs.config import ControllerConfig
+from rtahs.loop_model import predicted_loop
 from rtahs.procedures.free_vibration import FreeVibration
 from rtahs.recording import Recording
 
-from .helpers import DT, predicted_loop, prescribed_plan, rig_config, run, tapered_sine
+from .helpers import DT, prescribed_plan, rig_config, run, tapered_sine
 
 TARGET_MASS_KG, TARGET_HZ = 15.0, 3.0
 
