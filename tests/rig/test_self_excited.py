@@ -33,7 +33,8 @@ def _rig_config(speed_m_s: float) -> RigConfig:
 
 
 def _free_decay(speed_m_s: float, duration_s: float = 30.0) -> np.ndarray:
-    """Heave [m] and pitch [rad] of the section released from 5 mm and 0.01 rad, every tick."""
+    """Heave [m] and pitch [rad] of the section released from 5 mm and 0.01 rad, every tick, up to
+    the tick where the rig's catch took the model (a growing response reaches it)."""
     mass = np.diag([SECTION.mass_kg_m, SECTION.inertia_kgm2_m]) * SPAN_M
     omega = 2 * np.pi * np.array([SECTION.frequency_heave_hz, SECTION.frequency_pitch_hz])
     damping = np.diag(2 * np.array([SECTION.damping_heave, SECTION.damping_pitch]) * omega) @ mass
@@ -42,7 +43,9 @@ def _free_decay(speed_m_s: float, duration_s: float = 30.0) -> np.ndarray:
     plan = RunPlan(n, DT_S, np.tile([0.005, 0.01], (n + 1, 1)), 1, (True, True),
                    (StructureSegment(0, mass, damping, stiffness),), True)
     record = ConventionalRig(_rig_config(speed_m_s), DT_S).run(plan, seed=1).record
-    return record[:, ch.N_MEAS + ch.OUT_TARGET : ch.N_MEAS + ch.OUT_TARGET + 2]
+    caught = np.flatnonzero(record[:, ch.N_MEAS + ch.OUT_STATUS] != 0.0)
+    end = int(caught[0]) if caught.size else n
+    return record[:end, ch.N_MEAS + ch.OUT_TARGET : ch.N_MEAS + ch.OUT_TARGET + 2]
 
 
 def _identified(speed_m_s: float) -> list:
