@@ -62,6 +62,7 @@ from rtahs.results.lock import CampaignLock, LockHeld, holder_may_run, read_lock
 
 if TYPE_CHECKING:  # the commands import what they use when they run: ``rtahs --help`` and ``validate`` start at once
     from rtahs.campaign.errors import CampaignError
+    from rtahs.campaign.executors import DaskSettings
     from rtahs.campaign.plan import Campaign, Run
     from rtahs.campaign.result import CampaignResult
 
@@ -224,8 +225,31 @@ def _print_deletion(out_dir: Path, deletion: manifest.Deletion, say: Callable[[s
         say(f"  delete  {path}")
 
 
+def _dask_settings(executor: str, scheduler: str | None, jobs: int, realtime: bool) -> DaskSettings | None:
+    """``--executor``/``--scheduler`` as the runner's Dask settings (None: local); a contradiction exits 2."""
+    from rtahs.campaign.executors import DASK, EXECUTORS, DaskSettings
+
+    if executor not in EXECUTORS:
+        _invalid(f"--executor {executor}: unknown; allowed: {', '.join(EXECUTORS)}")
+    if executor != DASK:
+        if scheduler is not None:
+            _invalid(f"--scheduler {scheduler}: only with --executor dask")
+        return None
+    if realtime:
+        _invalid("--executor dask: --realtime paces runs at this machine's clock; use --executor local")
+    if scheduler is not None and jobs != 1:
+        _invalid(f"--jobs {jobs} with --scheduler: the scheduler's workers take the runs; leave --jobs out")
+    return DaskSettings(scheduler, jobs)
+
+
+def _parallel_safe(kind: str) -> bool:
+    from rtahs.rig.registry import backend
+
+    return backend(kind).parallel_safe
+
+
 def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: bool, procedures: Path | None,
-             fail_fast: bool, max_failures: int | None) -> str:
+             fail_fast: bool, max_failures: int | None, executor: str = "local", scheduler: str | None = None) -> str:
     """The ``rtahs campaign`` command with these options, as a shell line (without --fresh and --dry-run)."""
     args = ["rtahs", "campaign", path, "--out", str(out)]
     if jobs != 1:
@@ -240,6 +264,8 @@ def _command(path: str, out: Path, jobs: int, sets: list[str] | None, realtime: 
         args.append("--fail-fast")
     elif max_failures is not None:
         args += ["--max-failures", str(max_failures)]
+    if executor != "local":
+        args += ["--executor", executor] + (["--scheduler", scheduler] if scheduler else [])
     return shlex.join(args)
 
 
@@ -287,13 +313,21 @@ def campaign_command(
     max_failures: Annotated[int | None, typer.Option("--max-failures", min=1, metavar="N",
                                                      help="Stop after N failed or aborted runs (exit 1).")] = None,
     strict: Strict = False,
+    executor: Annotated[str, typer.Option(metavar="local|dask", help="Where runs run: local (this machine: one after another, "
+                                          "or --jobs processes) or dask (Dask workers: a LocalCluster of --jobs processes, or "
+                                          "--scheduler's; needs pip install 'rtahs[dask]'). Same bytes either way.")] = "local",
+    scheduler: Annotated[str | None, typer.Option(metavar="tcp://HOST:PORT", help="With --executor dask: the running Dask "
+                                                  "scheduler whose workers take the runs (rtahs installed there; no shared "
+                                                  "file system needed: this process writes the results).")] = None,
 ) -> None:
     """Run a campaign: every run validated first, then run, stored, analyzed, summarized, reported; resumable."""
     if not keep_going and max_failures not in (None, 1):
         _invalid(f"--fail-fast stops at the first failed or aborted run; it contradicts --max-failures {max_failures}")
+    dask = _dask_settings(executor, scheduler, jobs, realtime)
     limit = 1 if not keep_going else max_failures
     try:
         from rtahs.campaign.display import status_tables
+        from rtahs.campaign.executors import DaskUnavailable
         from rtahs.campaign.runner import run_campaign
 
         campaign, runs = _plan(path, sets, procedures)
@@ -304,11 +338,13 @@ def campaign_command(
     if dry_run:
         _print_actions(campaign, runs, out_dir, resume)
         return
-    command = _command(path, out, jobs, sets, realtime, procedures, not keep_going, max_failures)
+    command = _command(path, out, jobs, sets, realtime, procedures, not keep_going, max_failures, executor, scheduler)
+    if dask is not None and not all(_parallel_safe(run.rig.kind) for run in runs):
+        _invalid("--executor dask: a rig of this campaign cannot be owned by a worker process (it runs here only): use --executor local")
     try:
         result = run_campaign(campaign, runs, out_dir, resume=resume, realtime=realtime, jobs=jobs, max_failures=limit,
-                              command=command + ("" if resume else " --fresh"))
-    except (LockHeld, manifest.ForeignFile) as error:
+                              command=command + ("" if resume else " --fresh"), dask=dask)
+    except (LockHeld, manifest.ForeignFile, DaskUnavailable) as error:
         _invalid(str(error))
     except KeyboardInterrupt as stop:  # the second Ctrl-C or SIGTERM; its message is the reason
         typer.echo(f"{campaign.spec.name}: {str(stop) or 'stopped at once'}; finished runs are intact; resume with: {command}", err=True)

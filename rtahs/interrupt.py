@@ -87,8 +87,9 @@ PR_SET_PDEATHSIG = 1  # linux/prctl.h
 REAP_TIMEOUT_S, REAP_POLL_S = 5.0, 0.01  # a SIGKILLed worker is gone in milliseconds
 
 
-def _init_worker(parent_pid: int) -> None:
-    """Initializer of worker processes: Ctrl-C and SIGTERM are the parent's business; die with it."""
+def ignore_stops_and_die_with(parent_pid: int) -> None:
+    """In a worker process: Ctrl-C and SIGTERM are the parent's business; die with it (initializer of
+    ``worker_pool``'s workers, and set up in the Dask workers of a LocalCluster the runner starts)."""
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
@@ -100,7 +101,7 @@ def _init_worker(parent_pid: int) -> None:
 def worker_pool(jobs: int) -> ProcessPoolExecutor:
     """``jobs`` forked worker processes (they share the parent's imports and compiled code) that
     ignore stop signals and die with this process."""
-    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker,
+    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=ignore_stops_and_die_with,
                                initargs=(os.getpid(),))
 
 

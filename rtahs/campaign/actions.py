@@ -2,12 +2,12 @@
 
 ``keep`` when its ``run.json`` says finished, the folder is intact (``rtahs.results.verify``: run id,
 inputs, the journal's hash of run.json, every file's hash) and the code that made it is this code
-(``rtahs.campaign.fingerprint``); ``re-analyse`` when only its analysis code changed; otherwise run
-it (new inputs, unfinished with the journal's last state, not intact and why, or simulation code
-changed). Stored runs no longer in the campaign are ``stale``: listed, never deleted.
+(``rtahs.campaign.fingerprint``); ``re-analyse`` when only its analysis code changed and its time
+series is stored; otherwise run it (new inputs, unfinished with the journal's last state, not
+intact and why, simulation code changed, analysis code changed on a run that kept metrics only,
+or its step now keeps time series that it did not). Stored runs no longer in the campaign are
+``stale``: listed, never deleted.
 """
-
-from __future__ import annotations
 
 from __future__ import annotations
 
@@ -20,18 +20,21 @@ from typing import Any
 from rtahs.campaign import fingerprint
 from rtahs.campaign.plan import Run
 from rtahs.results.journal import FINISHED, STARTED, last_states, read_journal
-from rtahs.results.layout import JOURNAL, RUNS_DIR, RUN_JSON, run_dir
+from rtahs.results.layout import JOURNAL, RUNS_DIR, RUN_JSON, STORE_METRICS, STORE_TIMESERIES, run_dir
 from rtahs.results.store import read_json
 from rtahs.results.verify import check_run, journal_hashes
 
 
 KEEP, NEW, UNFINISHED, FRESH, NOT_INTACT, SIMULATION_CHANGED, REANALYZE = (
     "keep", "new", "unfinished", "fresh", "not intact", "simulation code changed", "re-analyse")
+ANALYSIS_CHANGED, NO_TIMESERIES = "analysis code changed, no time series", "time series not kept"
 
 
 _TALLIES = {KEEP: "keep", NEW: "run (new inputs)", UNFINISHED: "run (unfinished)", FRESH: "run (fresh start)",
             NOT_INTACT: "run (not intact)", SIMULATION_CHANGED: "run (simulation code changed)",
-            REANALYZE: "re-analyse (analysis code changed)"}
+            REANALYZE: "re-analyse (analysis code changed)",
+            ANALYSIS_CHANGED: f"run (analysis code changed; it kept metrics only: store: {STORE_METRICS})",
+            NO_TIMESERIES: f"run (its step now keeps time series; it kept metrics only: store: {STORE_METRICS})"}
 
 
 @dataclass(frozen=True)
@@ -39,7 +42,7 @@ class Action:
     """What a session does with one planned run: keep it, re-analyse it or run it (and why)."""
 
     run: Run
-    kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse
+    kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse | ANALYSIS_CHANGED | NO_TIMESERIES
     why: str = ""  # unfinished: the journal's last state (or run.json's status); not intact: the first problem
     intact: bool = False  # its stored folder passed every check (rtahs.results.verify): its data may be tabled
 
@@ -100,14 +103,19 @@ def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> 
 
 
 def _finished_action(run: Run, record: dict[str, Any], problems: Sequence[str]) -> tuple[str, str]:
-    """A finished run's kind and why: not intact (its first problem), its code changed, or keep."""
+    """A finished run's kind and why: not intact (its first problem), its code changed, its step
+    wants the time series it did not keep, or keep. A run that kept more than its step now asks
+    (a time series, under ``store: metrics``) is kept as it is."""
     if problems:
         return NOT_INTACT, problems[0]
+    metrics_only = record.get("store", STORE_TIMESERIES) == STORE_METRICS
+    if metrics_only and run.store == STORE_TIMESERIES:
+        return NO_TIMESERIES, ""
     stored, current = record.get("code") or {}, fingerprint.of_procedure(run.procedure)
     if stored.get("simulation") != current.simulation:
         return SIMULATION_CHANGED, ""
     if stored.get("analysis") != current.analysis:
-        return REANALYZE, ""
+        return (ANALYSIS_CHANGED if metrics_only else REANALYZE), ""
     return KEEP, ""
 
 

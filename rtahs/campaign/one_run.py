@@ -3,7 +3,12 @@ chunk by chunk, then ``timeseries.parquet`` -> analyze (the stored file: float32
 only the channels the analysis uses read) -> per-run tables -> ``run.json``, written last, with the provenance (package
 versions, git revision and dirtiness, host, wall-clock times, tick timing), the code fingerprints
 (``code``) and the sha256 of every other file of the folder (``files``); the journal's end line
-records run.json's own sha256. A re-analysis (``reanalyze_run``) reads the stored time series,
+records run.json's own sha256. ``compute_run`` does the same in memory and writes no file (a Dask
+worker): it returns run.json's record and the files' bytes, which the client stores
+(``run_folder.store_files``), the same bytes as ``execute_run`` writes. A run of a step that keeps
+metrics only (``store: metrics``) is analyzed from its time series as stored, which is then
+dropped: its run.json says ``"store": "metrics"``, lists no time series in ``files`` and keeps
+the recording's ``dt_s``, tick count and metadata (``recording``). A re-analysis (``reanalyze_run``) reads the stored time series,
 rewrites the per-run tables and run.json (metrics, ``files``, ``code``, ``timing.reanalyzed_at``)
 and never touches the time series. A Python exception
 inside a run marks it ``failed`` (an ``OSError`` is the storage's, not the run's: it ends the
@@ -13,9 +18,6 @@ session), a safety trip ``aborted``; the campaign goes on unless
 
 from __future__ import annotations
 
-from __future__ import annotations
-
-import shutil
 import time
 import traceback
 from collections.abc import Callable
@@ -25,15 +27,16 @@ from typing import Any
 
 from rtahs.campaign import fingerprint
 from rtahs.campaign.plan import Run
+from rtahs.campaign.run_folder import FolderInMemory, FolderOnDisk, RunFolder
 from rtahs.execution import execute
 from rtahs.outcome import RunOutcome
 from rtahs.procedures import registry
 from rtahs.recording import Recording
 from rtahs.results.atomic import storage_failure
 from rtahs.results.journal import ABORTED, FAILED, INTERRUPTED, now_iso
-from rtahs.results.layout import RUN_JSON, TICK_TIMING, TIMESERIES
-from rtahs.results.store import TimeseriesWriter, read_json, read_timeseries, write_json, write_tick_timing
-from rtahs.results.tables import write_run_tables
+from rtahs.results.layout import RUN_JSON, STORE_METRICS, TICK_TIMING, TIMESERIES
+from rtahs.results.store import partial_path, read_json, read_timeseries, tick_timing_parquet, write_bytes, write_json
+from rtahs.results.tables import run_table_files
 from rtahs.results.verify import file_hashes
 from rtahs.rig.registry import build_rig
 
@@ -48,13 +51,13 @@ def base_record(run: Run) -> dict[str, Any]:
     }
 
 
-def execute_streamed(run: Run, path: Path, *, realtime: bool, stop_requested: Callable[[], bool] | None) -> tuple[RunOutcome, Recording]:
-    """Prepare and execute ``run``, its record streamed to the time series ``path`` as it goes; the
+def execute_streamed(run: Run, folder: RunFolder, *, realtime: bool, stop_requested: Callable[[], bool] | None) -> tuple[RunOutcome, Recording]:
+    """Prepare and execute ``run``, its record streamed to ``folder``'s time series as it goes; the
     outcome (no record) and the recording as stored (channels read when used). A run that raises
     leaves its partial time series (status partial). The plan, whose arrays grow with the run,
     is gone when this returns: the analysis does not hold it."""
     plan = registry.PROCEDURES[run.procedure].prepare(run.params, run.rig, run.controller)
-    writer = TimeseriesWriter(path, run.controller.dt_s, plan.metadata)
+    writer = folder.timeseries(run.controller.dt_s, plan.metadata)
     try:
         outcome = execute(plan, build_rig(run.rig, run.controller.dt_s), run.controller, run.seed, realtime=realtime,
                           stop_requested=stop_requested, sink=writer)
@@ -70,38 +73,61 @@ def execute_run(run: Run, directory: Path, *, realtime: bool, provenance: dict[s
     ``stop_requested`` reaches the stepped loop (operator stop); an ``interrupted`` run is stored
     but not analyzed. ``provenance`` (versions, git, host) is copied into the record.
     """
-    if directory.exists():
-        shutil.rmtree(directory)  # a re-run starts clean: nothing of an earlier attempt survives
-    directory.mkdir(parents=True)
+    record = _produce(run, FolderOnDisk(directory), realtime=realtime, provenance=provenance, stop_requested=stop_requested)
+    write_json(directory / RUN_JSON, record)
+    return record
+
+
+def compute_run(run: Run, *, provenance: dict[str, Any]) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """``execute_run`` without a file: run.json's record and the bytes of the run's other files by
+    name, for the caller to store (``run_folder.store_files``). Never paced (no wall clock)."""
+    folder = FolderInMemory()
+    return _produce(run, folder, realtime=False, provenance=provenance, stop_requested=None), folder.files
+
+
+def _produce(run: Run, folder: RunFolder, *, realtime: bool, provenance: dict[str, Any],
+             stop_requested: Callable[[], bool] | None) -> dict[str, Any]:
+    """Run, store in ``folder`` and analyze one run; returns its run.json record (not written)."""
     procedure = registry.PROCEDURES[run.procedure]
     started = time.perf_counter()
     record = base_record(run)
     stage = "run"
+    kept: dict[str, Any] = {}  # store: metrics: what run.json keeps of the recording
     try:
-        outcome, recording = execute_streamed(run, directory / TIMESERIES, realtime=realtime, stop_requested=stop_requested)
+        outcome, recording = execute_streamed(run, folder, realtime=realtime, stop_requested=stop_requested)
         record.update(status=outcome.status, reason=outcome.reason, trip_rule=outcome.trip_rule, trip=outcome.trip,
                       safety_events=outcome.safety_events, safety_events_dropped=outcome.safety_events_dropped,
                       simulated_s=recording.n_ticks * outcome.dt_s, timing=dict(outcome.timing, pacing=outcome.pacing))
+        if run.store == STORE_METRICS:
+            kept = {"dt_s": recording.dt_s, "n_ticks": recording.n_ticks, "metadata": recording.metadata}
         if outcome.pacing == "realtime":  # the wall clock's record, apart from the (deterministic) data
-            write_tick_timing(directory / TICK_TIMING, outcome.tick_compute_us, outcome.tick_late_us)
+            folder.put(TICK_TIMING, tick_timing_parquet(outcome.tick_compute_us, outcome.tick_late_us))
         if outcome.status != INTERRUPTED:  # a partial run is kept as data, not measured
             stage = "analysis"
             analysis = procedure.analyze(recording, run.params)  # as stored: float32 channels, JSON metadata
-            record["tables"] = write_run_tables(directory, analysis.tables)
-            record["metrics"] = analysis.metrics
+            _put_tables(folder.put, analysis.tables)
+            record["tables"], record["metrics"] = list(analysis.tables), analysis.metrics
     except Exception as exc:  # one run's bug must not stop the campaign: record it, go on
         if storage_failure(exc):  # the folder's failure (full, read-only), not the run's: the session ends
             raise
         record["error"] = traceback.format_exc()
         if record["status"] not in (ABORTED, INTERRUPTED):
             record.update(status=FAILED, reason=f"{stage} failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
+    if run.store == STORE_METRICS:  # analyzed as stored; now dropped (a failed run's partial stream too)
+        folder.discard(TIMESERIES)
+        folder.discard(partial_path(Path(TIMESERIES)).name)
+        record.update(store=STORE_METRICS, **({"recording": kept} if kept else {}))
     record["timing"]["run_wall_s"] = time.perf_counter() - started
     record["finished_at"] = now_iso()
     record.update(provenance)
-    record["files"] = file_hashes(directory)
-    record["timing"]["files"] = file_hashes(directory, clocked=True)
-    write_json(directory / RUN_JSON, record)
+    record["files"] = folder.hashes()
+    record["timing"]["files"] = folder.hashes(clocked=True)
     return record
+
+
+def _put_tables(put: Callable[[str, bytes], None], tables: dict[str, Any]) -> None:
+    for name, data in run_table_files(tables).items():
+        put(name, data)
 
 
 def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
@@ -120,8 +146,8 @@ def reanalyze_run(run: Run, directory: Path) -> dict[str, Any]:
     record.pop("error", None)
     try:
         analysis = registry.PROCEDURES[run.procedure].analyze(read_timeseries(directory / TIMESERIES), run.params)
-        record["tables"] = write_run_tables(directory, analysis.tables)
-        record["metrics"] = analysis.metrics
+        _put_tables(lambda name, data: write_bytes(directory / name, data), analysis.tables)
+        record["tables"], record["metrics"] = list(analysis.tables), analysis.metrics
     except Exception as exc:  # as in execute_run: recorded, the campaign goes on
         if storage_failure(exc):  # the folder's failure (full, read-only), not the analysis's: the session ends
             raise

@@ -32,6 +32,7 @@ from rtahs.campaign.overrides import apply_overrides
 from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.results.identity import run_id_of, sha256_of
+from rtahs.results.layout import STORE_TIMESERIES
 from rtahs.rig.registry import check_rig_config
 
 
@@ -48,7 +49,8 @@ class Campaign:
 
 @dataclass(frozen=True)
 class Run:
-    """One run's resolved inputs. ``grid`` holds the values its step varies (canonical keys)."""
+    """One run's resolved inputs. ``grid`` holds the values its step varies (canonical keys);
+    ``store`` what its step keeps of it (``timeseries`` or ``metrics``: not an input, not in the run id)."""
 
     run_id: str
     step: str
@@ -59,6 +61,7 @@ class Run:
     controller: ControllerConfig
     seed: int
     grid: dict[str, Any]
+    store: str = STORE_TIMESERIES
 
 
 def varied_text(run: Run, separator: str = ", ") -> str:
@@ -156,7 +159,7 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
               "controller": controller.model_dump(mode="json"), "seed": seed}
     run_id = run_id_of(inputs)
-    return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid)
+    return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid, step.store)
 
 
 def _located(exc: ConfigError, layers: dict[str, Layered]) -> CampaignError:
@@ -202,7 +205,8 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec) -> dict[str, Any]
     grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
     return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
             "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates,
-            "acceptance": [gate.model_dump(mode="json", exclude_defaults=True) for gate in step.acceptance]}
+            "acceptance": [gate.model_dump(mode="json", exclude_defaults=True) for gate in step.acceptance],
+            **({"store": step.store} if step.store != STORE_TIMESERIES else {})}  # the default left out: older folders' bytes
 
 
 def _remove(tree: dict[str, Any], path: tuple[str, ...]) -> None:

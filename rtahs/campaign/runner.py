@@ -13,8 +13,9 @@ Each call of ``run_campaign`` is a *session*:
    otherwise run it (new inputs, unfinished with the journal's last state, not intact and why, or
    simulation code changed). Stored runs no longer in the campaign are ``stale``: listed, never
    deleted, left out of the tables;
-3. run the others step by step in plan order, or ``jobs`` at a time in forked processes (simulated
-   only on rigs whose backend is ``parallel_safe``, never in real time), journalling planned -> started -> finished | failed | aborted |
+3. run the others step by step in plan order, or ``jobs`` at a time in forked processes, or on Dask
+   workers (``rtahs.campaign.executors``; only on rigs whose backend is ``parallel_safe``, never in
+   real time), journalling planned -> started -> finished | failed | aborted |
    interrupted in ``journal.jsonl`` (``rtahs.results.journal``, fsync'd at each transition; with
    ``jobs`` > 1 the runs that ended and the ones that replace them are written together, after
    the freed workers have their next runs);
@@ -36,6 +37,8 @@ ignore both signals; the parent submits no more runs and waits for the ones in f
 free runs: they finish). A second signal raises ``KeyboardInterrupt`` at once: the journal marks
 the runs in flight interrupted, workers are killed, the lock is released and the exception
 propagates (its message: the reason). Finished runs are never touched: every file is written whole or not at all.
+With Dask the same holds: the runs out on workers are waited for and stored by this process,
+which alone writes the folder; a second signal closes the client (and its LocalCluster).
 """
 
 from __future__ import annotations
@@ -46,8 +49,6 @@ import socket
 import threading
 from collections import deque
 from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, NoReturn
@@ -59,6 +60,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rtahs.campaign import fingerprint
 from rtahs.campaign.actions import KEEP, REANALYZE, plan_actions, stale_runs
 from rtahs.campaign.display import COMPILING, compile_cache_empty, run_label
+from rtahs.campaign.executors import RUNS_PER_THREAD, DaskPool, DaskSettings, LocalPool
 from rtahs.campaign.failures import FailureLimit
 from rtahs.campaign.one_run import base_record, execute_run, reanalyze_run
 from rtahs.campaign.plan import Campaign, Run, resolved_document
@@ -66,7 +68,7 @@ from rtahs.campaign.provenance import provenance
 from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, STOPPED_INTERRUPTED, CampaignResult
 from rtahs.campaign.summaries import rebuild
 from rtahs.exits import EXIT_INTERRUPTED
-from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole, kill_pool, worker_pool
+from rtahs.interrupt import REPORT_NOTICE, DeferredInterrupt, OutputConsole
 from rtahs.plots import preload as preload_report
 from rtahs.report.document import build_report
 from rtahs.results import manifest
@@ -102,20 +104,35 @@ def stopped_at_once(signal_name: str) -> str:
 
 
 def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resume: bool = True, realtime: bool = False,
-                 progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "") -> CampaignResult:
+                 progress: bool = True, jobs: int = 1, max_failures: int | None = None, command: str = "",
+                 dask: DaskSettings | None = None) -> CampaignResult:
     """Run ``runs`` of ``campaign`` into ``out_dir`` (the campaign's results folder); see the module docstring.
 
     ``resume=False`` first deletes what rtahs wrote in the folder (``manifest.fresh_deletion``).
     ``jobs`` > 1 runs a step's runs in that many forked processes (forced to 1 in real time or on
-    a rig a process cannot own). ``max_failures`` stops the session after that many failed or
+    a rig a process cannot own). ``dask`` sends them to Dask workers instead (``DaskPool``; never
+    in real time nor on such a rig: ``ValueError``); ``jobs`` then only draws the report's figures.
+    ``max_failures`` stops the session after that many failed or
     aborted runs (None: keep going). ``command`` is stored in the lock and the journal. Raises
     ``LockHeld`` if another live process holds the folder, ``manifest.ForeignFile`` (nothing
-    deleted) if ``--fresh`` finds a file rtahs did not write, ``KeyboardInterrupt`` on a second
+    deleted) if ``--fresh`` finds a file rtahs did not write, ``DaskUnavailable`` (nothing written)
+    when Dask is not installed or its scheduler cannot be reached, ``KeyboardInterrupt`` on a second
     Ctrl-C or SIGTERM, and the ``OSError`` of a storage failure (the journal holds whole lines).
     """
     console = OutputConsole(highlight=False)
+    local_only = realtime or not all(backend(run.rig.kind).parallel_safe for run in runs)
+    if dask is not None and local_only:
+        raise ValueError("Dask workers run neither in real time nor rigs a process cannot own")
     with DeferredInterrupt() as interrupt:  # from here a first Ctrl-C or SIGTERM only stops the session cleanly
-        lock = CampaignLock(out_dir, command).acquire()
+        pool = DaskPool(dask, provenance()) if dask is not None else None
+        if pool is not None:
+            console.print(pool.describe(), markup=False, soft_wrap=True)
+        try:
+            lock = CampaignLock(out_dir, command).acquire()
+        except BaseException:
+            if pool is not None:
+                pool.close(at_once=True)
+            raise
         try:
             if lock.warning:
                 Console(stderr=True, highlight=False).print(lock.warning, markup=False, soft_wrap=True)
@@ -124,13 +141,15 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
             manifest.start(out_dir)
             _remove_temporaries(out_dir)
             write_yaml(out_dir / CAMPAIGN_YAML, resolved_document(campaign))
-            if realtime or not all(backend(run.rig.kind).parallel_safe for run in runs):
+            if local_only:
                 jobs = 1
             with Journal(out_dir) as journal:
                 session = _Session(campaign, list(runs), out_dir, journal, console, interrupt, realtime=realtime, progress=progress,
-                                   jobs=jobs, max_failures=max_failures, command=command)
+                                   jobs=jobs, max_failures=max_failures, command=command, dask=pool)
                 return session.run()
         finally:
+            if pool is not None:
+                pool.close(at_once=True)  # closed already unless the session ended early
             lock.release()
 
 
@@ -146,7 +165,7 @@ class _Session:
 
     def __init__(self, campaign: Campaign, runs: list[Run], out_dir: Path, journal: Journal, console: Console,
                  interrupt: DeferredInterrupt, *, realtime: bool, progress: bool, jobs: int, max_failures: int | None,
-                 command: str) -> None:
+                 command: str, dask: DaskPool | None = None) -> None:
         self.campaign, self.runs, self.out_dir, self.journal, self.console = campaign, runs, out_dir, journal, console
         self.realtime, self.jobs, self.command = realtime, jobs, command
         self.limit = FailureLimit(max_failures)
@@ -158,7 +177,9 @@ class _Session:
         self.reanalyze: set[str] = set()  # runs whose analysis alone is redone
         self.intact: set[str] = set()  # runs whose stored data may be tabled: intact at the start, or written now
         self.in_flight: dict[str, Run] = {}
-        self.pool: ProcessPoolExecutor | None = None
+        self.dask = dask  # the Dask workers, else --jobs forked processes (opened when needed)
+        self.pool: LocalPool | DaskPool | None = None
+        self.workers = dask.slots // RUNS_PER_THREAD if dask is not None else jobs  # runs at once, for the speed shown
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
         self.unwritten: list[dict[str, Any]] = []  # journal lines of runs that ended or started since the last write
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}
@@ -192,7 +213,8 @@ class _Session:
                                f"tables; --dry-run lists them)", markup=False, soft_wrap=True)
         try:  # from the journal's begin line to its end line, a second stop signal ends the session cleanly
             journal.begin(pid=os.getpid(), host=socket.gethostname(), command=self.command, runs=len(self.runs),
-                          keep=len(result.kept), to_run=len(todo), jobs=self.jobs)
+                          keep=len(result.kept), to_run=len(todo), jobs=self.jobs,
+                          **({"executor": "dask", "workers": self.workers} if self.dask is not None else {}))
             journal.planned([run for run in self.runs if run.run_id in todo])
             if todo - self.reanalyze and compile_cache_empty():
                 self.console.print(COMPILING, markup=False, soft_wrap=True)
@@ -224,7 +246,7 @@ class _Session:
                     step_runs = list(step_iter)
                     pending = [run for run in step_runs if run.run_id in todo]
                     if pending and not self.stop_reason():
-                        (self._run_sequential if self.jobs == 1 else self._run_parallel)(pending)
+                        (self._run_sequential if self.jobs == 1 and self.dask is None else self._run_parallel)(pending)
                     done += [run.run_id for run in step_runs]
                     stopped = self.stop_reason()
                     # on a stop, the tables show every intact run of the campaign (later steps' kept ones too)
@@ -273,25 +295,29 @@ class _Session:
         When runs finish, their results are taken in, the freed workers get their next runs, and
         only then is the journal written, once, for both: a worker never waits for an fsync.
         """
-        queue = deque(self._warm_up(pending))
+        if self.dask is not None:  # its workers cannot read the stored time series: re-analyses here
+            self._run_sequential([run for run in pending if run.run_id in self.reanalyze])
+            queue = deque(run for run in pending if run.run_id not in self.reanalyze)
+        else:
+            queue = deque(self._warm_up(pending))
         if not queue:
             return
-        futures: dict[Future, Run] = {}
+        futures: dict[Any, Run] = {}
         self._submit(queue, futures)
         if self.preloading is None:  # the parent mostly waits: meanwhile import the plotting library the report needs,
             self.preloading = threading.Thread(target=preload_report, name="preload-report", daemon=True)
             self.preloading.start()  # in a thread, so that a finished run is never kept waiting for it
         while futures:
             self._write_unwritten()
-            finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-            for future in finished:
+            pool = self._open_pool()
+            for future in pool.completed(futures):
                 run = futures.pop(future)
                 try:
-                    record = future.result()
-                except Exception as exc:  # the worker died (BrokenProcessPool) or its result was lost
-                    if storage_failure(exc):  # the folder's failure in a worker (full, read-only): the session ends
+                    record = pool.record(future, run, run_dir(self.out_dir, run.run_id))
+                except Exception as exc:  # the worker died (BrokenProcessPool, KilledWorker) or its result was lost
+                    if storage_failure(exc):  # the folder's failure (full, read-only; in a worker or here): the session ends
                         raise
-                    if isinstance(exc, BrokenProcessPool):
+                    if pool.broken(exc):
                         self._close_pool(at_once=True)
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
                 self.unwritten.append(self._settle(run, record))
@@ -317,35 +343,31 @@ class _Session:
         done = {run.run_id for run in first.values()}
         return [run for run in pending if run.run_id not in done]
 
-    def _submit(self, queue: deque[Run], futures: dict[Future, Run]) -> None:
+    def _submit(self, queue: deque[Run], futures: dict[Any, Run]) -> None:
         """Fill the free workers from ``queue`` (unless stopping); their journal lines join the unwritten ones."""
-        while queue and len(futures) < self.jobs and not self.stop_reason():
+        while queue and len(futures) < self._open_pool().slots and not self.stop_reason():
             run = queue.popleft()
-            directory = run_dir(self.out_dir, run.run_id)
-            pool = self._open_pool()
-            futures[pool.submit(reanalyze_run, run, directory) if run.run_id in self.reanalyze else
-                    pool.submit(execute_run, run, directory, realtime=False, provenance=self.provenance)] = run
+            futures[self._open_pool().submit(run, run_dir(self.out_dir, run.run_id), analysis_only=run.run_id in self.reanalyze)] = run
             self.unwritten.append(self._start(run))
 
     def _write_unwritten(self) -> None:
         lines, self.unwritten = self.unwritten, []
         self.journal.write(lines)
 
-    def _open_pool(self) -> ProcessPoolExecutor:
+    def _open_pool(self) -> LocalPool | DaskPool:
         if self.pool is None:
-            if self.preloading is not None:
-                self.preloading.join()  # a replacement pool (the last one broke): never fork in the middle of an import
-            self.pool = worker_pool(self.jobs)
+            if self.dask is not None:
+                self.pool = self.dask
+            else:
+                if self.preloading is not None:
+                    self.preloading.join()  # a replacement pool (the last one broke): never fork in the middle of an import
+                self.pool = LocalPool(self.jobs, self.provenance)
         return self.pool
 
     def _close_pool(self, *, at_once: bool) -> None:
         pool, self.pool = self.pool, None
-        if pool is None:
-            return
-        if at_once:
-            kill_pool(pool)
-        else:
-            pool.shutdown(wait=True, cancel_futures=True)
+        if pool is not None:
+            pool.close(at_once=at_once)
 
     def _lost(self, run: Run, reason: str) -> dict[str, Any]:
         """The record of a run whose worker died: failed, stored so that the tables show it."""
@@ -382,7 +404,7 @@ class _Session:
             self.rate["wall_s"] += record.get("timing", {}).get("run_wall_s", 0.0)
         if self.bar:
             wall = self.rate["wall_s"]
-            speed = f"{self.rate['simulated_s'] / wall * self.jobs:,.0f} sim-s/s" if wall > 0 else ""
+            speed = f"{self.rate['simulated_s'] / wall * self.workers:,.0f} sim-s/s" if wall > 0 else ""
             self.bar.update(self.task, advance=1, description=run_label(run), rate=speed)
         return run_line(run, status, reason, run_json_sha256=_sha256_of(run_dir(self.out_dir, run.run_id) / RUN_JSON),
                         analysis_only=run.run_id in self.reanalyze)

@@ -18,6 +18,8 @@ A campaign (``campaigns/*.yaml``)::
           product: {key: [values]}   # cartesian product, keys in the given order
           zip: {key: [values]}       # equal lengths; combined as product x zip
         replicates: 1                # > 1 adds params.replicate = 0..n-1
+        store: timeseries            # what each run keeps: timeseries (default) or metrics (its metrics
+                                     # and tables only: large studies; no figure needs the time series)
         acceptance:                  # gates on the step's summary (GateSpec; docs/report.md)
           - {name: delay, metric: max_abs_delay_ms, where: {compensation: improved_aic}, at_most: 1.0}
 
@@ -32,7 +34,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, Field, ValidationError
 
@@ -41,6 +43,7 @@ from rtahs.campaign.loader import Document, join
 from rtahs.acceptance import GATE_TESTS, GateSpec
 from rtahs.config import IDENTIFIER, MAX_NAME_CHARS, Model
 from rtahs.results.identity import SETTINGS
+from rtahs.results.layout import STORE_TIMESERIES, STORES
 
 CAMPAIGN_NAME = r"^[a-z0-9_-]+$"
 MAX_RUNS = 10_000  # runs in one campaign (each is planned and prepared before any runs)
@@ -109,6 +112,7 @@ class StepSpec(Model):
     grid: GridSpec = GridSpec()
     replicates: Annotated[int, Field(ge=1)] = 1
     acceptance: list[GateSpec] = []
+    store: Literal[STORES] = STORE_TIMESERIES  # type: ignore[valid-type]
 
 
 class CampaignSpec(Model):

@@ -24,6 +24,8 @@ TICK_TIMING = "tick_timing.parquet"  # real-time runs only: each tick's compute 
 REPLAY_DIR = "replay"  # a run's replays (rtahs replay), one folder per label
 SUMMARY_DIR = "summary"
 REPORT_DIR = "report"
+STORE_TIMESERIES, STORE_METRICS = "timeseries", "metrics"  # what a step keeps of each run (its `store:`)
+STORES = (STORE_TIMESERIES, STORE_METRICS)
 
 
 def run_dir(out_dir: Path, run_id: str) -> Path:

@@ -70,9 +70,13 @@ def write_yaml(path: Path, value: Any) -> None:
     write_bytes(path, yaml.safe_dump(jsonable(value), sort_keys=False, allow_unicode=True).encode())
 
 
-def write_table_csv(path: Path, table: pd.DataFrame) -> None:
+def table_csv(table: pd.DataFrame) -> bytes:
     """``table`` as CSV without the index; floats as ``%.10g``."""
-    write_bytes(path, table.to_csv(index=False, float_format=FLOAT_FORMAT, lineterminator="\n").encode())
+    return table.to_csv(index=False, float_format=FLOAT_FORMAT, lineterminator="\n").encode()
+
+
+def write_table_csv(path: Path, table: pd.DataFrame) -> None:
+    write_bytes(path, table_csv(table))
 
 
 def read_table_csv(path: Path) -> pd.DataFrame:
@@ -142,12 +146,17 @@ class TimeseriesWriter:
         self.partial = partial_path(path)
         self._metadata_json = json.dumps(jsonable(metadata))
         self._schema = _timeseries_schema(RECORD_FIELDS, dt_s, self._metadata_json, PARTIAL, "")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        claim(self.partial)  # in the results folder's manifest before it exists (--fresh may delete it)
         with naming(self.partial):  # Arrow's errors name no file
-            self._file = pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
+            self._file = self._open()
             self._stream = pa.ipc.new_stream(self._file, self._schema)
             self._file.flush()
+
+    def _open(self) -> pa.NativeFile:
+        """Where the Arrow stream goes: the partial file, claimed in the results folder's manifest
+        before it exists (--fresh may delete it)."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        claim(self.partial)
+        return pa.BufferedOutputStream(pa.OSFile(str(self.partial), "wb"), buffer_size=1 << 20)
 
     def __call__(self, chunk: np.ndarray) -> None:
         """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run; it is in
@@ -171,12 +180,45 @@ class TimeseriesWriter:
         """The run ended ``status`` (``reason``): write ``path``, remove the stream; the recording as
         stored (``read_timeseries(path)``)."""
         self.close()
-        schema = _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
+        schema = self._final_schema(status, reason)
         with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
             write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
         return read_timeseries(self.path)
+
+    def _final_schema(self, status: str, reason: str) -> pa.Schema:
+        return _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
+
+
+class TimeseriesBuffer(TimeseriesWriter):
+    """``TimeseriesWriter`` in memory, for a process that writes no file (a Dask worker).
+
+    The same bytes, kept in ``files`` under the names the writer gives its files (``path`` is
+    only named): the Arrow stream as ``timeseries.partial.arrows`` once ``close``d (a run that
+    raised), and after ``finish`` the Parquet file alone, whose recording ``finish`` returns
+    (read from those bytes, as ``read_timeseries`` reads the file).
+    """
+
+    def __init__(self, path: Path, dt_s: float, metadata: dict[str, Any], files: dict[str, bytes]) -> None:
+        self.files = files
+        super().__init__(path, dt_s, metadata)
+
+    def _open(self) -> pa.NativeFile:
+        return pa.BufferOutputStream()
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._stream.close()
+            self.files[self.partial.name] = self._file.getvalue().to_pybytes()  # getvalue closes the stream
+
+    def finish(self, status: str, reason: str) -> Recording:
+        self.close()
+        sink = io.BytesIO()
+        _write_row_groups(sink, self._final_schema(status, reason), _row_groups(pa.ipc.open_stream(self.files.pop(self.partial.name))))
+        self.files[self.path.name] = data = sink.getvalue()
+        pa.default_memory_pool().release_unused()
+        return read_timeseries(pa.py_buffer(data))
 
 
 def _row_groups(batches: Iterable[pa.RecordBatch]) -> Iterator[pa.Table]:
@@ -199,7 +241,7 @@ class StoredChannels(Mapping[str, np.ndarray]):
     """A time series file's channels by name, each read from the file when first asked for (and
     kept): an analysis holds in memory only the channels it uses, in their stored dtypes."""
 
-    def __init__(self, path: Path, names: Iterable[str], n_rows: int) -> None:
+    def __init__(self, path: Path | pa.Buffer, names: Iterable[str], n_rows: int) -> None:
         self._path, self._names = path, tuple(names)
         self.n_rows = n_rows  # each channel's length, from the file's footer: no channel read for it
         self._read: dict[str, np.ndarray] = {}
@@ -218,7 +260,7 @@ class StoredChannels(Mapping[str, np.ndarray]):
         return len(self._names)
 
 
-def _read_column(path: Path, name: str) -> np.ndarray:
+def _read_column(path: Path | pa.Buffer, name: str) -> np.ndarray:
     """One column of a Parquet file, row group by row group into one array: in memory the column
     and one row group of it, never the file (Arrow's freed buffers are given back at once)."""
     parquet = pq.ParquetFile(path)
@@ -239,9 +281,9 @@ def _recording(schema: pa.Schema, channels: Mapping[str, np.ndarray]) -> Recordi
                      meta.get("reason", ""))
 
 
-def read_timeseries(path: Path) -> Recording:
-    """A recording written by ``write_timeseries`` or ``TimeseriesWriter``, channels in their
-    stored dtypes, each read when first used (``StoredChannels``)."""
+def read_timeseries(path: Path | pa.Buffer) -> Recording:
+    """A recording written by ``write_timeseries`` or ``TimeseriesWriter`` (a file, or its bytes),
+    channels in their stored dtypes, each read when first used (``StoredChannels``)."""
     schema = pq.read_schema(path)
     return _recording(schema, StoredChannels(path, schema.names, pq.read_metadata(path).num_rows))
 
@@ -288,12 +330,12 @@ def _uniform_columns(frame: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def write_tick_timing(path: Path, compute_us: np.ndarray, late_us: np.ndarray) -> None:
-    """A paced run's per-tick compute time and lateness against the schedule, in microseconds."""
+def tick_timing_parquet(compute_us: np.ndarray, late_us: np.ndarray) -> bytes:
+    """A paced run's per-tick compute time and lateness against the schedule, in microseconds (Parquet)."""
     table = pa.table({"tick": pa.array(np.arange(compute_us.size, dtype=np.int32)),
                       "compute_us": pa.array(np.asarray(compute_us, dtype=np.float32)),
                       "late_us": pa.array(np.asarray(late_us, dtype=np.float32))})
-    write_bytes(path, _parquet_bytes(table))
+    return _parquet_bytes(table)
 
 
 def read_tick_timing(path: Path) -> pd.DataFrame:

@@ -1,0 +1,166 @@
+"""Where a session's runs run when not one after another in its own process: ``LocalPool`` or ``DaskPool``.
+
+Both take runs in plan order and hand back each run's run.json record once its folder is stored;
+the runner (``rtahs.campaign.runner``) keeps the journal, the failure limit and the stop signals
+the same for both.
+
+- ``LocalPool`` (``--jobs N``): N forked processes on this machine (``rtahs.interrupt.worker_pool``);
+  each writes its run's folder itself (``one_run.execute_run``) and re-analyses in place.
+- ``DaskPool`` (``--executor dask``): the runs go to Dask workers, a ``distributed.LocalCluster``
+  of ``--jobs`` worker processes (one thread each) started here, or the workers of a running
+  scheduler (``--scheduler tcp://HOST:PORT``). A worker writes no file: it returns run.json's
+  record and the bytes of the run's other files (``one_run.compute_run``), and the client alone
+  stores them (``run_folder.store_files``), so the workers need rtahs installed but no shared
+  file system. At most ``slots`` runs are out at once (two per worker thread: a worker never
+  waits for the client to store a result), taken as they complete (``distributed.as_completed``),
+  so the client's memory does not grow with the campaign. A worker that dies loses only the runs
+  it held: the scheduler gives them to another worker (``distributed.scheduler.allowed-failures``
+  times; then the run is failed, ``KilledWorker``). The workers of a LocalCluster ignore Ctrl-C
+  and SIGTERM (the client decides, as with ``--jobs``) and die with the client.
+
+A re-analysis (only the analysis code changed) reads the stored time series, which a Dask worker
+cannot see: with ``DaskPool`` the runner does those in its own process.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rtahs.campaign.one_run import compute_run, execute_run, reanalyze_run
+from rtahs.campaign.plan import Run
+from rtahs.campaign.run_folder import store_files
+from rtahs.interrupt import kill_pool, worker_pool
+
+LOCAL, DASK = "local", "dask"
+EXECUTORS = (LOCAL, DASK)
+DASK_EXTRA = "pip install 'rtahs[dask]'"
+RUNS_PER_THREAD = 2  # Dask runs out at once per worker thread
+CLOSE_TIMEOUT_S = 5.0
+
+
+class DaskUnavailable(RuntimeError):
+    """``--executor dask`` without dask installed, or a scheduler that cannot be reached (one line)."""
+
+
+@dataclass(frozen=True)
+class DaskSettings:
+    """``--executor dask``: a running scheduler's address, or None for a LocalCluster of ``workers`` processes."""
+
+    scheduler: str | None
+    workers: int
+
+
+class LocalPool:
+    """``jobs`` forked worker processes; each run's worker writes its folder."""
+
+    analyses_here = False  # re-analyses go to the workers like runs
+
+    def __init__(self, jobs: int, provenance: dict[str, Any]) -> None:
+        self.slots, self.provenance = jobs, provenance
+        self.pool = worker_pool(jobs)
+
+    def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Future:
+        if analysis_only:
+            return self.pool.submit(reanalyze_run, run, directory)
+        return self.pool.submit(execute_run, run, directory, realtime=False, provenance=self.provenance)
+
+    def completed(self, futures: Iterable[Future]) -> list[Future]:
+        """The futures among ``futures`` that are done, waiting for one at least."""
+        return list(wait(list(futures), return_when=FIRST_COMPLETED)[0])
+
+    def record(self, future: Future, run: Run, directory: Path) -> dict[str, Any]:
+        """The run.json record of a done run (its worker wrote the folder); raises what the worker raised."""
+        return future.result()
+
+    @staticmethod
+    def broken(error: BaseException) -> bool:
+        """Whether ``error`` means the pool is gone (a worker died): the runner opens a new one."""
+        return isinstance(error, BrokenProcessPool)
+
+    def close(self, *, at_once: bool) -> None:
+        if at_once:
+            kill_pool(self.pool)
+        else:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskPool:
+    """The runs on Dask workers (module docstring); the client stores their folders."""
+
+    analyses_here = True  # a worker cannot read the stored time series
+
+    def __init__(self, settings: DaskSettings, provenance: dict[str, Any]) -> None:
+        try:
+            import distributed
+
+            from rtahs.campaign.dask_worker import QuietWorker
+        except ImportError:
+            raise DaskUnavailable(f"--executor dask needs dask and distributed: {DASK_EXTRA}") from None
+        self.provenance = provenance
+        started = time.perf_counter()
+        self.cluster: Any = None
+        try:
+            if settings.scheduler is None:
+                self.cluster = distributed.LocalCluster(n_workers=settings.workers, threads_per_worker=1, processes=True,
+                                                        dashboard_address=None, silence_logs=40)  # logging.ERROR
+                self.client = distributed.Client(self.cluster, set_as_default=False)
+                self.client.register_plugin(QuietWorker(os.getpid()), name="rtahs-quiet-worker")
+            else:
+                self.client = distributed.Client(settings.scheduler, set_as_default=False, timeout=10)
+        except (OSError, TimeoutError) as error:
+            self.close(at_once=True)
+            raise DaskUnavailable(f"--scheduler {settings.scheduler}: cannot reach the Dask scheduler: "
+                                  f"{type(error).__name__}: {' '.join(str(error).split())}") from None
+        threads = sum(self.client.nthreads().values())
+        if threads == 0:
+            self.close(at_once=True)
+            raise DaskUnavailable(f"--scheduler {settings.scheduler}: the Dask scheduler has no workers")
+        self.slots = RUNS_PER_THREAD * threads
+        self.workers = len(self.client.nthreads())
+        self.startup_s = time.perf_counter() - started
+        self._completed = distributed.as_completed(loop=self.client.loop)  # the client's loop: no default client is set
+
+    def describe(self) -> str:
+        """One line: where the runs go, and how long the cluster took to start."""
+        where = f"a LocalCluster of {self.workers} worker process(es)" if self.cluster is not None else f"{self.client.scheduler.address}"
+        return f"dask: runs on {where}, {self.slots // RUNS_PER_THREAD} thread(s) (connected in {self.startup_s:.1f} s)"
+
+    def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Any:
+        assert not analysis_only, "re-analyses are done in the client (analyses_here)"
+        future = self.client.submit(compute_run, run, provenance=self.provenance, pure=False, key=f"run-{run.run_id}-{time.monotonic_ns()}")
+        self._completed.add(future)
+        return future
+
+    def completed(self, futures: Iterable[Any]) -> list[Any]:
+        """The runs done since the last call (``futures`` are the ones out: the same set), waiting for one at least."""
+        return self._completed.next_batch(block=True)
+
+    def record(self, future: Any, run: Run, directory: Path) -> dict[str, Any]:
+        """Store a done run's folder from what its worker returned; its run.json record."""
+        record, files = future.result()
+        future.release()
+        store_files(directory, files, record)
+        return record
+
+    @staticmethod
+    def broken(error: BaseException) -> bool:
+        return False  # a worker that died is replaced by its nanny or the cluster; the scheduler carries on
+
+    def close(self, *, at_once: bool) -> None:
+        """Let go of the workers (a closed client's runs are dropped by the scheduler); a LocalCluster's
+        processes end (``at_once``: nothing waits for the runs in flight, which are lost anyway)."""
+        client, cluster = getattr(self, "client", None), self.cluster
+        self.client, self.cluster = None, None  # closed once
+        if client is not None:
+            client.close(timeout=CLOSE_TIMEOUT_S)
+        if cluster is not None:
+            cluster.close(timeout=CLOSE_TIMEOUT_S)
+
+
