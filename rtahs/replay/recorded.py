@@ -15,7 +15,7 @@ from rtahs.config import ControllerConfig, Model, RigConfig
 from rtahs.procedures.base import Procedure
 from rtahs.procedures.registry import PROCEDURES
 from rtahs.recording import Recording
-from rtahs.results.layout import RUN_JSON, TIMESERIES
+from rtahs.results.layout import RUN_JSON, STORE_METRICS, TIMESERIES
 from rtahs.results.store import read_json, read_timeseries
 
 
@@ -65,13 +65,15 @@ def load_run(run_dir: str | Path) -> RecordedRun:
     if not directory.is_dir():
         raise ReplayError(f"{directory}: no such run folder")
     run_json, timeseries = directory / RUN_JSON, directory / TIMESERIES
-    for path in (run_json, timeseries):
-        if not path.is_file():
-            raise ReplayError(f"{directory}: not a run folder (no {path.name})")
+    if not run_json.is_file():
+        raise ReplayError(f"{directory}: not a run folder (no {run_json.name})")
     try:
         record = read_json(run_json)
     except ValueError as exc:
         raise ReplayError(f"{run_json}: not valid JSON: {exc}") from None
+    if not timeseries.is_file():
+        kept = f": its step kept metrics only (store: {STORE_METRICS}); nothing to replay" if record.get("store") == STORE_METRICS else ""
+        raise ReplayError(f"{directory}: not a run folder (no {timeseries.name}){kept}")
     missing = [key for key in ("procedure", "params", "rig", "controller", "seed") if key not in record]
     if missing:
         raise ReplayError(f"{run_json}: missing {', '.join(missing)}: not a run record written by the campaign runner")

@@ -34,6 +34,7 @@ from rtahs.results.atomic import storage_failure
 from rtahs.results.identity import SETTINGS
 from rtahs.results.layout import CAMPAIGN_YAML, REPORT_DIR, RUNS_TABLE, RUN_JSON, TICK_TIMING, run_dir, summary_file
 from rtahs.results.store import read_json, read_tick_timing, write_bytes
+from rtahs.results.tables import TimeseriesNotStored
 
 CONTENTS_MARK = "<!--contents-->"
 GATES_NOTE = ("Each gate holds a metric of the step's summary to the campaign's criterion; pass: inside the allowed band, farther than "
@@ -164,7 +165,12 @@ def _step_section(results_dir: Path, name: str, step_runs: pd.DataFrame, runs: p
             after_md += [f"### summary/{csv.name} ({len(table)} rows)\n", parts.markdown_table(parts.without_run_ids(table))]
             link = f'<p><a href="../summary/{html.escape(csv.name)}">summary/{html.escape(csv.name)}</a> (CSV, {len(table)} rows)</p>'
             after_html.append(parts.details(f"summary/{csv.name}: {len(table)} rows", link + parts.html_table(table)))
-    figures = procedure.figures(results, out)
+    try:
+        figures = procedure.figures(results, out)
+    except TimeseriesNotStored as exc:  # store: metrics: the step's tables are all there, its figures cannot be
+        figures = []
+        md.append(f"No figures: {exc}.\n")
+        body.append(f"<p><strong>No figures</strong>: {html.escape(str(exc))}.</p>")
     timing_table, timing_figure = _realtime(results_dir, name, step_runs, out)
     if timing_figure is not None:
         after_md += ["### Real-time performance (runs paced at the wall clock)\n", parts.markdown_table(timing_table)]
