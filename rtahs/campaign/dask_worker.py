@@ -1,4 +1,5 @@
-"""What the runner sets up in the Dask workers of a LocalCluster it starts (imported with dask only)."""
+"""What the runner sets up in Dask workers (imported with dask only): the plugin of a LocalCluster's
+workers (``QuietWorker``) and the warm-up of every worker (``warm``)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ from typing import Any
 
 from distributed import WorkerPlugin
 
+from rtahs.campaign.one_run import compute_run
+from rtahs.campaign.plan import Run
 from rtahs.interrupt import ignore_stops_and_die_with
 
 
@@ -18,3 +21,11 @@ class QuietWorker(WorkerPlugin):
 
     def setup(self, worker: Any) -> None:
         ignore_stops_and_die_with(self.client_pid)
+
+
+def warm(runs: list[Run]) -> None:
+    """Run each of ``runs`` here once and drop what it made (nothing is written): the worker's
+    imports, compiled code and code fingerprints are loaded before the campaign's runs arrive, as
+    the local runner's warm-up does before it forks."""
+    for run in runs:
+        compute_run(run, provenance={})

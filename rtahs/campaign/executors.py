@@ -100,7 +100,7 @@ class DaskPool:
         try:
             import distributed
 
-            from rtahs.campaign.dask_worker import QuietWorker
+            from rtahs.campaign.dask_worker import QuietWorker, warm
         except ImportError:
             raise DaskUnavailable(f"--executor dask needs dask and distributed: {DASK_EXTRA}") from None
         self.provenance = provenance
@@ -109,7 +109,7 @@ class DaskPool:
         try:
             if settings.scheduler is None:
                 self.cluster = distributed.LocalCluster(n_workers=settings.workers, threads_per_worker=1, processes=True,
-                                                        dashboard_address=None, silence_logs=40)  # logging.ERROR
+                                                        dashboard_address=":0", silence_logs=40)  # any free port; logging.ERROR
                 self.client = distributed.Client(self.cluster, set_as_default=False)
                 self.client.register_plugin(QuietWorker(os.getpid()), name="rtahs-quiet-worker")
             else:
@@ -126,11 +126,28 @@ class DaskPool:
         self.workers = len(self.client.nthreads())
         self.startup_s = time.perf_counter() - started
         self._completed = distributed.as_completed(loop=self.client.loop)  # the client's loop: no default client is set
+        self._warm = warm
+        self.warmed: set[str] = set()  # procedure kinds every worker has run once
 
     def describe(self) -> str:
         """One line: where the runs go, and how long the cluster took to start."""
         where = f"a LocalCluster of {self.workers} worker process(es)" if self.cluster is not None else f"{self.client.scheduler.address}"
         return f"dask: runs on {where}, {self.slots // RUNS_PER_THREAD} thread(s) (connected in {self.startup_s:.1f} s)"
+
+    def warm_up(self, runs: Iterable[Run]) -> float:
+        """Every worker runs the first of ``runs`` of each procedure kind not run yet, dropping
+        what it made (``dask_worker.warm``): its imports and compiled code are loaded before the
+        campaign's runs come, as a forked worker inherits them. Returns the seconds it took."""
+        first: dict[str, Run] = {}
+        for run in runs:
+            if run.procedure not in self.warmed:
+                first.setdefault(run.procedure, run)
+        if not first:
+            return 0.0
+        started = time.perf_counter()
+        self.client.run(self._warm, list(first.values()))
+        self.warmed.update(first)
+        return time.perf_counter() - started
 
     def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Any:
         assert not analysis_only, "re-analyses are done in the client (analyses_here)"

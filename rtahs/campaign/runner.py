@@ -298,6 +298,10 @@ class _Session:
         if self.dask is not None:  # its workers cannot read the stored time series: re-analyses here
             self._run_sequential([run for run in pending if run.run_id in self.reanalyze])
             queue = deque(run for run in pending if run.run_id not in self.reanalyze)
+            warm_s = self.dask.warm_up(queue)
+            if warm_s:
+                self.console.print(f"dask: workers warmed up in {warm_s:.1f} s (each ran a run of each procedure once)", markup=False,
+                                   soft_wrap=True)
         else:
             queue = deque(self._warm_up(pending))
         if not queue:
