@@ -42,7 +42,8 @@ LOCAL, DASK = "local", "dask"
 EXECUTORS = (LOCAL, DASK)
 DASK_EXTRA = "pip install 'rtahs[dask]'"
 RUNS_PER_THREAD = 2  # Dask runs out at once per worker thread
-CLOSE_TIMEOUT_S = 5.0
+CLIENT_CLOSE_TIMEOUT_S = 5.0
+CLUSTER_CLOSE_TIMEOUT_S = 1.0  # then a LocalCluster's workers are killed: every result they made is in already
 
 
 class DaskUnavailable(RuntimeError):
@@ -125,7 +126,11 @@ class DaskPool:
         self.slots = RUNS_PER_THREAD * threads
         self.workers = len(self.client.nthreads())
         self.startup_s = time.perf_counter() - started
-        self._completed = distributed.as_completed(loop=self.client.loop)  # the client's loop: no default client is set
+        # results fetched by the client's own thread as runs complete, while this one stores the
+        # previous ones (a worker busy with a run answers slowly: it holds the GIL); the client's
+        # loop named, since no default client is set
+        self._completed = distributed.as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
+        self._results: dict[Any, Any] = {}  # done futures -> what they returned (or how they failed)
         self._warm = warm
         self.warmed: set[str] = set()  # procedure kinds every worker has run once
 
@@ -157,12 +162,21 @@ class DaskPool:
 
     def completed(self, futures: Iterable[Any]) -> list[Any]:
         """The runs done since the last call (``futures`` are the ones out: the same set), waiting for one at least."""
-        return self._completed.next_batch(block=True)
+        batch = self._completed.next_batch(block=True)
+        self._results.update(batch)
+        return [future for future, _ in batch]
 
     def record(self, future: Any, run: Run, directory: Path) -> dict[str, Any]:
-        """Store a done run's folder from what its worker returned; its run.json record."""
-        record, files = future.result()
+        """Store a done run's folder from what its worker returned; its run.json record. Raises
+        what the run raised (``KilledWorker``: its workers kept dying; a cancelled run's error)."""
+        result = self._results.pop(future)
         future.release()
+        if future.status == "error":
+            _, error, traceback = result
+            raise error.with_traceback(traceback)
+        if isinstance(result, BaseException):
+            raise result
+        record, files = result
         store_files(directory, files, record)
         return record
 
@@ -175,9 +189,12 @@ class DaskPool:
         processes end (``at_once``: nothing waits for the runs in flight, which are lost anyway)."""
         client, cluster = getattr(self, "client", None), self.cluster
         self.client, self.cluster = None, None  # closed once
-        if client is not None:
-            client.close(timeout=CLOSE_TIMEOUT_S)
-        if cluster is not None:
-            cluster.close(timeout=CLOSE_TIMEOUT_S)
+        try:
+            if client is not None:
+                client.close(timeout=CLIENT_CLOSE_TIMEOUT_S)
+            if cluster is not None:
+                cluster.close(timeout=CLUSTER_CLOSE_TIMEOUT_S)
+        except (TimeoutError, OSError):  # a scheduler gone or slow to answer: nothing of ours is left there
+            pass
 
 
