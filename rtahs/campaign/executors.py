@@ -117,8 +117,8 @@ class DaskPool:
                 self.client = distributed.Client(settings.scheduler, set_as_default=False, timeout=10)
         except (OSError, TimeoutError) as error:
             self.close(at_once=True)
-            raise DaskUnavailable(f"--scheduler {settings.scheduler}: cannot reach the Dask scheduler: "
-                                  f"{type(error).__name__}: {' '.join(str(error).split())}") from None
+            what = f"--scheduler {settings.scheduler}: cannot reach the Dask scheduler" if settings.scheduler else "cannot start a LocalCluster"
+            raise DaskUnavailable(f"{what}: {type(error).__name__}: {' '.join(str(error).split())}") from None
         threads = sum(self.client.nthreads().values())
         if threads == 0:
             self.close(at_once=True)

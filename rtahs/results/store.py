@@ -3,7 +3,8 @@
 Every writer writes to a temporary name in the target's directory and ``os.replace``s it into
 place, so a reader (or a resumed campaign) never sees a half-written file. A run's time series
 is streamed while it runs (``TimeseriesWriter``: an Arrow IPC stream, ``timeseries.partial.arrows``,
-readable up to its last complete chunk) and turned into ``timeseries.parquet`` when the run ends.
+readable up to its last complete chunk) and turned into ``timeseries.parquet`` when the run ends;
+``TimeseriesBuffer`` makes the same bytes in memory, for a process that writes no file (a Dask worker).
 Writers are deterministic: the same content gives the same bytes (Parquet files carry no
 timestamps; CSV floats use ``%.10g``; JSON keys keep their order).
 """

@@ -19,8 +19,11 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
+
+from rtahs import channels as ch
 
 from rtahs.campaign.actions import KEEP, NO_TIMESERIES, plan_actions
 from rtahs.campaign.compare import differences
@@ -30,7 +33,7 @@ from rtahs.campaign.runner import run_campaign
 from rtahs.cli import app
 from rtahs.results.journal import END_STATES, read_journal
 from rtahs.results.layout import TIMESERIES
-from rtahs.results.store import read_json
+from rtahs.results.store import ROW_GROUP_TICKS, TimeseriesBuffer, TimeseriesWriter, partial_path, read_json
 from rtahs.results.tables import TimeseriesNotStored, load_recording
 from rtahs.results.verify import check_folder
 
@@ -79,6 +82,27 @@ def run(lab: Path, campaign: str, out: str, *, dask: DaskSettings | None = None,
 
 def on(cluster) -> DaskSettings:
     return DaskSettings(cluster[0].scheduler_address, workers=0)
+
+
+@pytest.mark.parametrize("finished", [True, False], ids=["finished", "raised"])
+def test_the_time_series_in_memory_is_the_bytes_of_the_file(tmp_path, finished):
+    """What a Dask worker keeps (``TimeseriesBuffer``) is what a local run writes (``TimeseriesWriter``):
+    the Parquet file of a finished run (two row groups here), or the Arrow stream a run that raised leaves."""
+    chunks = [np.random.default_rng(k).normal(size=(n, ch.N_RECORD)) for k, n in enumerate((40_000, 30_000, 5))]
+    files: dict[str, bytes] = {}
+    writers = [TimeseriesWriter(tmp_path / TIMESERIES, 0.002, {"note": "x"}), TimeseriesBuffer(Path(TIMESERIES), 0.002, {"note": "x"}, files)]
+    for writer in writers:
+        for chunk in chunks:
+            writer(chunk)
+        writer.close()
+    if finished:
+        on_disk, in_memory = (writer.finish("finished", "") for writer in writers)
+        assert files[TIMESERIES] == (tmp_path / TIMESERIES).read_bytes() and list(files) == [TIMESERIES]
+        assert in_memory.n_ticks == on_disk.n_ticks == sum(len(c) for c in chunks) > ROW_GROUP_TICKS
+        assert np.array_equal(in_memory["measured_heave_m"], on_disk["measured_heave_m"])
+    else:
+        partial = partial_path(Path(TIMESERIES)).name
+        assert files == {partial: (tmp_path / partial).read_bytes()}
 
 
 def test_dask_results_are_the_bytes_of_one_job(lab, cluster):
