@@ -21,7 +21,7 @@ from rtahs.procedures.steps import step_results
 from rtahs.results.atomic import storage_failure
 from rtahs.results.layout import CAMPAIGN_YAML, RUNS_TABLE, SUMMARY_DIR, summary_file
 from rtahs.results.store import write_runs_parquet, write_table_csv
-from rtahs.results.tables import runs_table, stored_records
+from rtahs.results.tables import each_stored_record, runs_table
 
 
 def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any], *, write_runs: bool = True) -> list[str]:
@@ -29,7 +29,7 @@ def rebuild(out_dir: Path, run_ids: Sequence[str], reference: dict[str, Any], *,
     ``run_ids`` (intact runs only: the caller checked them), and remove every other summary (of a
     step none of whose runs is tabled, or whose summary failed): the summaries are those of
     ``run_ids``, never left over from other runs. Returns the summaries that failed (one line each)."""
-    runs = runs_table(stored_records(out_dir, run_ids))
+    runs = runs_table(each_stored_record(out_dir, run_ids))
     if write_runs:
         write_runs_parquet(out_dir / RUNS_TABLE, runs)
     problems, written = [], set()

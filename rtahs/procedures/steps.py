@@ -11,7 +11,7 @@ from rtahs.procedures import registry
 from rtahs.procedures.base import Procedure, StepResults, rig_label
 from rtahs.results.layout import run_dir
 from rtahs.results.store import read_table_csv
-from rtahs.results.tables import load_recording, stored_records
+from rtahs.results.tables import each_stored_record, load_recording
 
 
 _GRID_SECTIONS = ("rig.", "controller.")  # runs.parquet holds a column of these only for a key some grid varies
@@ -57,8 +57,7 @@ def step_results(out_dir: Path, step: str, runs: pd.DataFrame, reference: dict[s
     procedure = registry.PROCEDURES[str(group["procedure"].iloc[0])]
     extra = [key for key in varied_keys(group) if key not in procedure.INPUT_COLUMNS]
     group = group.assign(**{input_column(key, procedure): group[key].map(rig_label) if key == RIG_KIND else group[key] for key in extra})
-    records = stored_records(out_dir, list(group["run_id"]))
     tables = {r["run_id"]: {name: read_table_csv(run_dir(out_dir, r["run_id"]) / f"{name}.csv") for name in r["tables"]}
-              for r in records}
+              for r in each_stored_record(out_dir, group["run_id"])}
     return StepResults(step, group, tables, lambda run_id: load_recording(out_dir, run_id), reference.get(step, {}), campaign_runs=runs,
                        varied=[input_column(key, procedure) for key in extra])

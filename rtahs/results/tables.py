@@ -15,7 +15,7 @@ says ``"store": "metrics"`` and keeps the recording's ``dt_s``, tick count and p
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,15 +50,22 @@ def row_of(record: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def runs_table(records: Sequence[dict[str, Any]]) -> pd.DataFrame:
-    """runs.parquet's table of those run.json records, one row each in order."""
-    return pd.DataFrame([row_of(r) for r in records], columns=None if records else list(BASE_COLUMNS))
+def runs_table(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
+    """runs.parquet's table of those run.json records, one row each in order (taken one at a time:
+    only the rows are held, never every record)."""
+    rows = [row_of(r) for r in records]
+    return pd.DataFrame(rows, columns=None if rows else list(BASE_COLUMNS))
+
+
+def each_stored_record(out_dir: Path, run_ids: Iterable[str]) -> Iterator[dict[str, Any]]:
+    """The run.json records of those runs that have one, in the given order, read one at a time."""
+    paths = (run_dir(out_dir, run_id) / RUN_JSON for run_id in run_ids)
+    return (read_json(path) for path in paths if path.is_file())
 
 
 def stored_records(out_dir: Path, run_ids: Sequence[str]) -> list[dict[str, Any]]:
     """The run.json records of those runs that have one, in the given order."""
-    paths = (run_dir(out_dir, run_id) / RUN_JSON for run_id in run_ids)
-    return [read_json(path) for path in paths if path.is_file()]
+    return list(each_stored_record(out_dir, run_ids))
 
 
 class TimeseriesNotStored(LookupError):
