@@ -59,6 +59,7 @@ def _child(procedure: str, duration_s: float, out: Path, analyse: bool) -> None:
     campaign does, then analysed (``analyse``) or not."""
     from rtahs.campaign.plan import load_campaign, plan_runs
     from rtahs.campaign.one_run import execute_run, execute_streamed
+    from rtahs.campaign.run_folder import FolderOnDisk
     from rtahs.rig.registry import backend
     probe = PROBES[procedure]
     value = round(duration_s / probe.segments, 6)
@@ -68,8 +69,7 @@ def _child(procedure: str, duration_s: float, out: Path, analyse: bool) -> None:
     if analyse:
         status = execute_run(run, out / "run", realtime=False, provenance={})["status"]
     else:
-        (out / "run").mkdir()
-        status = execute_streamed(run, out / "run" / "timeseries.parquet", realtime=False, stop_requested=None)[0].status
+        status = execute_streamed(run, FolderOnDisk(out / "run"), realtime=False, stop_requested=None)[0].status
     print(json.dumps({"peak_mb": _peak_rss_mb(), "status": status}))
 
 
