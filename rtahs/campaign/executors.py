@@ -43,6 +43,10 @@ EXECUTORS = (LOCAL, DASK)
 DASK_EXTRA = "pip install 'rtahs[dask]'"
 RUNS_PER_THREAD = 2  # Dask runs out at once per worker thread
 CLIENT_CLOSE_TIMEOUT_S = 5.0
+# A LocalCluster's workers do not sample their running task's stack every 10 ms (Dask's statistical
+# profiler, for its dashboard): it cost a run 25 % more time. Workers of a --scheduler are
+# configured by whoever started them (`distributed.worker.profile.enabled: false` there too).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 CLUSTER_CLOSE_TIMEOUT_S = 1.0  # then a LocalCluster's workers are killed: every result they made is in already
 
 
@@ -110,7 +114,8 @@ class DaskPool:
         try:
             if settings.scheduler is None:
                 self.cluster = distributed.LocalCluster(n_workers=settings.workers, threads_per_worker=1, processes=True,
-                                                        dashboard_address=":0", silence_logs=40)  # any free port; logging.ERROR
+                                                        dashboard_address=":0", silence_logs=40,  # any free port; logging.ERROR
+                                                        config=WORKER_CONFIG)
                 self.client = distributed.Client(self.cluster, set_as_default=False)
                 self.client.register_plugin(QuietWorker(os.getpid()), name="rtahs-quiet-worker")
             else:
