@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from rtahs import channels as ch
 from rtahs.config import ControllerConfig, SafetyConfig

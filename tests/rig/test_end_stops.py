@@ -14,7 +14,6 @@ import math
 
 import numpy as np
 import pydantic
-import pytest
 from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
