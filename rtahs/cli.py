@@ -417,8 +417,6 @@ def report(
     except LockHeld as error:
         _invalid(str(error))
     try:
-        if lock.warning:
-            typer.echo(lock.warning, err=True)
         check = check_folder(directory, run_ids=_tabled(directory))
         problems = check.problems() + rebuild_from_store(directory, intact={run.run_id for run in check.runs if run.intact})
         for problem in problems:
@@ -440,7 +438,7 @@ def _lock_note(out_dir: Path, in_use: str = "") -> str:
     held = f"pid {holder.get('pid')} on host {holder.get('host')}, started {holder.get('started')}"
     if is_held(out_dir / LOCK):
         return f"note: {out_dir} is in use (lock: {held}){in_use}"
-    return f"note: {out_dir} has a stale lock ({held}, not running): the campaign takes it over"
+    return f"note: {out_dir} has a lock left by {held}, which has ended: the campaign takes it"
 
 
 def _results_folder(directory: Path, *, runs_table: bool = True) -> None:

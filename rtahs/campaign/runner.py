@@ -2,8 +2,8 @@
 
 Each call of ``run_campaign`` is a *session*:
 
-1. lock the folder (``lock``: a second process stops with ``LockHeld``, a stale lock is taken
-   over with a warning); ``resume=False`` (``--fresh``) then deletes what rtahs wrote there, and
+1. lock the folder (``lock``: ``flock``, released by the kernel when its holder dies; a second
+   process stops with ``LockHeld``); ``resume=False`` (``--fresh``) then deletes what rtahs wrote there, and
    refuses to delete anything if it holds a file rtahs did not write (``rtahs.results.manifest``);
    temporaries a killed process left behind (``.*.tmp``) are removed;
 2. decide per run (``plan_actions``): ``keep`` when its ``run.json`` says finished, the folder is
@@ -135,8 +135,6 @@ def run_campaign(campaign: Campaign, runs: Sequence[Run], out_dir: Path, *, resu
                 pool.close(at_once=True)
             raise
         try:
-            if lock.warning:
-                Console(stderr=True, highlight=False).print(lock.warning, markup=False, soft_wrap=True)
             if not resume:
                 manifest.delete(out_dir, manifest.fresh_deletion(out_dir))
             manifest.start(out_dir)

@@ -65,17 +65,12 @@ def _same_file(fd: int, path: Path) -> bool:
 
 
 class CampaignLock:
-    """The lock of one results folder, held from ``acquire`` to ``release`` (also a context manager).
-
-    ``warning`` stays "": no lock is taken over with a guess any more (see the module docstring);
-    callers that print it print nothing.
-    """
+    """The lock of one results folder, held from ``acquire`` to ``release`` (also a context manager)."""
 
     def __init__(self, out_dir: Path, command: str = "") -> None:
         self.out_dir = out_dir
         self.path = out_dir / LOCK
         self.command = command
-        self.warning = ""
         self._fd: int | None = None
         self._owner = 0  # the pid that took it: a forked child shares the lock and must not release it
 

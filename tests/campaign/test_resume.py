@@ -262,8 +262,8 @@ def test_a_sigkilled_holder_leaves_a_lock_the_next_process_takes_without_a_warni
     out = project / "out"
     pid = killed_holder(out)
     assert read_lock(out)["pid"] == pid and not is_held(out / "lock")  # the file stays, the kernel released the lock
-    with CampaignLock(out, "me") as lock:
-        assert lock.warning == "" and is_held(out / "lock")
+    with CampaignLock(out, "me"):
+        assert is_held(out / "lock")
         assert json.loads((out / "lock").read_text())["pid"] == os.getpid()
     assert not (out / "lock").exists()
 
@@ -273,8 +273,8 @@ def test_a_lock_file_nobody_holds_is_taken_whatever_it_says(project, text):
     out = project / "out"
     out.mkdir()
     (out / "lock").write_text(text)  # torn by a crash, or naming a live pid on another host: no guess either way
-    with CampaignLock(out, "me") as lock:
-        assert lock.warning == "" and read_lock(out)["command"] == "me"
+    with CampaignLock(out, "me"):
+        assert read_lock(out)["command"] == "me"
 
 
 def test_dry_run_tells_a_left_over_lock_from_a_held_one(project, write_campaign, basic):
@@ -282,7 +282,7 @@ def test_dry_run_tells_a_left_over_lock_from_a_held_one(project, write_campaign,
     out = project / "results" / "basic"
     pid = killed_holder(out)
     dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
-    assert dry.exit_code == 0 and f"has a stale lock (pid {pid} " in dry.stdout and "not running): the campaign takes it over" in dry.stdout
+    assert dry.exit_code == 0 and f"has a lock left by pid {pid} " in dry.stdout and "which has ended: the campaign takes it" in dry.stdout
     with held_elsewhere(out) as holder:
         dry = cli.invoke(app, ["campaign", str(path), "--out", str(project / "results"), "--dry-run"])
         assert dry.exit_code == 0 and f"note: {out} is in use (lock: pid {holder.pid}" in dry.stdout
@@ -308,8 +308,8 @@ def test_one_lock_per_folder(project):
     with CampaignLock(out, "first"):
         with pytest.raises(LockHeld):
             CampaignLock(out, "second").acquire()  # this very process: not taken over while held
-    with CampaignLock(out, "third") as again:
-        assert again.warning == ""
+    with CampaignLock(out, "third"):
+        assert is_held(out / "lock")
 
 
 # --- provenance ----------------------------------------------------------------------------------
