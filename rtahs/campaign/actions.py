@@ -46,6 +46,7 @@ class Action:
     kind: str  # keep | new | unfinished | fresh | not intact | simulation code changed | re-analyse | ANALYSIS_CHANGED | NO_TIMESERIES
     why: str = ""  # unfinished: the journal's last state (or run.json's status); not intact: the first problem
     intact: bool = False  # its stored folder passed every check (rtahs.results.verify): its data may be tabled
+    status: str = FINISHED  # a kept run's stored status: finished, or aborted where its procedure counts a trip as a result
 
     def __str__(self) -> str:
         if self.kind == UNFINISHED:
@@ -99,7 +100,7 @@ def plan_actions(out_dir: Path, runs: Sequence[Run], *, resume: bool = True) -> 
             kind, why = NOT_INTACT, stored.problems[0]
         else:
             kind, why = (UNFINISHED, STARTED) if directory.exists() else (NEW, "")
-        actions.append(Action(run, kind, why, intact))
+        actions.append(Action(run, kind, why, intact, status if kind == KEEP and status is not None else FINISHED))
     return actions
 
 

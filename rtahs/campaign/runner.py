@@ -203,7 +203,7 @@ class _Session:
         result.reanalysed = set(self.reanalyze)
         self.intact = {a.run.run_id for a in actions if a.intact}
         for action in actions:
-            result.statuses[action.run.run_id] = NOT_RUN if action.run.run_id in todo else FINISHED
+            result.statuses[action.run.run_id] = NOT_RUN if action.run.run_id in todo else action.status  # a kept run: as stored
             if action.kind == KEEP:
                 result.kept.add(action.run.run_id)
         result.stale = stale_runs(self.out_dir, self.runs)

@@ -54,6 +54,8 @@ def test_flutter_speed_on_both_rigs_and_trips_above_it(tmp_path):
     again = CliRunner().invoke(app, ["campaign", str(CAMPAIGN), "--out", str(tmp_path), "--jobs", "2",
                                      "--set", f"steps.0.grid.product.wind_speed_m_s={speeds}"])
     assert again.exit_code == 0 and "(12 kept from before" in again.output, again.output  # resume keeps the tripped runs too
+    assert f"{sum(1 for p in (tmp_path / 'flutter' / 'runs').glob('*/run.json') if json.loads(p.read_text())['status'] == 'aborted')} aborted" \
+        in again.output  # and counts them as they ended, not as finished
     folder = tmp_path / "flutter"
     table = pd.read_csv(folder / "summary" / "flutter_flutter.csv").set_index("rig")
     analytic = table["flutter_speed_analytic_m_s"].iloc[0]
