@@ -24,6 +24,7 @@ design, with its trip recorded, and its record up to the trip is still analysed.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated
 
@@ -84,12 +85,17 @@ class FlutterParams(ProcedureParams):
     release_s: Annotated[SpanS, Field(description="time over which the holding force is let go")] = 0.04
 
 
-def section_of(params: FlutterParams, rig: RigConfig) -> analytic.Section:
-    """The run's target as the frequency-domain analysis takes it: per unit span of the model."""
-    span = rig.specimen.span_m
-    return analytic.Section(params.mass_kg / span, params.inertia_kgm2 / span, params.frequency_heave_hz, params.frequency_pitch_hz,
-                            params.damping_heave_pct / 100, params.damping_pitch_pct / 100, rig.specimen.width_m,
-                            rig.tunnel.air_density)
+STRUCTURE = ("mass_kg", "inertia_kgm2", "frequency_heave_hz", "frequency_pitch_hz", "damping_heave_pct", "damping_pitch_pct")
+
+
+def _section(structure: Mapping[str, float], metadata: Mapping[str, float]) -> analytic.Section:
+    """The run's target as the frequency-domain analysis takes it, per unit span of the model:
+    ``structure`` holds the ``STRUCTURE`` parameters, ``metadata`` the plan's span, width and air
+    density (``prepare``)."""
+    span = metadata["span_m"]
+    return analytic.Section(structure["mass_kg"] / span, structure["inertia_kgm2"] / span, structure["frequency_heave_hz"],
+                            structure["frequency_pitch_hz"], structure["damping_heave_pct"] / 100, structure["damping_pitch_pct"] / 100,
+                            metadata["width_m"], metadata["air_density"])
 
 
 def _assigned(identified: list, analytic_modes: list) -> list:
@@ -136,9 +142,7 @@ class Flutter(Procedure):
         response = np.column_stack([recording["measured_heave_m"][first:end:DECIMATE],
                                     recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
         response -= response.mean(axis=0) if response.size else 0.0
-        section = analytic.Section(params.mass_kg / meta["span_m"], params.inertia_kgm2 / meta["span_m"], params.frequency_heave_hz,
-                                   params.frequency_pitch_hz, params.damping_heave_pct / 100, params.damping_pitch_pct / 100,
-                                   meta["width_m"], meta["air_density"])
+        section = _section({name: getattr(params, name) for name in STRUCTURE}, meta)
         branches = [track[0] for track in analytic.pk_modes(section, [max(params.wind_speed_m_s, 1e-3)])]
         metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
                                            "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
@@ -167,6 +171,13 @@ class Flutter(Procedure):
         return [mode if k == nearer else None for k in range(len(branches))]
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
+        rows, group_keys = self._rows(step)
+        return {"": rows, "flutter": self._flutter_speeds(rows, group_keys, step)}
+
+    @staticmethod
+    def _rows(step: StepResults) -> tuple[pd.DataFrame, list[str]]:
+        """The step's finished and tripped runs, sorted, and the varied inputs that group them
+        (all but the wind speed)."""
         columns = ["rig", "wind_speed_m_s", "replicate", "status", "identified_s",
                    *(f"{kind}_{name}_{source}" for name in MODES for kind, source in
                      (("frequency", "mode_hz"), ("frequency", "analytic_hz"), ("damping", "mode_pct"), ("damping", "analytic_pct"))),
@@ -174,8 +185,7 @@ class Flutter(Procedure):
         runs = step.runs.reindex(columns=[c for c in step.varied if c not in columns] + columns)
         runs = runs[runs["status"].isin(["finished", "aborted"])]  # above flutter a run ends in a trip by design
         group_keys = [c for c in step.varied if c not in ("params.wind_speed_m_s", "wind_speed_m_s")]
-        rows = runs.sort_values([*group_keys, "rig", "wind_speed_m_s", "replicate"]).reset_index(drop=True)
-        return {"": rows, "flutter": self._flutter_speeds(rows, group_keys, step)}
+        return runs.sort_values([*group_keys, "rig", "wind_speed_m_s", "replicate"]).reset_index(drop=True), group_keys
 
     def _flutter_speeds(self, rows: pd.DataFrame, group_keys: list[str], step: StepResults) -> pd.DataFrame:
         records = []
@@ -202,12 +212,9 @@ class Flutter(Procedure):
     @staticmethod
     def _analytic_point(step: StepResults, group: pd.DataFrame) -> analytic.FlutterPoint | None:
         """The p-k flutter point of the group's structure (from its first run's stored inputs)."""
-        recording = step.load_recording(group["run_id"].iloc[0])
-        meta, params = recording.metadata, step.runs.set_index("run_id").loc[group["run_id"].iloc[0]]
-        section = analytic.Section(params["params.mass_kg"] / meta["span_m"], params["params.inertia_kgm2"] / meta["span_m"],
-                                   params["params.frequency_heave_hz"], params["params.frequency_pitch_hz"],
-                                   params["params.damping_heave_pct"] / 100, params["params.damping_pitch_pct"] / 100,
-                                   meta["width_m"], meta["air_density"])
+        run_id = group["run_id"].iloc[0]
+        inputs = step.runs.set_index("run_id").loc[run_id]
+        section = _section({name: inputs[f"params.{name}"] for name in STRUCTURE}, step.load_recording(run_id).metadata)
         return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160))
 
     def compare(self, step: StepResults) -> pd.DataFrame:
@@ -229,7 +236,7 @@ class Flutter(Procedure):
         return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:
-        rows = self.summarize(step)[""]
+        rows, _ = self._rows(step)  # the per-run table only: the flutter speeds' p-k analyses are not needed here
         if rows.empty:
             return []
         panels = []
