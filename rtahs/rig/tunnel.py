@@ -77,6 +77,11 @@ class Tunnel:
         self.config = config
         self.specimen = specimen
 
+    @property
+    def flat_plate_on(self) -> bool:
+        """Whether the self-excited flat plate acts: configured, and the wind blowing."""
+        return self.config.self_excited.model == "flat_plate" and self.config.wind_speed_m_s > 0.0
+
     def coefficients(self, attack_angle_deg: float) -> tuple[float, float, float]:
         """C_D, C_L, C_M at the attack angle (shape-preserving interpolation of the table)."""
         table = self.config.coefficients
@@ -103,7 +108,7 @@ class Tunnel:
         s["reduced_velocity_width"] = viv.lock_in_width
         s["epsilon"] = viv.epsilon
         s["averaging_s"] = viv.frequency_averaging_s
-        s["flat_plate"] = cfg.self_excited.model == "flat_plate" and cfg.wind_speed_m_s > 0.0
+        s["flat_plate"] = self.flat_plate_on
         s["half_chord_m"] = 0.5 * self.specimen.width_m
         s["air_density"] = cfg.air_density
         s["span_m"] = self.specimen.span_m
@@ -113,7 +118,7 @@ class Tunnel:
         """The flat plate's apparent mass [kg] and inertia [kg m^2] on the span (pi rho b^2 and
         pi rho b^4 / 8 per unit span; zero without the self-excited flat plate): the
         non-circulatory part of its forces, which a rig may carry as mass instead of as a force."""
-        if not (self.config.self_excited.model == "flat_plate" and self.config.wind_speed_m_s > 0.0):
+        if not self.flat_plate_on:
             return 0.0, 0.0
         b, rho, span = 0.5 * self.specimen.width_m, self.config.air_density, self.specimen.span_m
         return math.pi * rho * b**2 * span, math.pi * rho * b**4 / 8.0 * span
