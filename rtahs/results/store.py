@@ -192,16 +192,19 @@ class TimeseriesWriter:
 
     def finish(self, status: str, reason: str) -> Recording:
         """The run ended ``status`` (``reason``): write ``path``, remove the stream; the recording as
-        stored (``read_timeseries(path)``)."""
+        stored (the values ``read_timeseries(path)`` gives; a run of one row group at most keeps
+        them from its batches, ``KeptChannels``, and reads nothing back)."""
         self.close()
         schema = self._final_schema(status, reason)
         if self._batches is not None:  # one row group at most, in memory: as _row_groups would give it (not combined: the same bytes)
-            kept = [pa.Table.from_batches(self._batches, schema=self._schema)] if self._batches else []
+            kept = pa.Table.from_batches(self._batches, schema=self._schema)
+            groups = [kept] if self._batches else []
             self._batches = None
-            write_with(self.path, lambda file: _write_row_groups(file, schema, kept))
-        else:
-            with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
-                write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
+            write_with(self.path, lambda file: _write_row_groups(file, schema, groups))
+            self.partial.unlink()
+            return _recording(schema, KeptChannels(kept))
+        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
+            write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
         self.partial.unlink()
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
         return read_timeseries(self.path)
@@ -254,6 +257,32 @@ def _row_groups(batches: Iterable[pa.RecordBatch]) -> Iterator[pa.Table]:
             pending, rows = rest.to_batches(), rest.num_rows
     if rows:
         yield pa.Table.from_batches(pending).combine_chunks()
+
+
+class KeptChannels(Mapping[str, np.ndarray]):
+    """The channels of a time series just written, from the table it was written from: the values
+    ``StoredChannels`` would read back from the file (Parquet stores float32 and float64 exactly),
+    each a fresh array made when first asked for (and kept), with no file read."""
+
+    def __init__(self, table: pa.Table) -> None:
+        self._table = table
+        self.n_rows = table.num_rows
+        self._made: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._made:
+            if name not in self._table.column_names:
+                raise KeyError(name)
+            column = self._table.column(name)
+            dtype = column.type.to_pandas_dtype()
+            self._made[name] = np.concatenate([chunk.to_numpy() for chunk in column.chunks]) if column.num_chunks else np.empty(0, dtype)
+        return self._made[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._table.column_names)
+
+    def __len__(self) -> int:
+        return self._table.num_columns
 
 
 class StoredChannels(Mapping[str, np.ndarray]):
