@@ -200,14 +200,27 @@ class TimeseriesWriter:
             kept = pa.Table.from_batches(self._batches, schema=self._schema)
             groups = [kept] if self._batches else []
             self._batches = None
-            write_with(self.path, lambda file: _write_row_groups(file, schema, groups))
-            self.partial.unlink()
+            self._write_parquet(schema, groups)
+            self._drop_stream()
             return _recording(schema, KeptChannels(kept))
-        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
-            write_with(self.path, lambda file: _write_row_groups(file, schema, _row_groups(pa.ipc.open_stream(source))))
-        self.partial.unlink()
+        stored = self._write_parquet_from_stream(schema)
         pa.default_memory_pool().release_unused()  # the row groups' buffers: Arrow's pool would keep them
-        return read_timeseries(self.path)
+        return read_timeseries(stored)
+
+    def _write_parquet(self, schema: pa.Schema, groups: Iterable[pa.Table]) -> None:
+        """``path`` from ``groups`` (row groups of ``ROW_GROUP_TICKS`` rows), written atomically."""
+        write_with(self.path, lambda file: _write_row_groups(file, schema, groups))
+
+    def _drop_stream(self) -> None:
+        self.partial.unlink()
+
+    def _write_parquet_from_stream(self, schema: pa.Schema) -> Path | pa.Buffer:
+        """``path`` from the stream read back (a run longer than one row group), the stream then
+        removed; where the Parquet file is, for reading."""
+        with naming(self.partial), pa.OSFile(str(self.partial)) as source:  # not memory-mapped: mapped pages would count as resident
+            self._write_parquet(schema, _row_groups(pa.ipc.open_stream(source)))
+        self._drop_stream()
+        return self.path
 
     def _final_schema(self, status: str, reason: str) -> pa.Schema:
         return _timeseries_schema(RECORD_FIELDS, self.dt_s, self._metadata_json, status, reason)
@@ -219,7 +232,7 @@ class TimeseriesBuffer(TimeseriesWriter):
     The same bytes, kept in ``files`` under the names the writer gives its files (``path`` is
     only named): the Arrow stream as ``timeseries.partial.arrows`` once ``close``d (a run that
     raised), and after ``finish`` the Parquet file alone, whose recording ``finish`` returns
-    (read from those bytes, as ``read_timeseries`` reads the file).
+    (from the kept batches, or read from those bytes, as ``read_timeseries`` reads the file).
     """
 
     def __init__(self, path: Path, dt_s: float, metadata: dict[str, Any], files: dict[str, bytes]) -> None:
@@ -234,13 +247,18 @@ class TimeseriesBuffer(TimeseriesWriter):
             self._stream.close()
             self.files[self.partial.name] = self._file.getvalue().to_pybytes()  # getvalue closes the stream
 
-    def finish(self, status: str, reason: str) -> Recording:
-        self.close()
+    def _write_parquet(self, schema: pa.Schema, groups: Iterable[pa.Table]) -> None:
         sink = io.BytesIO()
-        _write_row_groups(sink, self._final_schema(status, reason), _row_groups(pa.ipc.open_stream(self.files.pop(self.partial.name))))
-        self.files[self.path.name] = data = sink.getvalue()
-        pa.default_memory_pool().release_unused()
-        return read_timeseries(pa.py_buffer(data))
+        _write_row_groups(sink, schema, groups)
+        self.files[self.path.name] = sink.getvalue()
+
+    def _drop_stream(self) -> None:
+        self.files.pop(self.partial.name)
+
+    def _write_parquet_from_stream(self, schema: pa.Schema) -> Path | pa.Buffer:
+        self._write_parquet(schema, _row_groups(pa.ipc.open_stream(self.files[self.partial.name])))
+        self._drop_stream()
+        return pa.py_buffer(self.files[self.path.name])
 
 
 def _row_groups(batches: Iterable[pa.RecordBatch]) -> Iterator[pa.Table]:
