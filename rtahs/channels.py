@@ -14,6 +14,10 @@ from typing import NamedTuple
 N_DOF = 2
 HEAVE, PITCH = 0, 1
 DOF_NAMES = ("heave", "pitch")
+# The numerical substructure may have more DOFs than the rig (a frame's floors, a bridge's modes),
+# mapped onto the rig's two (``rtahs.runplan.RunPlan.rig_map``); the controller's compiled state
+# is fixed-size, so this is the largest structure it holds.
+N_STRUCTURE_MAX = 8
 
 
 class Channel(NamedTuple):

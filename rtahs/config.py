@@ -283,6 +283,40 @@ class RemoteConfig(Model):
         return self
 
 
+class VrthsConfig(Model):
+    """The actuator and specimen of the vRTHS benchmark (Silva, Dyke et al., MSSP 135 (2020)
+    106381; ``rig.kind: vrths``, ``rtahs.rig.vrths``; docs/rths_benchmark.md). Defaults: the
+    nominal plant. The uncertain parameters (a3, b1, b2, k_e and, with them, c_e) are fields so that
+    a campaign grid can perturb them; c_e = 2 zeta_e sqrt(k_e m_e) is recomputed from the k_e given.
+
+    Plant (command u -> displacement x): servo-valve q'' = -b2 q - b1 q' + a1b0 (g u - x), actuator
+    force F' = -a3 F + q - a2 x', specimen m_e x'' = F - k_e x - c_e x'.
+    """
+
+    command_gain: Annotated[float, Field(gt=0, le=100)] = Field(1.0261, description="Command gain g of the servo-valve input [-]")
+    a1b0: Annotated[float, Field(gt=0, le=1e16)] = Field(2.1283e13, description="Servo-valve gain a1 b0 of the plant [model units]")
+    a2: Annotated[float, Field(ge=0, le=1e12)] = Field(4.2297e6, description="Actuator's velocity feedback a2 [model units]")
+    a3: Annotated[float, Field(ge=0, le=1e6)] = Field(3.3, description="Actuator force's decay rate a3 (uncertain, std 1.3) [1/s]")
+    b1: Annotated[float, Field(ge=0, le=1e6)] = Field(425.0, description="Servo-valve damping b1 (uncertain, std 3.3) [1/s]")
+    b2: Annotated[float, Field(gt=0, le=1e10)] = Field(9.9976e4, description="Servo-valve stiffness b2 (uncertain, std 3.3e3) [1/s^2]")
+    specimen_mass_kg: MassKg = Field(29.13, description="Specimen mass m_e [kg]")
+    specimen_stiffness_n_per_m: Annotated[float, Field(gt=0, le=1e10)] = Field(1.19e6, description=(
+        "Specimen stiffness k_e (uncertain, std 5e4) [N/m]"))
+    specimen_damping_ratio: Annotated[float, Field(ge=0, le=10)] = Field(0.0097, description=(
+        "Specimen damping ratio zeta_e; c_e = 2 zeta_e sqrt(k_e m_e) [-]"))
+    displacement_noise_m: Annotated[float, Field(ge=0, le=1)] = Field(1.6e-5, description=(
+        "Displacement sensor's white noise at the sample rate, standard deviation [m]"))
+    force_noise_n: Annotated[float, Field(ge=0, le=1e6)] = Field(2.18, description=(
+        "Force sensor's white noise at the sample rate, standard deviation [N]"))
+    converter_limit: Annotated[float, Field(gt=0, le=1e6)] = Field(3.8, description=(
+        "Saturation of the command's and the displacement's converters, +- (model units: m) [m]"))
+    converter_resolution: Annotated[float, Field(ge=0, le=1)] = Field(2.0**-18, description=(
+        "Quantisation step of the command's and the displacement's converters (0: none) [m]"))
+    force_limit_n: Annotated[float, Field(gt=0, le=1e7)] = Field(8900.0, description="Abort limit on |F| [N]")
+    stroke_mm: Annotated[float, Field(gt=0, le=1000)] = Field(7.0, description="Abort limit on the actuator's |x| [mm]")
+    velocity_limit_mm_s: Annotated[float, Field(gt=0, le=1e6)] = Field(300.0, description="Abort limit on the actuator's |x'| [mm/s]")
+
+
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4).
 
@@ -292,8 +326,8 @@ class RigConfig(Model):
     """
 
     kind: Literal[CAMPAIGN_KINDS] = Field(DEFAULT_KIND, description=(  # the backends of rtahs.rig.registry a campaign may name
-        "The rig: simulated (hybrid, motors move the model), conventional (the model on springs and dampers) or remote "
-        "(a rig served by rtahs rig-server, docs/remote-rig.md)"))
+        "The rig: simulated (hybrid, motors move the model), conventional (the model on springs and dampers), remote "
+        "(a rig served by rtahs rig-server, docs/remote-rig.md) or vrths (the vRTHS benchmark's actuator, docs/rths_benchmark.md)"))
     motor: MotorConfig = Field(MotorConfig(), description="Linear motors and their drivers")
     load_cell: LoadCellConfig = Field(LoadCellConfig(), description="Load cells at the supports")
     accelerometer: AccelerometerConfig = Field(AccelerometerConfig(), description="Accelerometers at the supports")
@@ -303,16 +337,23 @@ class RigConfig(Model):
         "Faults the simulated rig injects (at most 8), to test the safety layer"))
     remote: Annotated[RemoteConfig | None, Field(exclude_if=lambda remote: remote is None, description=(
         "Where a remote rig listens and how long the controller waits for it (kind: remote only)"))] = None
+    vrths: Annotated[VrthsConfig, Field(exclude_if=lambda vrths: vrths == VrthsConfig(), description=(
+        "The vRTHS benchmark's actuator and specimen (kind: vrths only; default the nominal plant)"))] = VrthsConfig()
 
     @model_validator(mode="after")
     def _remote_only_for_remote(self) -> "RigConfig":
         if self.remote is not None and not backend(self.kind).networked:
             networked = ", ".join(kind for kind in CAMPAIGN_KINDS if backend(kind).networked)
             raise ValueError(f"rig.remote is only for a rig reached over the network (kind: {networked}; kind is {self.kind!r})")
+        if self.vrths != VrthsConfig() and not backend(self.kind).benchmark_plant:
+            raise ValueError(f"rig.vrths is only for the vRTHS benchmark's plant (kind: vrths; kind is {self.kind!r})")
         return self
 
 
-CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
+# new methods are appended: a method's code is its position (rtahs.control.compensation.METHOD_CODES)
+CompensationMethod = Literal["none", "inverse", "aic", "improved_aic", "pi_lead"]
+PI_KP, PI_KI_PER_S = 2.0, 95.0  # the vRTHS benchmark's sample controller: PI = 2 + 95/s
+LEAD_HIGH_FREQUENCY_GAIN, LEAD_POLE_RAD_S = 50.8316, 8570.40  # and GT = (50.8316 s + 8570.40)/(s + 8570.40)
 
 
 class CompensationConfig(Model):
@@ -330,7 +371,8 @@ class CompensationConfig(Model):
     """
 
     method: CompensationMethod = Field("improved_aic", description=(
-        "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19)"))
+        "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19), or pi_lead (the vRTHS "
+        "benchmark's sample controller, docs/rths_benchmark.md)"))
     alpha: Annotated[float, Field(ge=1, le=100)] = Field(9.0, description=(
         "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11) [-]"))
     k_est: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial amplitude gain estimate k (Eq. 2.11) [-]")
@@ -340,6 +382,16 @@ class CompensationConfig(Model):
     ki_k: Gain = Field(0.2, description="Integral gain of k's adaptation on the amplitude indicator AI (Eq. 2.19) [-]")
     indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = Field(2e-3, description=(
         "Length unit the indicators are accumulated in (the gains are tuned for 2 mm) [m]"))
+    # pi_lead's (u = PI(GT(x_t) - x_m)); left out of a run's inputs at their defaults (earlier results keep their names)
+    pi_kp: Annotated[float, Field(ge=0, le=1e4, exclude_if=lambda kp: kp == PI_KP, description=(
+        "pi_lead: proportional gain of the PI on the tracking error [-]"))] = PI_KP
+    pi_ki_per_s: Annotated[float, Field(ge=0, le=1e6, exclude_if=lambda ki: ki == PI_KI_PER_S, description=(
+        "pi_lead: integral gain of the PI on the tracking error [1/s]"))] = PI_KI_PER_S
+    lead_high_frequency_gain: Annotated[float, Field(ge=1, le=1e4, exclude_if=lambda g: g == LEAD_HIGH_FREQUENCY_GAIN, description=(
+        "pi_lead: phase lead GT = (g s + p)/(s + p) on the target, its gain g at high frequency (1 at 0 Hz) [-]"))] = \
+        LEAD_HIGH_FREQUENCY_GAIN
+    lead_pole_rad_s: Annotated[float, Field(gt=0, le=1e7, exclude_if=lambda p: p == LEAD_POLE_RAD_S, description=(
+        "pi_lead: the phase lead's pole p [rad/s]"))] = LEAD_POLE_RAD_S
 
 
 OVERRUN_MS = 20.0  # default controller.safety.overrun_ms

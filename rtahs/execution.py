@@ -43,13 +43,15 @@ from rtahs import channels as ch
 from rtahs.config import ControllerConfig
 from rtahs.control.integrator import cdm_matrices
 from rtahs.control.loop import STATUS_STOPPED, Controller, apply_structure, tick
-from rtahs.control.safety import RULE_COMMUNICATION_LOST, RULE_DEADLINE_OVERRUN, RULE_OPERATOR_STOP, RULES
+from rtahs.control.loop import request_stop
+from rtahs.control.safety import RULE_ACTUATOR_VELOCITY, RULE_COMMUNICATION_LOST, RULE_DEADLINE_OVERRUN, RULE_OPERATOR_STOP, RULES
 from rtahs.outcome import RunOutcome
 from rtahs.realtime import last_cpu, realtime_means, wait_until_ns
 from rtahs.rig.base import PlanRig, Rig
 from rtahs.rig.registry import backend
 from rtahs.rig.remote import CommunicationLost, RemoteRig
 from rtahs.rig.simulated import BLOCK_TICKS, SimulatedRig, send_and_advance, sense
+from rtahs.rig import vrths
 from rtahs.runplan import RunPlan
 
 
@@ -73,6 +75,7 @@ def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Contr
         accelerometer_range_ms2=limits.accelerometer_range_ms2,
         support_arm_m=limits.support_arm_m,
         noisy_channels=limits.noisy_channels,
+        rig_map=plan.rig_map,
     )
     controller.set_initial_target(plan.previous_target, plan.prescribed_target[0])
     return controller
@@ -81,7 +84,7 @@ def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Contr
 def _segment_arrays(plan: RunPlan, dt_s: float) -> tuple[np.ndarray, ...]:
     n = len(plan.segments)
     ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)
-    lhs = np.zeros((n, ch.N_DOF, ch.N_DOF))
+    lhs = np.zeros((n, plan.n_structure, plan.n_structure))
     current = np.zeros_like(lhs)
     previous = np.zeros_like(lhs)
     scale = np.array([s.velocity_scale for s in plan.segments], dtype=np.float64)
@@ -114,6 +117,34 @@ def _free_run(controller_state, compensators, guard_state, sensor_filter, rig_st
         record[j, : ch.N_MEAS] = measurement
         record[j, ch.N_MEAS :] = out
         send_and_advance(rig_state, controller_state[0].command)
+        if controller_state[0].status == STATUS_STOPPED:
+            return j + 1, k
+    return n_ticks, k
+
+
+@nb.njit(cache=True)
+def _free_run_vrths(controller_state, compensators, guard_state, sensor_filter, rig_state, noise, prescribed, applied, release_tick,
+                    segment_ticks, segment_lhs, segment_current, segment_previous, segment_scale, first_tick, next_segment, record):
+    """``_free_run`` on the vRTHS benchmark's plant (``rtahs.rig.vrths``), whose interlock may
+    stop the run. A second loop, not one generic over the rig: numba does not cache a function
+    that takes or closes over another compiled function, and the thesis's runs would recompile."""
+    n_ticks = record.shape[0]
+    measurement = np.empty(ch.N_MEAS)
+    out = np.empty(ch.N_OUT)
+    k = next_segment
+    for j in range(n_ticks):
+        i = first_tick + j
+        while k < segment_ticks.shape[0] and segment_ticks[k] <= i:
+            apply_structure(controller_state, segment_lhs[k], segment_current[k], segment_previous[k], segment_scale[k])
+            k += 1
+        vrths.sense(rig_state, noise[j], measurement)
+        tick(controller_state, compensators, guard_state, sensor_filter, measurement, prescribed[j + 1], applied[j], i + 1 >= release_tick, out)
+        record[j, : ch.N_MEAS] = measurement
+        record[j, ch.N_MEAS :] = out
+        vrths.send_and_advance(rig_state, controller_state[0].command)
+        broken, value, limit = vrths.velocity_interlock(rig_state)
+        if broken:
+            request_stop(controller_state, guard_state, RULE_ACTUATOR_VELOCITY, value, limit)
         if controller_state[0].status == STATUS_STOPPED:
             return j + 1, k
     return n_ticks, k
@@ -152,9 +183,9 @@ def _outcome(controller: Controller, record: np.ndarray, n_done: int, dt_s: floa
                       controller.safety_events(), controller.safety_events_dropped)
 
 
-def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: int, sink: RecordSink | None = None) -> RunOutcome:
+def run_free(plan: RunPlan, rig: SimulatedRig | vrths.VrthsRig, config: ControllerConfig, seed: int, sink: RecordSink | None = None) -> RunOutcome:
     """The whole run in compiled code on a simulated rig (no wall clock), one block of the rig's
-    inputs (``SimulatedRig.inputs``, ``BLOCK_TICKS`` ticks) at a time: each chunk goes to ``sink``
+    inputs (``inputs``: ``BLOCK_TICKS`` ticks of the rig's) at a time: each chunk goes to ``sink``
     (see ``execute``) as soon as it is done."""
     rig.reset(seed=seed, n_ticks=plan.n_ticks, initial_position=plan.initial_position)
     controller = build_controller(config, rig, plan)
@@ -164,12 +195,21 @@ def run_free(plan: RunPlan, rig: SimulatedRig, config: ControllerConfig, seed: i
     n_done, next_segment = 0, 0
     started = time.perf_counter()
     while n_done < plan.n_ticks:
-        noise, wind_load = rig.inputs(n_done)
-        n = noise.shape[0]
-        chunk = np.zeros((n, ch.N_RECORD))
-        done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, controller.sensor_filter, rig.state,
-                                       rig.viv_state, noise, wind_load, plan.prescribed_target[n_done : n_done + n + 1], applied[n_done : n_done + n],
-                                       plan.release_tick, *segments, n_done, next_segment, chunk)
+        prescribed, applied_now = plan.prescribed_target[n_done:], applied[n_done:]
+        if isinstance(rig, SimulatedRig):
+            noise, wind_load = rig.inputs(n_done)
+            n = noise.shape[0]
+            chunk = np.zeros((n, ch.N_RECORD))
+            done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, controller.sensor_filter, rig.state,
+                                           rig.viv_state, noise, wind_load, prescribed[: n + 1], applied_now[:n],
+                                           plan.release_tick, *segments, n_done, next_segment, chunk)
+        else:
+            noise = rig.inputs(n_done)
+            n = noise.shape[0]
+            chunk = np.zeros((n, ch.N_RECORD))
+            done, next_segment = _free_run_vrths(controller.state, controller.compensators, controller.guard, controller.sensor_filter,
+                                                 rig.state, noise, prescribed[: n + 1], applied_now[:n], plan.release_tick, *segments, n_done,
+                                                 next_segment, chunk)
         sink(chunk[:done])
         n_done += done
         if done < n:
@@ -217,7 +257,8 @@ def _warm_up(rig: Rig, controller: Controller, plan: RunPlan, applied: np.ndarra
     spare = copy.deepcopy(controller)
     spare_rig = copy.deepcopy(rig) if isinstance(rig, SimulatedRig) else None
     measurement = spare_rig.read() if spare_rig is not None else rig.read()
-    spare.set_structure(np.eye(ch.N_DOF), np.zeros((ch.N_DOF, ch.N_DOF)), np.eye(ch.N_DOF))
+    n = spare.n_structure
+    spare.set_structure(np.eye(n), np.zeros((n, n)), np.eye(n))
     spare.tick(measurement, plan.prescribed_target[1], applied[0], False)
     spare.request_stop()
     if spare_rig is not None:
@@ -239,6 +280,7 @@ def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.n
     k = filled = 0
     n_done = plan.n_ticks
     stopping = stop_requested is None
+    interlock = rig.interlock if isinstance(rig, vrths.VrthsRig) else None  # a rig's own abort (rtahs.rig.vrths)
     start = time.perf_counter_ns()
     for i in range(plan.n_ticks):
         if not stopping and stop_requested():
@@ -261,6 +303,10 @@ def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.n
             rig.command(controller.command)
         except CommunicationLost as lost:
             controller.request_stop(RULE_COMMUNICATION_LOST, lost.waited_ms, lost.timeout_ms)
+        if interlock is not None:
+            broken, value, limit = interlock()
+            if broken:
+                controller.request_stop(RULE_ACTUATOR_VELOCITY, value, limit)
         compute_ns[i] = time.perf_counter_ns() - began
         chunk[filled, : ch.N_MEAS] = measurement
         chunk[filled, ch.N_MEAS :] = out
@@ -321,6 +367,6 @@ def execute(plan: RunPlan, rig: Rig | PlanRig, config: ControllerConfig, seed: i
         return replace(outcome, record=outcome.record[:0])
     assert isinstance(rig, Rig)
     if capabilities.compiled and not realtime:
-        assert isinstance(rig, SimulatedRig)  # the one compiled kernel the free run knows
+        assert isinstance(rig, (SimulatedRig, vrths.VrthsRig))  # the compiled kernels the free run knows
         return run_free(plan, rig, config, seed, sink)
     return run_stepped(plan, rig, config, seed, realtime=realtime, stop_requested=stop_requested, sink=sink, before_tick=before_tick)

@@ -18,7 +18,8 @@ from rtahs import channels as ch
 
 @dataclass(frozen=True)
 class StructureSegment:
-    """Target M, C, K (DOF space: heave, pitch) from ``start_tick`` on.
+    """Target M, C, K (n x n, the structure's DOFs: heave and pitch unless the plan has a
+    ``rig_map``) from ``start_tick`` on.
 
     ``velocity_scale`` multiplies the integrator's velocity when the segment starts (w_new/w_old
     keeps an undamped oscillation's amplitude through a stiffness step).
@@ -48,41 +49,65 @@ def sdof_structure(mass_kg: float, frequency_hz: float, damping_ratio: float, do
 
 @dataclass(frozen=True)
 class RunPlan:
-    """One run's inputs for the real-time loop (all arrays in SI, DOF order heave, pitch).
+    """One run's inputs for the real-time loop (all arrays in SI, in the structure's DOFs).
+
+    The numerical substructure has n DOFs y. Without a ``rig_map`` they are the rig's, heave and
+    pitch (n = 2, the thesis's section). With one, ``rig_map`` is Phi (2 x n, at most
+    ``channels.N_STRUCTURE_MAX`` columns): the rig follows Phi y and the measured force enters
+    as Phi^T F_W (``rtahs.control.loop``). A frame tested at its first floor has Phi = [[1, 0, ...],
+    [0, 0, ...]]; a bridge deck's modes have each mode's heave and pitch at the section in their
+    column. ``prescribed_target``, ``integrate_dof``, ``applied_force`` and the segments'
+    matrices are all in the structure's DOFs.
 
     ``prescribed_target`` has ``n_ticks + 1`` rows: row k is the target x_t^k for tick k. Targets
     before ``release_tick`` and, always, those of the DOFs not in ``integrate_dof`` are prescribed;
     from ``release_tick`` on the CDM integrates, starting from x_t^{r-1} and x_t^{r-2} (with
     ``target_before_start`` as x_t^{-1}: a release at tick 1 starts from x_t^0 with velocity
-    (x_t^0 - x_t^{-1})/dt). ``applied_force`` (n_ticks x 2, DOF space) is a numerical load on the
-    target structure, added to the measured F_W in Eq. 2.5. The wind is the rig's (its tunnel).
+    (x_t^0 - x_t^{-1})/dt). ``applied_force`` (n_ticks x n) is a numerical load on the target
+    structure, added to the measured force in Eq. 2.5 (a ground motion's -M iota x_g''(t)). The
+    wind is the rig's (its tunnel).
     """
 
     n_ticks: int
     dt_s: float
     prescribed_target: np.ndarray
     release_tick: int
-    integrate_dof: tuple[bool, bool]
+    integrate_dof: tuple[bool, ...]
     segments: tuple[StructureSegment, ...]
     force_feedback: bool
     target_before_start: np.ndarray | None = None
     applied_force: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    rig_map: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if self.prescribed_target.shape != (self.n_ticks + 1, ch.N_DOF):
-            raise ValueError(f"prescribed_target must be ({self.n_ticks + 1}, {ch.N_DOF}), got {self.prescribed_target.shape}")
+        n = self.n_structure
+        if self.rig_map is not None and not (np.shape(self.rig_map)[0] == ch.N_DOF and 1 <= n <= ch.N_STRUCTURE_MAX):
+            raise ValueError(f"rig_map must be {ch.N_DOF} x n with 1 <= n <= {ch.N_STRUCTURE_MAX}, got {np.shape(self.rig_map)}")
+        if self.prescribed_target.shape != (self.n_ticks + 1, n):
+            raise ValueError(f"prescribed_target must be ({self.n_ticks + 1}, {n}), got {self.prescribed_target.shape}")
+        if len(self.integrate_dof) != n:
+            raise ValueError(f"integrate_dof must have {n} entries (one per structure DOF), got {len(self.integrate_dof)}")
+        if any(np.shape(m) != (n, n) for s in self.segments for m in (s.mass, s.damping, s.stiffness)):
+            raise ValueError(f"every structure segment's M, C and K must be {n} x {n}")
+        if self.applied_force is not None and np.shape(self.applied_force) != (self.n_ticks, n):
+            raise ValueError(f"applied_force must be ({self.n_ticks}, {n}), got {np.shape(self.applied_force)}")
         if self.segments and self.segments[0].start_tick > self.release_tick:
             raise ValueError("the first structure segment must start at or before release")
+
+    @property
+    def n_structure(self) -> int:
+        """DOFs of the numerical substructure (2, heave and pitch, without a rig map)."""
+        return ch.N_DOF if self.rig_map is None else int(np.shape(self.rig_map)[1])
 
     @property
     def duration_s(self) -> float:
         return self.n_ticks * self.dt_s
 
     def applied_force_array(self) -> np.ndarray:
-        """``applied_force`` as an (n_ticks, 2) array (zeros when there is none)."""
+        """``applied_force`` as an (n_ticks, n) array (zeros when there is none)."""
         if self.applied_force is None:
-            return np.zeros((self.n_ticks, ch.N_DOF))
+            return np.zeros((self.n_ticks, self.n_structure))
         return np.ascontiguousarray(self.applied_force, dtype=np.float64)
 
     @property
@@ -92,4 +117,7 @@ class RunPlan:
 
     @property
     def initial_position(self) -> np.ndarray:
-        return self.prescribed_target[0].copy()
+        """The rig's position at tick 0 (heave, pitch): Phi x_t^0 with a rig map."""
+        if self.rig_map is None:
+            return self.prescribed_target[0].copy()
+        return np.asarray(self.rig_map, dtype=float) @ self.prescribed_target[0]

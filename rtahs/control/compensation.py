@@ -1,6 +1,6 @@
-"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC.
+"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC, PI + lead.
 
-All four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
+The first four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
 
     x_c^{i+1} = (k_est + dk) [ (alpha + d_alpha) x_t^{i+1} - (alpha + d_alpha - 1) x_t^i ]   (2.11)
 
@@ -9,6 +9,13 @@ All four are the same extrapolation with different adaptation (thesis Eq. 2.10-2
                     plant x_m^{i+1} = x_m^i + (x_c^{i+1} - x_m^i)/alpha (Eq. 2.7)
 * ``aic``           d_alpha from the tracking indicator (Chen & Ricles 2010), dk = 0
 * ``improved_aic``  d_alpha and dk (Chen et al. 2012)
+
+and ``pi_lead`` is a feedback tracking controller, the vRTHS benchmark's sample controller
+(Silva, Dyke et al. 2020): x_c = PI(GT(x_t) - x_m) with PI = kp + ki/s and the phase lead
+GT = (g s + p)/(s + p) (defaults 2 + 95/s and (50.8316 s + 8570.40)/(s + 8570.40)), both
+discretised by Tustin's rule at the controller's tick. It acts on the tick's own target x_t^i and
+measurement x_m^i (as the benchmark's loop does: the command held over the next tick), not on
+x_t^{i+1}.
 
 Indicators (Eq. 2.14-2.19, with the erratum of DESIGN.md section 6: Eq. 2.19 defines TB):
 
@@ -42,7 +49,7 @@ import numpy as np
 from rtahs.config import CompensationConfig, CompensationMethod
 
 METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3
-NONE, AIC, IMPROVED_AIC = METHOD_CODES["none"], METHOD_CODES["aic"], METHOD_CODES["improved_aic"]
+NONE, AIC, IMPROVED_AIC, PI_LEAD = (METHOD_CODES[m] for m in ("none", "aic", "improved_aic", "pi_lead"))
 
 # np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 COMPENSATOR_DTYPE = np.dtype(
@@ -67,6 +74,16 @@ COMPENSATOR_DTYPE = np.dtype(
         ("ai_integral", np.float64),
         ("d_alpha", np.float64),
         ("d_k", np.float64),
+        # pi_lead: Tustin coefficients and states
+        ("lead_now", np.float64),  # GT: out_i = lead_now in_i + lead_before in_{i-1} - lead_feedback out_{i-1}
+        ("lead_before", np.float64),
+        ("lead_feedback", np.float64),
+        ("lead_in", np.float64),
+        ("lead_out", np.float64),
+        ("pi_kp", np.float64),
+        ("pi_ki", np.float64),
+        ("error_previous", np.float64),
+        ("error_integral", np.float64),
     ])
 )
 
@@ -83,7 +100,30 @@ def new_compensators(config: CompensationConfig, dt_s: float, n_dof: int) -> np.
     states["ki_k"] = config.ki_k
     states["unit_m"] = config.indicator_unit_m
     states["dt_s"] = dt_s
+    states["lead_now"], states["lead_before"], states["lead_feedback"] = tustin_lead(config.lead_high_frequency_gain, config.lead_pole_rad_s, dt_s)
+    states["pi_kp"] = config.pi_kp
+    states["pi_ki"] = config.pi_ki_per_s
     return states
+
+
+def tustin_lead(high_frequency_gain: float, pole_rad_s: float, dt_s: float) -> tuple[float, float, float]:
+    """GT(s) = (g s + p)/(s + p) by Tustin's rule s = (2/dt)(1 - z^-1)/(1 + z^-1):
+    out_i = b0 in_i + b1 in_{i-1} - a1 out_{i-1}; returns (b0, b1, a1)."""
+    k = 2.0 / dt_s
+    return ((high_frequency_gain * k + pole_rad_s) / (k + pole_rad_s), (pole_rad_s - high_frequency_gain * k) / (k + pole_rad_s),
+            (pole_rad_s - k) / (k + pole_rad_s))
+
+
+@nb.njit(cache=True)
+def pi_lead(c, target: float, measured: float) -> float:
+    """u_i = PI(GT(x_t^i) - x_m^i), both by Tustin (module docstring); filters at rest before tick 0."""
+    lead = c.lead_now * target + c.lead_before * c.lead_in - c.lead_feedback * c.lead_out
+    c.lead_in = target
+    c.lead_out = lead
+    error = lead - measured
+    c.error_integral += 0.5 * c.dt_s * (error + c.error_previous)
+    c.error_previous = error
+    return c.pi_kp * error + c.pi_ki * c.error_integral
 
 
 @nb.njit(cache=True)
@@ -108,7 +148,7 @@ def update_indicators(c, target: float, measured: float) -> None:
     amplitude = 0.5 * (c.area_b - c.area_tb)  # Eq. 2.15
     c.ti_integral += tracking * c.dt_s
     c.ai_integral += amplitude * c.dt_s
-    if c.method >= AIC:  # AIC and Improved AIC adapt alpha
+    if c.method == AIC or c.method == IMPROVED_AIC:  # AIC and Improved AIC adapt alpha
         c.d_alpha = c.kp * tracking + c.ki * c.ti_integral  # Eq. 2.12
     if c.method == IMPROVED_AIC:
         c.d_k = -(c.kp_k * amplitude + c.ki_k * c.ai_integral)  # Eq. 2.13
@@ -119,6 +159,8 @@ def compensate(c, target_next: float, target_current: float, measured_current: f
     """Command x_c^{i+1} for the target x_t^{i+1}, given x_t^i and the measured x_m^i."""
     if c.method == NONE:
         return target_next
+    if c.method == PI_LEAD:
+        return pi_lead(c, target_current, measured_current)
     update_indicators(c, target_current, measured_current)
     alpha = c.alpha_es + c.d_alpha
     gain = c.k_est + c.d_k

@@ -52,3 +52,29 @@ def cdm_step(
         for c in range(n):
             acc += lhs_inverse[r, c] * rhs[c]
         x_next[r] = acc
+
+
+@nb.njit(cache=True)
+def _cdm_run(x_first: np.ndarray, x_before: np.ndarray, force: np.ndarray, dt_s: float, lhs_inverse: np.ndarray, current_term: np.ndarray,
+             previous_term: np.ndarray, response: np.ndarray) -> None:
+    n_steps, n = force.shape
+    rhs = np.empty(n)
+    response[0] = x_first
+    previous = x_before.copy()
+    for i in range(n_steps):
+        cdm_step(response[i], previous, force[i], dt_s, lhs_inverse, current_term, previous_term, response[i + 1], rhs)
+        previous = response[i]
+
+
+def cdm_response(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, force: np.ndarray, dt_s: float,
+                 x_first: np.ndarray | None = None, x_before: np.ndarray | None = None) -> np.ndarray:
+    """The all-numerical response of M x'' + C x' + K x = F by Eq. 2.5: ``force`` (steps x n) is
+    F_i, the result (steps + 1 x n) x_0 .. x_steps, from x_0 = ``x_first`` and x_{-1} =
+    ``x_before`` (both at rest by default). The same recursion, step by step, as the loop's."""
+    force = np.ascontiguousarray(force, dtype=np.float64)
+    n = force.shape[1]
+    x_first = np.zeros(n) if x_first is None else np.asarray(x_first, dtype=np.float64)
+    x_before = x_first.copy() if x_before is None else np.asarray(x_before, dtype=np.float64)
+    response = np.zeros((force.shape[0] + 1, n))
+    _cdm_run(x_first, x_before, force, dt_s, *cdm_matrices(mass, damping, stiffness, dt_s), response)
+    return response

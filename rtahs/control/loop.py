@@ -14,6 +14,20 @@ Each 2 ms tick (thesis Fig 2.5):
 4. delay compensation turns x_t^{i+1} into the command x_c^{i+1} (Eq. 2.10-2.15);
 5. safety checks the command (stroke, jump); a trip ramps the command to rest instead.
 
+**Structure DOFs and rig DOFs.** The numerical substructure has ``n_structure`` DOFs y (at most
+``channels.N_STRUCTURE_MAX``: the thesis's section has two, heave and pitch; a frame has its
+floors, a bridge its modes), the rig two (heave, pitch). A rig map Phi (2 x n) joins them: the
+rig's target is Phi y and the fed-back force enters Eq. 2.5 as Phi^T F_W (the virtual work of
+F_W on the rig's motion), so that
+
+    M y'' + C y' + K y = Phi^T F_W + P(t)
+
+with P the plan's per-tick numerical load (size n; a ground motion's -M iota x_g''). Without a
+map (``identity_map``) y *is* the rig's target, n = 2, and the tick does exactly the float
+operations it did before maps existed (the thesis's results are byte-identical). Prescribed
+targets, the integrated DOFs, the numerical load and the velocity scaling are all in structure
+space; compensation, the tracking rule and the recorded target in rig space.
+
 Between ticks the caller may ask for an operator stop (``request_stop``): from the next tick on
 the loop behaves as after a safety trip (structure frozen, ramp to rest, then stopped), with the
 rule ``operator_stop``.
@@ -49,21 +63,52 @@ CONTROLLER_DTYPE = np.dtype(
         ("feedback_measured", np.bool_),
         ("force_feedback", np.bool_),
         ("experimental_mass", np.float64, (ch.N_DOF,)),
-        ("integrate_dof", np.uint8, (ch.N_DOF,)),  # numba has no nested bool arrays
+        ("n_structure", np.int64),  # DOFs of the numerical substructure (module docstring)
+        ("identity_map", np.bool_),  # no rig map: the structure's DOFs are the rig's (n = 2)
+        ("rig_map", np.float64, (ch.N_DOF, ch.N_STRUCTURE_MAX)),  # Phi: rig target = Phi y
+        ("integrate_dof", np.uint8, (ch.N_STRUCTURE_MAX,)),  # numba has no nested bool arrays
         ("tick", np.int64),
         ("status", np.int64),
-        ("x_current", np.float64, (ch.N_DOF,)),
-        ("x_previous", np.float64, (ch.N_DOF,)),
+        ("x_current", np.float64, (ch.N_STRUCTURE_MAX,)),  # the structure's y^i
+        ("x_previous", np.float64, (ch.N_STRUCTURE_MAX,)),  # and y^{i-1}
+        ("target", np.float64, (ch.N_DOF,)),  # the rig's target x_t^i = Phi y^i
         ("measured_previous", np.float64, (ch.N_DOF,)),
-        ("lhs_inverse", np.float64, (ch.N_DOF, ch.N_DOF)),
-        ("current_term", np.float64, (ch.N_DOF, ch.N_DOF)),
-        ("previous_term", np.float64, (ch.N_DOF, ch.N_DOF)),
+        ("lhs_inverse", np.float64, (ch.N_STRUCTURE_MAX, ch.N_STRUCTURE_MAX)),
+        ("current_term", np.float64, (ch.N_STRUCTURE_MAX, ch.N_STRUCTURE_MAX)),
+        ("previous_term", np.float64, (ch.N_STRUCTURE_MAX, ch.N_STRUCTURE_MAX)),
         ("command", np.float64, (ch.N_DOF,)),
         ("wind_force", np.float64, (ch.N_DOF,)),
-        ("work", np.float64, (8, ch.N_DOF)),  # the tick's scratch vectors: no allocation per tick
+        ("work", np.float64, (8, ch.N_STRUCTURE_MAX)),  # the tick's scratch vectors: no allocation per tick
     ])
 )
 W_TARGET_NOW, W_NEXT, W_FORCE, W_FED_NOW, W_FED_BEFORE, W_INTEGRATED, W_RHS, W_COMMAND = range(8)
+
+
+@nb.njit(cache=True)
+def to_rig(ctrl, y, out) -> None:
+    """The rig's DOFs of the structure's ``y``: Phi y into ``out`` (a copy without a map)."""
+    if ctrl.identity_map:
+        for d in range(ch.N_DOF):
+            out[d] = y[d]
+        return
+    for d in range(ch.N_DOF):
+        acc = 0.0
+        for j in range(ctrl.n_structure):
+            acc += ctrl.rig_map[d, j] * y[j]
+        out[d] = acc
+
+
+@nb.njit(cache=True)
+def add_fed_back_force(ctrl, force) -> None:
+    """Add the measured F_W (rig DOFs) to the structure's load ``force``: Phi^T F_W."""
+    if ctrl.identity_map:
+        force[: ch.N_DOF] += ctrl.wind_force
+        return
+    for j in range(ctrl.n_structure):
+        acc = force[j]
+        for d in range(ch.N_DOF):
+            acc += ctrl.rig_map[d, j] * ctrl.wind_force[d]
+        force[j] = acc
 
 
 @nb.njit(cache=True)
@@ -76,8 +121,9 @@ def apply_structure(controller_state, lhs_inverse, current_term, previous_term, 
     measured displacements, which no rescaling can change (that option is for study).
     """
     ctrl = controller_state[0]
-    for r in range(ch.N_DOF):
-        for c in range(ch.N_DOF):
+    n = ctrl.n_structure
+    for r in range(n):
+        for c in range(n):
             ctrl.lhs_inverse[r, c] = lhs_inverse[r, c]
             ctrl.current_term[r, c] = current_term[r, c]
             ctrl.previous_term[r, c] = previous_term[r, c]
@@ -90,10 +136,11 @@ def tick(controller_state, compensators, guard_state, sensor_filter, measurement
          out) -> None:
     """Advance the controller one tick; ``out`` receives the recorded controller channels.
 
-    ``prescribed_next`` is the plan's target for the next tick, used while ``integrate`` is false
-    (before release) and for DOFs the structure does not integrate. ``applied_force`` is a
-    numerical load on the target structure (e.g. the force that holds a free-vibration test at its
-    initial displacement), added to the measured F_W. The state arguments are the one-element
+    ``prescribed_next`` is the plan's target for the next tick (structure DOFs), used while
+    ``integrate`` is false (before release) and for DOFs the structure does not integrate.
+    ``applied_force`` is a numerical load on the target structure (structure DOFs: e.g. the force
+    that holds a free-vibration test at its initial displacement, or a ground motion's
+    -M iota x_g''), added to the measured Phi^T F_W. The state arguments are the one-element
     record arrays held by ``Controller`` (``sensor_filter``: the skew correction's).
     """
     ctrl = controller_state[0]
@@ -103,7 +150,7 @@ def tick(controller_state, compensators, guard_state, sensor_filter, measurement
         broken = safety.check_measurement(guard, measurement, i)
         broken |= safety.check_encoders(guard, measurement, ctrl.command, i)
         if ctrl.status == STATUS_RUNNING:
-            broken |= safety.check_tracking(guard, ctrl.x_current, measurement[: ch.N_DOF], i)
+            broken |= safety.check_tracking(guard, ctrl.target, measurement[: ch.N_DOF], i)
             if broken:
                 ctrl.status = STATUS_RAMPING
                 safety.start_ramp(guard, ctrl.command)
@@ -115,38 +162,44 @@ def tick(controller_state, compensators, guard_state, sensor_filter, measurement
         ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
 
     work = ctrl.work
+    n = ctrl.n_structure
     target_now = work[W_TARGET_NOW]
-    target_now[:] = ctrl.x_current
+    target_now[: ch.N_DOF] = ctrl.target
     if ctrl.status == STATUS_RUNNING:
         x_next = work[W_NEXT]
-        x_next[:] = prescribed_next
+        x_next[:n] = prescribed_next[:n]
         if integrate:
             force = work[W_FORCE]
-            force[:] = applied_force
+            force[:n] = applied_force[:n]
             if ctrl.force_feedback:
-                force += ctrl.wind_force
+                add_fed_back_force(ctrl, force)
             fed_now, fed_before = work[W_FED_NOW], work[W_FED_BEFORE]
-            if ctrl.feedback_measured:
-                fed_now[:] = measurement[: ch.N_DOF]
-                fed_before[:] = ctrl.measured_previous
+            if ctrl.feedback_measured:  # identity map only (Controller checks)
+                fed_now[: ch.N_DOF] = measurement[: ch.N_DOF]
+                fed_before[: ch.N_DOF] = ctrl.measured_previous
             else:
-                fed_now[:] = ctrl.x_current
-                fed_before[:] = ctrl.x_previous
+                fed_now[:n] = ctrl.x_current[:n]
+                fed_before[:n] = ctrl.x_previous[:n]
             integrated = work[W_INTEGRATED]
-            cdm_step(fed_now, fed_before, force, ctrl.dt_s, ctrl.lhs_inverse, ctrl.current_term, ctrl.previous_term, integrated, work[W_RHS])
-            for d in range(ch.N_DOF):
+            cdm_step(fed_now[:n], fed_before[:n], force[:n], ctrl.dt_s, ctrl.lhs_inverse[:n, :n], ctrl.current_term[:n, :n],
+                     ctrl.previous_term[:n, :n], integrated[:n], work[W_RHS][:n])
+            for d in range(n):
                 if ctrl.integrate_dof[d]:
                     x_next[d] = integrated[d]
+        target_next = work[W_RHS]  # free again after the step
+        to_rig(ctrl, x_next, target_next)
         command = work[W_COMMAND]
         for d in range(ch.N_DOF):
-            command[d] = compensate(compensators[d], x_next[d], ctrl.x_current[d], measurement[d])
-        if safety.check_command(guard, command, ctrl.command, i):
+            command[d] = compensate(compensators[d], target_next[d], ctrl.target[d], measurement[d])
+        if safety.check_command(guard, command[: ch.N_DOF], ctrl.command, i):
             ctrl.status = STATUS_RAMPING
             safety.start_ramp(guard, ctrl.command)
         else:
-            for d in range(ch.N_DOF):
+            for d in range(n):
                 ctrl.x_previous[d] = ctrl.x_current[d]
                 ctrl.x_current[d] = x_next[d]
+            for d in range(ch.N_DOF):
+                ctrl.target[d] = target_next[d]
                 ctrl.command[d] = command[d]
     if ctrl.status == STATUS_RAMPING:
         if safety.ramp_command(guard, ctrl.command):
@@ -190,14 +243,26 @@ class Controller:
         config: ControllerConfig,
         *,
         experimental_mass: tuple[float, float],
-        integrate_dof: tuple[bool, bool],
+        integrate_dof: tuple[bool, ...],
         force_feedback: bool,
         stroke_m: float,
         load_cell_range_n: float,
         accelerometer_range_ms2: float,
         support_arm_m: float,
         noisy_channels: tuple[int, ...] = (),
+        rig_map: np.ndarray | None = None,
     ) -> None:
+        """``rig_map``: Phi (2 x n, module docstring) of a structure with n DOFs (``integrate_dof``
+        has n entries); None: the structure's DOFs are the rig's heave and pitch (n = 2)."""
+        n = len(integrate_dof)
+        if not 1 <= n <= ch.N_STRUCTURE_MAX:
+            raise ValueError(f"a numerical substructure has 1 to {ch.N_STRUCTURE_MAX} DOFs, not {n}")
+        if rig_map is None and n != ch.N_DOF:
+            raise ValueError(f"a structure of {n} DOFs needs a rig map (2 x {n}) onto heave and pitch")
+        if rig_map is not None and np.shape(rig_map) != (ch.N_DOF, n):
+            raise ValueError(f"the rig map must be {ch.N_DOF} x {n} (rig DOFs x structure DOFs), got {np.shape(rig_map)}")
+        if rig_map is not None and config.feedback == "measured":
+            raise ValueError("controller.feedback = 'measured' needs the structure's DOFs to be the rig's (no rig map)")
         self.config = config
         self.state = np.zeros(1, dtype=CONTROLLER_DTYPE)
         s = self.state[0]
@@ -205,7 +270,11 @@ class Controller:
         s["feedback_measured"] = config.feedback == "measured"
         s["force_feedback"] = force_feedback
         s["experimental_mass"] = experimental_mass
-        s["integrate_dof"] = integrate_dof
+        s["n_structure"] = n
+        s["identity_map"] = rig_map is None
+        if rig_map is not None:
+            s["rig_map"][:, :n] = rig_map
+        s["integrate_dof"][:n] = integrate_dof
         self.compensators = new_compensators(config.compensation, config.dt_s, ch.N_DOF)
         self.sensor_filter = skew.new_sensor_filter(config.skew_correction, config.dt_s)
         self.guard = np.zeros(1, dtype=safety.SAFETY_DTYPE)
@@ -230,11 +299,15 @@ class Controller:
         apply_structure(self.state, *cdm_matrices(mass, damping, stiffness, self.config.dt_s), velocity_scale)
 
     def set_initial_target(self, x_previous: np.ndarray, x_current: np.ndarray) -> None:
-        """The targets of the two ticks before the first one (the CDM's starting values)."""
-        self.state[0]["x_previous"] = x_previous
-        self.state[0]["x_current"] = x_current
-        self.state[0]["command"] = x_current
-        self.state[0]["measured_previous"] = x_current
+        """The structure's targets of the two ticks before the first one (the CDM's starting
+        values); the rig's target and command start at Phi x_current."""
+        state = self.state
+        n = int(state["n_structure"][0])
+        state["x_previous"][0, :n] = x_previous
+        state["x_current"][0, :n] = x_current
+        target = x_current[: ch.N_DOF] if state["identity_map"][0] else state["rig_map"][0, :, :n] @ x_current[:n]
+        for field in ("target", "command", "measured_previous"):
+            state[field][0] = target
 
     def tick(self, measurement: np.ndarray, prescribed_next: np.ndarray, applied_force: np.ndarray, integrate: bool) -> np.ndarray:
         """One tick; returns the recorded controller channels (layout ``channels.OUT_*``)."""
@@ -245,6 +318,10 @@ class Controller:
         """A stop from outside the tick, between ticks (``request_stop``; an operator stop unless
         ``rule`` says otherwise): True if it starts the ramp to rest."""
         return bool(request_stop(self.state, self.guard, rule, value, limit))
+
+    @property
+    def n_structure(self) -> int:
+        return int(self.state["n_structure"][0])
 
     @property
     def command(self) -> np.ndarray:

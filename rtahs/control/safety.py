@@ -28,12 +28,14 @@ still. The watch restarts after ``ENCODER_WINDOW_S`` without a change (from rest
 whole window means the motor was still), which keeps the double integral's noise drift far
 below the threshold (~0.03 mm over 0.5 s with the default noise).
 
-Three stops come from outside the tick and are not limits on a reading, but take the same path
+Four stops come from outside the tick and are not limits on a reading, but take the same path
 (``stop_from_outside``): logged as an event at the tick they take effect, they start the same
 ramp to rest from the last command sent. ``operator_stop``: the first Ctrl-C of a stepped run.
 ``communication_lost``: a remote rig's reply did not arrive within ``rig.remote.timeout_ms``
 (value: the milliseconds waited). ``deadline_overrun``: a paced tick started later than
 ``controller.safety.overrun_ms`` behind its schedule (value: its lateness in ms).
+``actuator_velocity``: a rig's own interlock (the vRTHS benchmark's plant, ``rtahs.rig.vrths``)
+saw its actuator pass its velocity limit (value: the velocity in m/s).
 """
 
 from __future__ import annotations
@@ -73,12 +75,14 @@ OUTSIDE_STOPS = {
     100: Rule("operator_stop", "interrupted by the operator", ""),
     101: Rule("communication_lost", "the remote rig's reply did not arrive in time", "ms"),
     102: Rule("deadline_overrun", "a tick started late behind its real-time schedule", "ms"),
+    103: Rule("actuator_velocity", "the rig's interlock: the actuator passed its velocity limit", "m/s"),
 }
 RULES = {code: rule for code, rule in enumerate(LIMITS, 1)} | OUTSIDE_STOPS
 _CODES = {rule.name: code for code, rule in RULES.items()}
 RULE_OPERATOR_STOP = _CODES["operator_stop"]
 RULE_COMMUNICATION_LOST = _CODES["communication_lost"]
 RULE_DEADLINE_OVERRUN = _CODES["deadline_overrun"]
+RULE_ACTUATOR_VELOCITY = _CODES["actuator_velocity"]
 RULE_SENSOR_NAN = _CODES["sensor_nan"]
 RULE_STROKE = _CODES["stroke"]
 RULE_LOAD_CELL = _CODES["load_cell_range"]

@@ -7,13 +7,14 @@ from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.flutter import Flutter
 from rtahs.procedures.force_balance import ForceBalance
 from rtahs.procedures.free_vibration import FreeVibration
+from rtahs.procedures.rths_benchmark import RthsBenchmark
 from rtahs.procedures.sensor_calibration import SensorCalibration
 from rtahs.procedures.sine_sweep import SineSweep
 from rtahs.procedures.viv import Viv
 from rtahs.results.journal import ABORTED, FINISHED
 
 PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(),
-                                                         SensorCalibration(), Flutter())}
+                                                         SensorCalibration(), Flutter(), RthsBenchmark())}
 
 
 def get_procedure(kind: str) -> Procedure:

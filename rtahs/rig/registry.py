@@ -18,6 +18,8 @@ Capabilities:
   (``rtahs.execution.run_free``) runs together with the controller when no wall clock paces it.
 - ``networked``: the rig is reached over the network at ``rig.remote`` (host, port, timeouts),
   which only such a rig may be given.
+- ``benchmark_plant``: the rig is the vRTHS benchmark's actuator and specimen (``rig.vrths``:
+  its parameters, which only such a rig may be given); its one DOF is heave.
 - ``in_campaigns``: a ``rig.kind`` a campaign may name (``rtahs.config.RigConfig.kind``); the
   replay rig is built from a run folder instead.
 
@@ -61,6 +63,7 @@ class Backend:
     rig: str
     check: str | None = None
     networked: bool = False
+    benchmark_plant: bool = False
     in_campaigns: bool = True
 
     def build(self, config: RigConfig, dt_s: float) -> Rig | PlanRig:
@@ -81,6 +84,8 @@ BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
             rig="rtahs.rig.conventional:ConventionalRig", check="rtahs.rig.checks:check_conventional"),
     Backend("remote", hybrid=True, parallel_safe=False, stepping="tick", compiled=False,  # a rig served by rtahs rig-server
             rig="rtahs.rig.remote:RemoteRig", check="rtahs.rig.checks:check_rig", networked=True),  # it serves a simulated rig by default
+    Backend("vrths", hybrid=True, parallel_safe=True, stepping="tick", compiled=True,  # the vRTHS benchmark's plant
+            rig="rtahs.rig.vrths:VrthsRig", benchmark_plant=True),
     Backend("replay", hybrid=True, parallel_safe=True, stepping="tick", compiled=False,
             rig="rtahs.rig.replay:ReplayRig", in_campaigns=False),
 )}
