@@ -76,6 +76,7 @@ def build_controller(config: ControllerConfig, rig: Rig, plan: RunPlan) -> Contr
         support_arm_m=limits.support_arm_m,
         noisy_channels=limits.noisy_channels,
         rig_map=plan.rig_map,
+        force_held=plan.force_held,
     )
     controller.set_initial_target(plan.previous_target, plan.prescribed_target[0])
     return controller

@@ -79,6 +79,7 @@ class RunPlan:
     applied_force: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
     rig_map: np.ndarray | None = None
+    force_held: bool = False  # Eq. 2.5 takes the measured force held over each sample (rtahs.control.loop)
 
     def __post_init__(self) -> None:
         n = self.n_structure

@@ -28,6 +28,13 @@ operations it did before maps existed (the thesis's results are byte-identical).
 targets, the integrated DOFs, the numerical load and the velocity scaling are all in structure
 space; compensation, the tracking rule and the recorded target in rig space.
 
+**A held force** (``force_held``, ``RunPlan.force_held``; off for the thesis's runs). Eq. 2.5
+takes F_W^i as the force at the instant t_i. A numerical substructure integrated in continuous
+time from a sampled force (a zero-order hold between samples, as the vRTHS benchmark's Simulink
+model does) sees over the step around t_i the mean of the held force, (F_W^i + F_W^{i-1})/2: half
+a sample more delay in the force path. With ``force_held`` that mean is what Eq. 2.5 is given
+(docs/rths_benchmark.md measures the difference: 3-4 % of J4-J9).
+
 Between ticks the caller may ask for an operator stop (``request_stop``): from the next tick on
 the loop behaves as after a safety trip (structure frozen, ramp to rest, then stopped), with the
 rule ``operator_stop``.
@@ -78,6 +85,9 @@ CONTROLLER_DTYPE = np.dtype(
         ("previous_term", np.float64, (ch.N_STRUCTURE_MAX, ch.N_STRUCTURE_MAX)),
         ("command", np.float64, (ch.N_DOF,)),
         ("wind_force", np.float64, (ch.N_DOF,)),
+        ("force_held", np.bool_),  # Eq. 2.5 takes the mean of F_W held over its step (module docstring)
+        ("held_force", np.float64, (ch.N_DOF,)),  # that mean, (F_W^i + F_W^{i-1})/2
+        ("wind_force_previous", np.float64, (ch.N_DOF,)),
         ("work", np.float64, (8, ch.N_STRUCTURE_MAX)),  # the tick's scratch vectors: no allocation per tick
     ])
 )
@@ -100,14 +110,16 @@ def to_rig(ctrl, y, out) -> None:
 
 @nb.njit(cache=True)
 def add_fed_back_force(ctrl, force) -> None:
-    """Add the measured F_W (rig DOFs) to the structure's load ``force``: Phi^T F_W."""
+    """Add the measured F_W (rig DOFs; held: its mean over the step) to the structure's load
+    ``force``: Phi^T F_W."""
+    fed = ctrl.held_force if ctrl.force_held else ctrl.wind_force
     if ctrl.identity_map:
-        force[: ch.N_DOF] += ctrl.wind_force
+        force[: ch.N_DOF] += fed
         return
     for j in range(ctrl.n_structure):
         acc = force[j]
         for d in range(ch.N_DOF):
-            acc += ctrl.rig_map[d, j] * ctrl.wind_force[d]
+            acc += ctrl.rig_map[d, j] * fed[d]
         force[j] = acc
 
 
@@ -160,6 +172,11 @@ def tick(controller_state, compensators, guard_state, sensor_filter, measurement
     else:
         ctrl.wind_force[0] = measurement[ch.MEAS_LIFT_N] + ctrl.experimental_mass[0] * measurement[ch.MEAS_ACCEL_HEAVE_MS2]  # Eq. 2.2
         ctrl.wind_force[1] = measurement[ch.MEAS_MOMENT_NM] + ctrl.experimental_mass[1] * measurement[ch.MEAS_ACCEL_PITCH_RADS2]  # Eq. 2.2
+
+    if ctrl.force_held:
+        for d in range(ch.N_DOF):
+            ctrl.held_force[d] = 0.5 * (ctrl.wind_force[d] + ctrl.wind_force_previous[d])
+            ctrl.wind_force_previous[d] = ctrl.wind_force[d]
 
     work = ctrl.work
     n = ctrl.n_structure
@@ -251,9 +268,11 @@ class Controller:
         support_arm_m: float,
         noisy_channels: tuple[int, ...] = (),
         rig_map: np.ndarray | None = None,
+        force_held: bool = False,
     ) -> None:
         """``rig_map``: Phi (2 x n, module docstring) of a structure with n DOFs (``integrate_dof``
-        has n entries); None: the structure's DOFs are the rig's heave and pitch (n = 2)."""
+        has n entries); None: the structure's DOFs are the rig's heave and pitch (n = 2).
+        ``force_held``: Eq. 2.5 takes the measured force as held over each sample (module docstring)."""
         n = len(integrate_dof)
         if not 1 <= n <= ch.N_STRUCTURE_MAX:
             raise ValueError(f"a numerical substructure has 1 to {ch.N_STRUCTURE_MAX} DOFs, not {n}")
@@ -270,6 +289,7 @@ class Controller:
         s["feedback_measured"] = config.feedback == "measured"
         s["force_feedback"] = force_feedback
         s["experimental_mass"] = experimental_mass
+        s["force_held"] = force_held
         s["n_structure"] = n
         s["identity_map"] = rig_map is None
         if rig_map is not None:

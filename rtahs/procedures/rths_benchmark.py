@@ -11,7 +11,10 @@ substructure, three DOFs (the floors) mapped onto the rig's heave by Phi = [[1, 
 Eq. 2.5 at the controller's tick (1/4096 s), with F_W = -f_e the specimen's measured reaction
 (``rtahs.rig.vrths``). The partition uses the nominal specimen even when the campaign perturbs the
 plant's (``rig.vrths``): the numerical substructure is the benchmark's, the plant is uncertain.
-The ground acceleration (``ground_motion``, times ``scale``) is interpolated linearly to the
+With ``force_held`` (default) Eq. 2.5 takes the measured force as
+held between samples (``rtahs.control.loop``), as the benchmark's continuous-time numerical
+substructure sees its sampled force: without it J4-J9 come out 3-4 % below the published Table 3
+(docs/rths_benchmark.md). The ground acceleration (``ground_motion``, times ``scale``) is interpolated linearly to the
 ticks; the run lasts the record.
 
 **Analysis of a run.** The hybrid's floors are the numerical substructure's response to the
@@ -72,6 +75,8 @@ class RthsBenchmarkParams(ProcedureParams):
     scale: Annotated[float, Field(gt=0, le=10, description="factor on the record's acceleration (the benchmark's 0.4)")] = 0.4
     building_case: Annotated[int, Field(ge=1, le=4, description="the reference frame: building case 1-4 of the benchmark")] = 1
     compensation: Annotated[CompensationMethod, Field(description="the controller under test (controller.compensation.method)")] = "pi_lead"
+    force_held: Annotated[bool, Field(description=(
+        "Eq. 2.5 takes the measured force as held over each sample, as the benchmark's continuous-time substructure does"))] = True
 
 
 @lru_cache(maxsize=4)
@@ -129,7 +134,7 @@ class RthsBenchmark(Procedure):
         mass, damping, stiffness = numerical_substructure(params.building_case)
         return RunPlan(n_ticks=n_ticks, dt_s=dt, prescribed_target=np.zeros((n_ticks + 1, N_FLOORS)), release_tick=1,
                        integrate_dof=(True,) * N_FLOORS, segments=(StructureSegment(0, mass, damping, stiffness),), force_feedback=True,
-                       applied_force=ground_load(params, dt, n_ticks), rig_map=RIG_MAP,
+                       applied_force=ground_load(params, dt, n_ticks), rig_map=RIG_MAP, force_held=params.force_held,
                        metadata={"rig_kind": rig.kind, "building_case": params.building_case, "ground_motion": params.ground_motion})
 
     def analyze(self, recording: Recording, params: RthsBenchmarkParams) -> RunAnalysis:
@@ -138,7 +143,7 @@ class RthsBenchmark(Procedure):
         stopped = np.flatnonzero(status != 0.0)
         n = int(stopped[0]) if stopped.size else status.size
         load = ground_load(params, dt, n)
-        hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params.building_case, dt)
+        hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params, dt)
         reference = cdm_response(*building(params.building_case), load, dt)[:n]
         values = criteria(recording["measured_heave_m"][:n], recording["target_heave_m"][:n], hybrid, reference)
         metrics: dict[str, float | str] = {"building_case": float(params.building_case), "ground_motion": params.ground_motion,
@@ -148,11 +153,15 @@ class RthsBenchmark(Procedure):
         return RunAnalysis(metrics)
 
     @staticmethod
-    def hybrid_floors(wind_force_n: np.ndarray, load: np.ndarray, case: int, dt_s: float) -> np.ndarray:
+    def hybrid_floors(wind_force_n: np.ndarray, load: np.ndarray, params: RthsBenchmarkParams, dt_s: float) -> np.ndarray:
         """The numerical substructure's floors y_0 .. y_{n-1} of a run: Eq. 2.5 under the ground load
-        and the recorded F_W (Phi^T F_W = [F_W, 0, 0]), as the loop integrated them."""
-        force = load + np.outer(wind_force_n, RIG_MAP[0])
-        return cdm_response(*numerical_substructure(case), force, dt_s)[: len(force)]
+        and the recorded F_W (Phi^T F_W = [F_W, 0, 0]; held: the mean of two samples), as the loop
+        integrated them."""
+        fed = np.asarray(wind_force_n, dtype=float)
+        if params.force_held:
+            fed = 0.5 * (fed + np.concatenate([[0.0], fed[:-1]]))
+        force = load + np.outer(fed, RIG_MAP[0])
+        return cdm_response(*numerical_substructure(params.building_case), force, dt_s)[: len(force)]
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         runs = self._runs(step)
@@ -201,7 +210,7 @@ class RthsBenchmark(Procedure):
         dt, n = recording.dt_s, recording.n_ticks
         time_s = np.arange(n) * dt
         load = ground_load(params, dt, n)
-        hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params.building_case, dt)
+        hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params, dt)
         reference = cdm_response(*building(params.building_case), load, dt)[:n]
         what = f"building case {params.building_case}, {params.ground_motion} x {params.scale:g}, {params.compensation}"
         tracking = plots.line_panels(out_dir / f"{stem}_tracking.png", [
