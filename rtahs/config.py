@@ -373,8 +373,8 @@ class CompensationConfig(Model):
     method: CompensationMethod = Field("improved_aic", description=(
         "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19), or pi_lead (the vRTHS "
         "benchmark's sample controller, docs/rths_benchmark.md)"))
-    alpha: Annotated[float, Field(ge=1, le=100)] = Field(9.0, description=(
-        "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11) [-]"))
+    alpha: Annotated[float, Field(ge=1, le=1000)] = Field(9.0, description=(
+        "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11; the vRTHS plant's ~25 ms are ~105 ticks at 4096 Hz) [-]"))
     k_est: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial amplitude gain estimate k (Eq. 2.11) [-]")
     kp: Gain = Field(0.4, description="Proportional gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
     ki: Gain = Field(0.04, description="Integral gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
