@@ -2,8 +2,9 @@
 
 As the benchmark package's evaluation script computes them, from sampled signals at 4096 Hz:
 
-* J1 = the lag k in 0 .. ``MAX_LAG_SAMPLES`` (49) samples that maximises the cross-correlation
-  sum_n y[n] x_m[n + k] of the measured displacement x_m with the desired one y, in ms (k/4096 s):
+* J1 = the lag k in 0 .. ``MAX_LAG_SAMPLES`` (49) samples that maximises the correlation
+  coefficient of the desired displacement y[n] with the measured one x_m[n + k] over their
+  overlap, in ms (k/4096 s):
   at most 11.96 ms; a larger delay saturates there, a lead reads 0;
 * J2 = 100 std(x_m - y)/std(y), J3 = 100 max|x_m - y|/max|y| (tracking);
 * J4, J5: the same with the reference (all-numerical) first floor in place of y (the hybrid
@@ -25,10 +26,11 @@ CRITERIA = ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8", "J9")
 
 def lag_samples(measured: np.ndarray, desired: np.ndarray, max_lag: int = MAX_LAG_SAMPLES) -> int:
     """The lag 0 .. ``max_lag`` (samples) of ``measured`` behind ``desired`` with the largest
-    cross-correlation sum_n desired[n] measured[n + k] (the first of equal maxima)."""
+    correlation coefficient of desired[n] and measured[n + k] over their overlap (the first of
+    equal maxima). Normalised per lag: a raw sum over fewer terms would favour short lags."""
     measured, desired = np.asarray(measured, dtype=float), np.asarray(desired, dtype=float)
     n = min(measured.size, desired.size)
-    correlation = [float(np.dot(desired[: n - k], measured[k:n])) for k in range(max_lag + 1)]
+    correlation = [float(np.corrcoef(desired[: n - k], measured[k:n])[0, 1]) for k in range(max_lag + 1)]
     return int(np.argmax(correlation))
 
 
