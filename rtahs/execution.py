@@ -281,7 +281,7 @@ def _stepped_loop(plan: RunPlan, rig: Rig, controller: Controller, applied: np.n
     k = filled = 0
     n_done = plan.n_ticks
     stopping = stop_requested is None
-    interlock = rig.interlock if isinstance(rig, vrths.VrthsRig) else None  # a rig's own abort (rtahs.rig.vrths)
+    interlock = rig.interlock if backend(rig.kind).interlock else None  # a rig's own abort (rtahs.rig.vrths)
     start = time.perf_counter_ns()
     for i in range(plan.n_ticks):
         if not stopping and stop_requested():

@@ -15,7 +15,7 @@ With ``force_held`` (default) Eq. 2.5 takes the measured force as
 held between samples (``rtahs.control.loop``), as the benchmark's continuous-time numerical
 substructure sees its sampled force: without it J4-J9 come out 3-4 % below the published Table 3
 (docs/rths_benchmark.md). The ground acceleration (``ground_motion``, times ``scale``) is interpolated linearly to the
-ticks; the run lasts the record.
+ticks; the run lasts the record (or ``duration_s``).
 
 **Analysis of a run.** The hybrid's floors are the numerical substructure's response to the
 recorded F_W and the ground load (Eq. 2.5 again, ``cdm_response``: the loop's arithmetic, its
@@ -75,6 +75,8 @@ class RthsBenchmarkParams(ProcedureParams):
     scale: Annotated[float, Field(gt=0, le=10, description="factor on the record's acceleration (the benchmark's 0.4)")] = 0.4
     building_case: Annotated[int, Field(ge=1, le=4, description="the reference frame: building case 1-4 of the benchmark")] = 1
     compensation: Annotated[CompensationMethod, Field(description="the controller under test (controller.compensation.method)")] = "pi_lead"
+    duration_s: Annotated[float | None, Field(gt=0, le=3600, description=(
+        "length of the run (none: the whole record) [s]"))] = None
     force_held: Annotated[bool, Field(description=(
         "Eq. 2.5 takes the measured force as held over each sample, as the benchmark's continuous-time substructure does"))] = True
 
@@ -111,8 +113,12 @@ def ground_load(params: RthsBenchmarkParams, dt_s: float, n_ticks: int) -> np.nd
 
 
 def run_ticks(params: RthsBenchmarkParams, dt_s: float) -> int:
+    """The run's ticks: the whole record, or ``duration_s`` (PlanError beyond the record)."""
     time_s, _ = ground_record(params.ground_motion)
-    return check_run_ticks("params.ground_motion", params.ground_motion, int(round(time_s[-1] / dt_s)), dt_s)
+    if params.duration_s is not None and params.duration_s > time_s[-1]:
+        raise PlanError("params.duration_s", params.duration_s, f"must be at most the {params.ground_motion} record's {time_s[-1]:g} s")
+    duration_s = time_s[-1] if params.duration_s is None else params.duration_s
+    return check_run_ticks("params.duration_s", duration_s, int(round(duration_s / dt_s)), dt_s)
 
 
 class RthsBenchmark(Procedure):

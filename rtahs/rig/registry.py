@@ -20,13 +20,17 @@ Capabilities:
   which only such a rig may be given.
 - ``benchmark_plant``: the rig is the vRTHS benchmark's actuator and specimen (``rig.vrths``:
   its parameters, which only such a rig may be given); its one DOF is heave.
+- ``interlock``: the rig has an abort of its own that the loop must hear after each command
+  (``rig.interlock()``: the vRTHS actuator's velocity limit); the rig server's protocol carries
+  none, so such a rig is not served.
 - ``in_campaigns``: a ``rig.kind`` a campaign may name (``rtahs.config.RigConfig.kind``); the
   replay rig is built from a run folder instead.
 
 What follows from them: ``SERVABLE_KINDS``, the rigs ``rtahs rig-server`` may serve (``--kind``):
 stepped tick by tick (the server steps one tick per command), built from a campaign's ``rig:``
-block (``in_campaigns``: the configuration travels with each run's ``RESET``) and not itself
-reached over the network (a server in front of a server is a proxy, not a rig).
+block (``in_campaigns``: the configuration travels with each run's ``RESET``), not itself
+reached over the network (a server in front of a server is a proxy, not a rig) and without an
+interlock of its own (the protocol would lose it).
 
 Backends are named by ``"module:attribute"`` and imported when first built or checked, so this
 module imports nothing of rtahs: ``rtahs.config`` takes its list of kinds from here, and
@@ -64,6 +68,7 @@ class Backend:
     check: str | None = None
     networked: bool = False
     benchmark_plant: bool = False
+    interlock: bool = False
     in_campaigns: bool = True
 
     def build(self, config: RigConfig, dt_s: float) -> Rig | PlanRig:
@@ -85,7 +90,7 @@ BACKENDS: dict[str, Backend] = {backend.kind: backend for backend in (
     Backend("remote", hybrid=True, parallel_safe=False, stepping="tick", compiled=False,  # a rig served by rtahs rig-server
             rig="rtahs.rig.remote:RemoteRig", check="rtahs.rig.checks:check_rig", networked=True),  # it serves a simulated rig by default
     Backend("vrths", hybrid=True, parallel_safe=True, stepping="tick", compiled=True,  # the vRTHS benchmark's plant
-            rig="rtahs.rig.vrths:VrthsRig", benchmark_plant=True),
+            rig="rtahs.rig.vrths:VrthsRig", benchmark_plant=True, interlock=True),
     Backend("replay", hybrid=True, parallel_safe=True, stepping="tick", compiled=False,
             rig="rtahs.rig.replay:ReplayRig", in_campaigns=False),
 )}
@@ -94,7 +99,8 @@ BACKEND_MODULES: frozenset[str] = frozenset(name.partition(":")[0] for backend i
                                            for name in (backend.rig, backend.check) if name)  # the code of every backend
 CAMPAIGN_KINDS: tuple[str, ...] = tuple(kind for kind, backend in BACKENDS.items() if backend.in_campaigns)
 SERVABLE_KINDS: tuple[str, ...] = tuple(kind for kind, backend in BACKENDS.items()
-                                        if backend.stepping == "tick" and backend.in_campaigns and not backend.networked)
+                                        if backend.stepping == "tick" and backend.in_campaigns and not backend.networked
+                                        and not backend.interlock)
 DEFAULT_KIND = "simulated"
 
 
@@ -111,7 +117,7 @@ def servable(kind: str) -> Backend:
     servable kinds, for another; see the module docstring)."""
     if kind not in SERVABLE_KINDS:
         raise ValueError(f"{kind!r} cannot be served; rtahs rig-server serves a rig stepped tick by tick that a campaign may name "
-                         f"and that is not itself networked: {', '.join(SERVABLE_KINDS)}")
+                         f"and that is not itself networked nor has an interlock of its own: {', '.join(SERVABLE_KINDS)}")
     return BACKENDS[kind]
 
 

@@ -187,7 +187,7 @@ def test_every_procedure_definition_s_defaults_are_inside_the_bounds():
     from rtahs.campaign.definitions import load_all
 
     definitions = load_all(REPO_PROCEDURES)
-    assert len(definitions) == 7
+    assert len(definitions) == 8
     for definition in definitions:
         definition.procedure.Params.model_validate(definition.spec.params)
 

@@ -58,7 +58,7 @@ def test_the_grep_finds_a_comparison() -> None:  # the patterns above do catch w
 def test_the_servable_kinds_follow_from_the_capabilities() -> None:
     from rtahs.rig.registry import SERVABLE_KINDS, servable
 
-    expected = [kind for kind, b in BACKENDS.items() if b.stepping == "tick" and b.in_campaigns and not b.networked]
+    expected = [kind for kind, b in BACKENDS.items() if b.stepping == "tick" and b.in_campaigns and not b.networked and not b.interlock]
     assert list(SERVABLE_KINDS) == expected == ["simulated"]  # docs/remote-rig.md says so
     assert servable("simulated") is backend("simulated")
     with pytest.raises(ValueError, match="serves a rig stepped tick by tick .*: simulated$"):

@@ -224,7 +224,7 @@ def test_rig_remote_fields_are_bounded_in_one_line(tmp_path):
     assert "remote" not in RigConfig().model_dump()  # unset: not in a run's inputs, run ids of other kinds unchanged
 
 
-@pytest.mark.parametrize("kind", ["conventional", "remote", "replay", "hardware"])
+@pytest.mark.parametrize("kind", ["conventional", "remote", "replay", "vrths", "hardware"])
 def test_a_kind_that_cannot_be_served_is_refused_in_one_line(kind):
     from typer.testing import CliRunner
 
@@ -233,6 +233,6 @@ def test_a_kind_that_cannot_be_served_is_refused_in_one_line(kind):
     refused = CliRunner().invoke(app, ["rig-server", "--kind", kind, "--port", "0"])
     assert refused.exit_code == 2 and refused.output.count("\n") == 1
     assert refused.output == (f"--kind {kind!r} cannot be served; rtahs rig-server serves a rig stepped tick by tick that a campaign "
-                              "may name and that is not itself networked: simulated\n")
+                              "may name and that is not itself networked nor has an interlock of its own: simulated\n")
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock, pytest.raises(ValueError, match="cannot be served"):
         RigServer(sock, kind=kind)

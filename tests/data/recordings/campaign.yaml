@@ -63,3 +63,10 @@ steps:
         coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
         viv: {enabled: false, shedding_lift_coefficient: 0.0}
     params: {wind_speed_m_s: 8.0, frequency_heave_hz: 2.0, frequency_pitch_hz: 4.0, duration_s: 4.0, settle_s: 0.5, lead_in_s: 0.5, hold_s: 0.2}
+  # The vRTHS benchmark on its plant at 4096 Hz: building case 1, the first 6 s of El Centro x 0.4 (it starts after 5 s of rest),
+  # the sample controller (a three-DOF structure mapped onto the rig's heave, a held force).
+  - name: rths_benchmark
+    procedure: rths_benchmark
+    rig: {kind: vrths}
+    controller: {dt_s: 0.000244140625}
+    params: {duration_s: 6.0}
