@@ -14,6 +14,7 @@ a load cell that lags the accelerometer by 1 ms (Table 4.1 through Eq. 4.7), B/D
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
@@ -315,6 +316,11 @@ class VrthsConfig(Model):
     force_limit_n: Annotated[float, Field(gt=0, le=1e7)] = Field(8900.0, description="Abort limit on |F| [N]")
     stroke_mm: Annotated[float, Field(gt=0, le=1000)] = Field(7.0, description="Abort limit on the actuator's |x| [mm]")
     velocity_limit_mm_s: Annotated[float, Field(gt=0, le=1e6)] = Field(300.0, description="Abort limit on the actuator's |x'| [mm/s]")
+
+    @property
+    def specimen_damping_ns_per_m(self) -> float:
+        """c_e = 2 zeta_e sqrt(k_e m_e) [N s/m], from the (possibly perturbed) k_e."""
+        return 2.0 * self.specimen_damping_ratio * math.sqrt(self.specimen_stiffness_n_per_m * self.specimen_mass_kg)
 
 
 class RigConfig(Model):

@@ -45,15 +45,14 @@ from pydantic import Field
 from rtahs import plots
 from rtahs.analysis.rths_criteria import CRITERIA, SAMPLE_RATE_HZ, criteria
 from rtahs.config import CompensationMethod, ControllerConfig, RigConfig, VrthsConfig
-from rtahs.control.integrator import cdm_response
 from rtahs.lazy import LazyModule
 from rtahs.procedures.base import Figure, PlanError, Procedure, ProcedureParams, RunAnalysis, StepResults, check_run_ticks, finished_runs
 from rtahs.recording import Recording
 from rtahs.rig.registry import backend
-from rtahs.rig.vrths import specimen_damping
 from rtahs.runplan import RunPlan, StructureSegment
 
 pd = LazyModule("pandas")
+integrator = LazyModule("rtahs.control.integrator")  # compiled: imported to analyse, not to list or validate
 
 DATA = Path(__file__).parent / "data" / "vrths"
 GroundMotion = Literal["elcentro", "kobe", "morgan"]
@@ -100,7 +99,7 @@ def numerical_substructure(case: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     mass, damping, stiffness = building(case)
     first = np.zeros((N_FLOORS, N_FLOORS))
     first[0, 0] = 1.0
-    return (mass - nominal.specimen_mass_kg * first, damping - specimen_damping(nominal) * first,
+    return (mass - nominal.specimen_mass_kg * first, damping - nominal.specimen_damping_ns_per_m * first,
             stiffness - nominal.specimen_stiffness_n_per_m * first)
 
 
@@ -150,7 +149,7 @@ class RthsBenchmark(Procedure):
         n = int(stopped[0]) if stopped.size else status.size
         load = ground_load(params, dt, n)
         hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params, dt)
-        reference = cdm_response(*building(params.building_case), load, dt)[:n]
+        reference = integrator.cdm_response(*building(params.building_case), load, dt)[:n]
         values = criteria(recording["measured_heave_m"][:n], recording["target_heave_m"][:n], hybrid, reference)
         metrics: dict[str, float | str] = {"building_case": float(params.building_case), "ground_motion": params.ground_motion,
                                            "compensation": params.compensation, "replicate": float(params.replicate),
@@ -167,7 +166,7 @@ class RthsBenchmark(Procedure):
         if params.force_held:
             fed = 0.5 * (fed + np.concatenate([[0.0], fed[:-1]]))
         force = load + np.outer(fed, RIG_MAP[0])
-        return cdm_response(*numerical_substructure(params.building_case), force, dt_s)[: len(force)]
+        return integrator.cdm_response(*numerical_substructure(params.building_case), force, dt_s)[: len(force)]
 
     def summarize(self, step: StepResults) -> dict[str, pd.DataFrame]:
         runs = self._runs(step)
@@ -217,7 +216,7 @@ class RthsBenchmark(Procedure):
         time_s = np.arange(n) * dt
         load = ground_load(params, dt, n)
         hybrid = self.hybrid_floors(recording["wind_force_lift_n"][:n], load, params, dt)
-        reference = cdm_response(*building(params.building_case), load, dt)[:n]
+        reference = integrator.cdm_response(*building(params.building_case), load, dt)[:n]
         what = f"building case {params.building_case}, {params.ground_motion} x {params.scale:g}, {params.compensation}"
         tracking = plots.line_panels(out_dir / f"{stem}_tracking.png", [
             ("first floor (mm)", {"desired y": (time_s, 1e3 * recording["target_heave_m"]),

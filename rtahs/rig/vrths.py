@@ -74,14 +74,9 @@ VRTHS_DTYPE = np.dtype(
 )
 
 
-def specimen_damping(config: VrthsConfig) -> float:
-    """c_e = 2 zeta_e sqrt(k_e m_e) [N s/m], from the (possibly perturbed) k_e."""
-    return 2.0 * config.specimen_damping_ratio * math.sqrt(config.specimen_stiffness_n_per_m * config.specimen_mass_kg)
-
-
 def plant_matrices(config: VrthsConfig) -> tuple[np.ndarray, np.ndarray]:
     """Continuous A (5 x 5) and B (5,) of the plant, states (q, q', F, x, x'), input u."""
-    m, k, c = config.specimen_mass_kg, config.specimen_stiffness_n_per_m, specimen_damping(config)
+    m, k, c = config.specimen_mass_kg, config.specimen_stiffness_n_per_m, config.specimen_damping_ns_per_m
     a = np.zeros((N_STATE, N_STATE))
     a[Q, Q_DOT] = 1.0
     a[Q_DOT, Q], a[Q_DOT, Q_DOT], a[Q_DOT, X] = -config.b2, -config.b1, -config.a1b0
@@ -106,7 +101,7 @@ def zero_order_hold(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarr
 def transfer_function(config: VrthsConfig, frequency_hz: np.ndarray) -> np.ndarray:
     """Gp(j w) = x/u of the README's closed form (for tests and docs)."""
     s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
-    m, k, c = config.specimen_mass_kg, config.specimen_stiffness_n_per_m, specimen_damping(config)
+    m, k, c = config.specimen_mass_kg, config.specimen_stiffness_n_per_m, config.specimen_damping_ns_per_m
     servo = s**2 + config.b1 * s + config.b2
     actuator = (s + config.a3) * (m * s**2 + c * s + k) + config.a2 * s
     return config.command_gain * config.a1b0 / (servo * actuator + config.a1b0)
