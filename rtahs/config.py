@@ -312,7 +312,67 @@ class RigConfig(Model):
         return self
 
 
-CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
+CompensationMethod = Literal["none", "inverse", "aic", "improved_aic", "ats"]  # new methods at the end: the codes are their positions
+
+ATS_MAX_WINDOW = 4096  # samples the ATS compensator's moving window holds (1 s at 1/4096 s, 8 s at 2 ms)
+ATS_MIN_WINDOW = 16  # fewer samples cannot separate three coefficients from the noise
+
+
+def _ordered_bounds(name: str, bounds: list[float]) -> list[float]:
+    if not bounds[0] <= bounds[1]:
+        raise ValueError(f"{name} = [{bounds[0]:g}, {bounds[1]:g}]: the lower bound must not be above the upper one (equal bounds fix the coefficient)")
+    return bounds
+
+
+class AtsConfig(Model):
+    """The adaptive time-series compensator (Chae, Kazemibidokhti & Ricles 2013; ``rtahs.control.ats``).
+
+    The command is u = a0 x_t + a1 x_t' + a2 x_t'' (backward differences of the target); a0, a1,
+    a2 are identified every ``update_ticks`` by least squares over the last ``window_s`` of the
+    inverse relation u ~ a0 x_m + a1 x_m' + a2 x_m'' (measured), each kept inside its bounds and
+    changed by at most its rate per second. A pure delay tau with gain g gives a0 = 1/g,
+    a1 = tau/g, a2 = tau (tau + dt)/(2 g). Defaults: the authors' (1 s window, updates every
+    ~16 ms, rates 2 /s, 0.05 s/s, 0.001 s^2/s, a 0.01 in threshold) with the initial
+    coefficients of the thesis rig's ~18 ms delay at 2 ms ticks, and bounds that allow a gain
+    error of a factor 2 and a delay up to 100 ms. Left out of a run's inputs while at its default.
+    """
+
+    window_s: Annotated[float, Field(gt=0, le=60)] = Field(1.0, description=(
+        f"Length of the moving window the coefficients are fitted over ({ATS_MIN_WINDOW} to {ATS_MAX_WINDOW} ticks) [s]"))
+    update_ticks: Annotated[int, Field(ge=1, le=10_000)] = Field(8, description=(
+        "The coefficients are identified again every this many ticks [ticks]"))
+    threshold_mm: Annotated[float, Field(ge=0, le=1000)] = Field(0.254, description=(
+        "No identification while the RMS of the measured displacement over the window is below this [mm]"))
+    lowpass_hz: Annotated[float, Field(gt=0, le=10_000)] = Field(50.0, description=(
+        "Cut-off of the 2nd-order Butterworth low-pass on the command and the measurement the coefficients are "
+        "fitted to (below 1/(2 dt)) [Hz]"))
+    a0_initial: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial a0, the amplitude factor (1/gain) [-]")
+    a1_initial_s: Annotated[float, Field(ge=-1, le=1)] = Field(0.018, description=(
+        "Initial a1, about the delay (the thesis rig's 18 ms) [s]"))
+    a2_initial_s2: Annotated[float, Field(ge=-1, le=1)] = Field(1.8e-4, description=(
+        "Initial a2, about tau (tau + dt)/2 [s^2]"))
+    a0_bounds: Annotated[list[Annotated[float, Field(ge=0, le=100)]], Field(min_length=2, max_length=2)] = Field([0.5, 2.0], description=(
+        "Lower and upper bound of a0 [-]"))
+    a1_bounds_s: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=2)] = Field([0.0, 0.1], description=(
+        "Lower and upper bound of a1 [s]"))
+    a2_bounds_s2: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=2)] = Field([0.0, 0.005], description=(
+        "Lower and upper bound of a2 [s^2]"))
+    a0_rate_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(2.0, description="Largest rate of change of a0 [1/s]")
+    a1_rate_s_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(0.05, description="Largest rate of change of a1 [s/s]")
+    a2_rate_s2_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(0.001, description="Largest rate of change of a2 [s^2/s]")
+
+    @model_validator(mode="after")
+    def _initial_within_bounds(self) -> "AtsConfig":
+        for name, bounds_name in (("a0_initial", "a0_bounds"), ("a1_initial_s", "a1_bounds_s"), ("a2_initial_s2", "a2_bounds_s2")):
+            low, high = _ordered_bounds(bounds_name, getattr(self, bounds_name))
+            value = getattr(self, name)
+            if not low <= value <= high:
+                raise ValueError(f"{name} = {value:g} must be within {bounds_name} [{low:g}, {high:g}]")
+        return self
+
+    def window_ticks(self, dt_s: float) -> int:
+        """The window's length in ticks of ``dt_s``."""
+        return int(round(self.window_s / dt_s))
 
 
 class CompensationConfig(Model):
@@ -330,7 +390,7 @@ class CompensationConfig(Model):
     """
 
     method: CompensationMethod = Field("improved_aic", description=(
-        "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19)"))
+        "Delay compensation: none, inverse (Eq. 2.10), aic, improved_aic (Eq. 2.11-2.19) or ats (Chae et al. 2013)"))
     alpha: Annotated[float, Field(ge=1, le=100)] = Field(9.0, description=(
         "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11) [-]"))
     k_est: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial amplitude gain estimate k (Eq. 2.11) [-]")
@@ -340,6 +400,8 @@ class CompensationConfig(Model):
     ki_k: Gain = Field(0.2, description="Integral gain of k's adaptation on the amplitude indicator AI (Eq. 2.19) [-]")
     indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = Field(2e-3, description=(
         "Length unit the indicators are accumulated in (the gains are tuned for 2 mm) [m]"))
+    ats: Annotated[AtsConfig, Field(exclude_if=lambda ats: ats == AtsConfig(), description=(
+        "The adaptive time-series compensator's window, bounds and rate limits (method ats)"))] = AtsConfig()
 
 
 OVERRUN_MS = 20.0  # default controller.safety.overrun_ms
@@ -428,6 +490,13 @@ class ControllerConfig(Model):
         if abs(skew_ms) * 1e-3 > SKEW_MAX_TICKS * self.dt_s * (1 + 1e-12):
             raise ValueError(f"skew_correction.skew_ms ({skew_ms:g}) must be within {SKEW_MAX_TICKS} ticks of dt_s "
                              f"(+-{SKEW_MAX_TICKS * self.dt_s * 1e3:g} ms): the correction's delay line holds no more")
+        window = self.compensation.ats.window_ticks(self.dt_s)
+        if self.compensation.method == "ats" and not ATS_MIN_WINDOW <= window <= ATS_MAX_WINDOW:
+            raise ValueError(f"compensation.ats.window_s ({self.compensation.ats.window_s:g}) is {window} ticks of dt_s; it must be "
+                             f"{ATS_MIN_WINDOW} to {ATS_MAX_WINDOW} ticks ({ATS_MIN_WINDOW * self.dt_s:g} to {ATS_MAX_WINDOW * self.dt_s:g} s)")
+        ats_cutoff = self.compensation.ats.lowpass_hz
+        if self.compensation.method == "ats" and ats_cutoff >= 0.5 / self.dt_s:
+            raise ValueError(f"compensation.ats.lowpass_hz ({ats_cutoff:g}) must be below the Nyquist frequency 1/(2 dt_s) = {0.5 / self.dt_s:g} Hz")
         cutoff = self.skew_correction.lowpass_hz
         if cutoff is not None and cutoff >= 0.5 / self.dt_s:
             raise ValueError(f"skew_correction.lowpass_hz ({cutoff:g}) must be below the Nyquist frequency 1/(2 dt_s) = {0.5 / self.dt_s:g} Hz")

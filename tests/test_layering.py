@@ -66,6 +66,6 @@ def test_validating_a_campaign_imports_no_loop_nor_controller() -> None:
     done = subprocess.run([sys.executable, "-c", code], cwd=PACKAGE.parent, capture_output=True, text=True, check=True, timeout=300)
     count, loaded = done.stdout.split(" ", 1)
     assert int(count) > 0
-    assert {"rtahs.execution", "rtahs.control.loop", "rtahs.control.compensation", "rtahs.control.safety"}.isdisjoint(loaded.split())
+    assert {"rtahs.execution", "rtahs.control.loop", "rtahs.control.compensation", "rtahs.control.ats", "rtahs.control.safety"}.isdisjoint(loaded.split())
     assert "rtahs.rig.checks" in loaded.split()  # the backends' checks ran (lazily, by the registry)
     assert {"rtahs.rig.simulated", "rtahs.rig.conventional", "rtahs.rig.tunnel"}.isdisjoint(loaded.split())  # no kernel module

@@ -111,7 +111,7 @@ RENAMED = {"wind_speed_ms": "wind_speed_m_s", "lock_in_ms": "lock_in_m_s", "wind
 
 # Unit of a field from its name's suffix (DESIGN.md section 7); longest suffixes first.
 _UNITS = (
-    ("_deg_per_hz", "deg/Hz"), ("_m_s", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"),
+    ("_deg_per_hz", "deg/Hz"), ("_s2_per_s", "s^2/s"), ("_s_per_s", "s/s"), ("_per_s", "1/s"), ("_m_s", "m/s"), ("_kgm2", "kg m^2"), ("_ms2", "m/s^2"),
     ("_rads2", "rad/s^2"), ("_pct", "%"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_kg", "kg"), ("_mm", "mm"),
     ("_um", "um"), ("_ms", "ms"), ("_nm", "N m"), ("_n", "N"), ("_m", "m"), ("_s", "s"),
 )

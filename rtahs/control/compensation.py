@@ -1,6 +1,6 @@
-"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC.
+"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC, ATS.
 
-All four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
+The first four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
 
     x_c^{i+1} = (k_est + dk) [ (alpha + d_alpha) x_t^{i+1} - (alpha + d_alpha - 1) x_t^i ]   (2.11)
 
@@ -9,6 +9,10 @@ All four are the same extrapolation with different adaptation (thesis Eq. 2.10-2
                     plant x_m^{i+1} = x_m^i + (x_c^{i+1} - x_m^i)/alpha (Eq. 2.7)
 * ``aic``           d_alpha from the tracking indicator (Chen & Ricles 2010), dk = 0
 * ``improved_aic``  d_alpha and dk (Chen et al. 2012)
+
+``ats`` is the adaptive time-series compensator (Chae, Kazemibidokhti & Ricles 2013) of
+``rtahs.control.ats``: u = a0 x_t + a1 x_t' + a2 x_t'', its coefficients fitted by least squares
+over a moving window; its state is the ``ats_*`` fields of the same record.
 
 Indicators (Eq. 2.14-2.19, with the erratum of DESIGN.md section 6: Eq. 2.19 defines TB):
 
@@ -40,9 +44,10 @@ import numba as nb
 import numpy as np
 
 from rtahs.config import CompensationConfig, CompensationMethod
+from rtahs.control import ats
 
-METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3
-NONE, AIC, IMPROVED_AIC = METHOD_CODES["none"], METHOD_CODES["aic"], METHOD_CODES["improved_aic"]
+METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3, ats 4
+NONE, AIC, IMPROVED_AIC, ATS = METHOD_CODES["none"], METHOD_CODES["aic"], METHOD_CODES["improved_aic"], METHOD_CODES["ats"]
 
 # np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 COMPENSATOR_DTYPE = np.dtype(
@@ -67,6 +72,7 @@ COMPENSATOR_DTYPE = np.dtype(
         ("ai_integral", np.float64),
         ("d_alpha", np.float64),
         ("d_k", np.float64),
+        *ats.ATS_FIELDS,
     ])
 )
 
@@ -83,6 +89,7 @@ def new_compensators(config: CompensationConfig, dt_s: float, n_dof: int) -> np.
     states["ki_k"] = config.ki_k
     states["unit_m"] = config.indicator_unit_m
     states["dt_s"] = dt_s
+    ats.configure(states, config, dt_s)
     return states
 
 
@@ -108,7 +115,7 @@ def update_indicators(c, target: float, measured: float) -> None:
     amplitude = 0.5 * (c.area_b - c.area_tb)  # Eq. 2.15
     c.ti_integral += tracking * c.dt_s
     c.ai_integral += amplitude * c.dt_s
-    if c.method >= AIC:  # AIC and Improved AIC adapt alpha
+    if c.method == AIC or c.method == IMPROVED_AIC:  # AIC and Improved AIC adapt alpha
         c.d_alpha = c.kp * tracking + c.ki * c.ti_integral  # Eq. 2.12
     if c.method == IMPROVED_AIC:
         c.d_k = -(c.kp_k * amplitude + c.ki_k * c.ai_integral)  # Eq. 2.13
@@ -119,6 +126,8 @@ def compensate(c, target_next: float, target_current: float, measured_current: f
     """Command x_c^{i+1} for the target x_t^{i+1}, given x_t^i and the measured x_m^i."""
     if c.method == NONE:
         return target_next
+    if c.method == ATS:
+        return ats.compensate(c, target_next, target_current, measured_current)
     update_indicators(c, target_current, measured_current)
     alpha = c.alpha_es + c.d_alpha
     gain = c.k_est + c.d_k

@@ -110,7 +110,7 @@ def test_settings_lists_every_rig_and_controller_field_with_unit_default_bounds_
     delay = rows["rig.motor.transport_delay_ms"]
     assert (delay.unit, delay.default, delay.allowed) == ("ms", "14.0", "[0, 1000] ms")
     assert rows["rig.tunnel.air_density"].unit == "kg/m^3"
-    assert rows["controller.compensation.method"].allowed == "none, inverse, aic, improved_aic"
+    assert rows["controller.compensation.method"].allowed == "none, inverse, aic, improved_aic, ats"
     assert rows["rig.faults[].kind"].default == "(required)"
     assert {"rig.tunnel.viv.epsilon", "controller.safety.ramp_to_rest_s", "controller.dt_s"} <= set(rows)
     assert len(rows) >= len(RigConfig.model_fields) + len(ControllerConfig.model_fields)

@@ -1,4 +1,4 @@
-# expect: steps.0.grid.product.controller.compensation.method.1 = 'fancy': must be one of 'none', 'inverse', 'aic' or 'improved_aic'
+# expect: steps.0.grid.product.controller.compensation.method.1 = 'fancy': must be one of 'none', 'inverse', 'aic', 'improved_aic' or 'ats'
 # line: 9
 name: bad
 steps:
