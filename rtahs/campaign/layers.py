@@ -51,11 +51,16 @@ class Layered:
         self._sources[path] = (document, docpath)
 
     def locate(self, loc: Loc) -> Location:
-        """Where the value at ``loc`` came from (its nearest supplied ancestor, else the fallback)."""
+        """Where the value at ``loc`` came from: its nearest supplied ancestor, else the first value
+        supplied below it (an unknown section that only a grid key put there), else the fallback."""
         for n in range(len(loc), 0, -1):
             if loc[:n] in self._sources:
                 document, docpath = self._sources[loc[:n]]
                 return document.locate(join(docpath, *loc[n:]))
+        below = next((source for path, source in self._sources.items() if path[: len(loc)] == loc), None)
+        if below is not None:
+            document, docpath = below
+            return document.locate(docpath)
         document, prefix = self._fallback
         return document.locate(join(prefix, *loc))
 

@@ -34,7 +34,8 @@ from rtahs.campaign.errors import NO_VALUE, CampaignError, format_value, from_va
 from rtahs.campaign.layers import Layered
 from rtahs.campaign.loader import Document, compose, find_campaign, join, load_document
 from rtahs.campaign.overrides import apply_overrides
-from rtahs.campaign.schema import REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key, validate_campaign, value_at, varied
+from rtahs.campaign.schema import (RANDOM_COUNT, RANDOM_SEED, REPLICATE, SECTIONS, CampaignSpec, GridValue, StepSpec, canonical_key,
+                                   validate_campaign, value_at, varied)
 from rtahs.campaign.taken import Taken, check_takes, takes, without_takes
 from rtahs.config import ConfigError, ControllerConfig, Model, RigConfig
 from rtahs.results.identity import run_id_of, sha256_of
@@ -180,7 +181,7 @@ def plan_campaign(campaign: Campaign, results: Callable[[Run], Result] = nothing
         pending = bool(waiting) or len(values) < len(taken)
         replicates = range(step.replicates) if step.replicates > 1 else [None]
         runs = by_step.setdefault(step.name, [])
-        for index, (point, replicate) in enumerate(itertools.product(step.grid.points(), replicates)):
+        for index, (point, replicate) in enumerate(itertools.product(step.grid.points(campaign.spec.seed), replicates)):
             run = _resolve(campaign, i, index, definition, point, replicate, taken, None if pending else values)
             runs.append(run)
             if pending:
@@ -315,6 +316,9 @@ def _resolved_step(campaign: Campaign, i: int, step: StepSpec) -> dict[str, Any]
     for section, path, _ in varied(step):  # what the grid and replicates vary is theirs alone (schema: set in one place)
         _remove(layers[section].tree, path)
     grid = {kind: {canonical_key(key): values for key, values in getattr(step.grid, kind).items()} for kind in ("product", "zip")}
+    if step.grid.random:  # with its seed resolved (the campaign's, if the file gives none); absent without one: older folders' bytes
+        grid["random"] = {**{canonical_key(key): step.grid.random[key] for key in step.grid.random_keys()},
+                          RANDOM_COUNT: step.grid.random[RANDOM_COUNT], RANDOM_SEED: step.grid.random.get(RANDOM_SEED, campaign.spec.seed)}
     return {"name": step.name, "procedure": step.procedure, "params": layers["params"].tree, "rig": layers["rig"].tree,
             "controller": layers["controller"].tree, "grid": grid, "replicates": step.replicates,
             "acceptance": [gate.model_dump(mode="json", exclude_defaults=True) for gate in step.acceptance],

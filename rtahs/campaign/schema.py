@@ -17,6 +17,10 @@ A campaign (``campaigns/*.yaml``)::
         grid:
           product: {key: [values]}   # cartesian product, keys in the given order
           zip: {key: [values]}       # equal lengths; combined as product x zip
+          random:                    # n draws, combined as product x zip x random (innermost)
+            key: {normal: [mean, std]}     # or {uniform: [low, high]}
+            n: 20                    # draws (>= 1)
+            seed: 7                  # numpy Generator seed (default: the campaign's seed)
         replicates: 1                # > 1 adds params.replicate = 0..n-1
         store: timeseries            # what each run keeps: timeseries (default) or metrics (its metrics
                                      # and tables only: large studies; no figure needs the time series)
@@ -27,6 +31,13 @@ A grid key is a dotted path into a run's inputs (``params.mass_kg``, ``rig.tunne
 ``controller.compensation.method``); a key that starts with none of these sections is a parameter
 (``mass_kg`` is ``params.mass_kg``). The ``rig``/``controller``/``params`` blocks stay plain
 mappings here: the plan validates each run's merged values against the real models.
+
+A ``random`` grid draws its values with ``numpy.random.default_rng(seed)``, key by key in the
+file's order, each key's n values at once (``Generator.normal(mean, std, n)``,
+``Generator.uniform(low, high, n)``): the same file and seed give the same values on any machine,
+and a key added after the others leaves their values as they were. Each draw is one grid point
+whose values are ordinary run inputs (run ids, resume and the tables' columns as for a listed
+value).
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ import math
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal, TypeVar
 
+import numpy as np
 from pydantic import BaseModel, Field, ValidationError
 
 from rtahs.campaign.errors import NO_VALUE, from_validation
@@ -52,6 +64,8 @@ SECTIONS = ("params", "rig", "controller")
 REPLICATE = "replicate"  # the parameter a step's replicates set
 
 NonEmptyList = Annotated[list[Any], Field(min_length=1)]
+DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high")}  # a random grid's distributions and their two numbers
+RANDOM_COUNT, RANDOM_SEED = "n", "seed"  # a random grid's reserved keys
 
 
 @dataclass(frozen=True)
@@ -86,21 +100,44 @@ def canonical_key(key: str) -> str:
 class GridSpec(Model):
     product: dict[str, NonEmptyList] = {}
     zip: dict[str, NonEmptyList] = {}
+    random: dict[str, Any] = {}  # {key: {normal: [mean, std]} | {uniform: [low, high]}, n: count, seed: int}; _check_grid checks it
+
+    def random_keys(self) -> list[str]:
+        """The keys a random grid draws, in the file's order (without ``n`` and ``seed``)."""
+        return [key for key in self.random if key not in (RANDOM_COUNT, RANDOM_SEED)]
 
     def sizes(self) -> list[int]:
-        """The number of values of each product axis, then of the zipped lists (if any)."""
-        return [len(values) for values in self.product.values()] + ([len(next(iter(self.zip.values())))] if self.zip else [])
+        """The number of values of each product axis, then of the zipped lists and of the random draws (if any)."""
+        return ([len(values) for values in self.product.values()] + ([len(next(iter(self.zip.values())))] if self.zip else []) +
+                ([self.random[RANDOM_COUNT]] if self.random else []))
 
-    def points(self) -> list[tuple[GridValue, ...]]:
-        """Every grid point in order: the product's keys vary slowest-first, zipped values innermost."""
+    def points(self, campaign_seed: int) -> list[tuple[GridValue, ...]]:
+        """Every grid point in order: the product's keys vary slowest-first, then the zipped
+        values, the random draws innermost (``campaign_seed`` seeds a random grid without ``seed``)."""
         product = [_axis("product", key, values) for key, values in self.product.items()]
         zipped = list(zip(*(_axis("zip", key, values) for key, values in self.zip.items()), strict=True)) or [()]
-        return [p + z for p in itertools.product(*product) for z in zipped]
+        random = list(zip(*(_axis("random", key, values) for key, values in self.draws(campaign_seed).items()), strict=True)) or [()]
+        return [p + z + r for p in itertools.product(*product) for z in zipped for r in random]
+
+    def draws(self, campaign_seed: int) -> dict[str, list[float]]:
+        """The random grid's values per key (module docstring: the order they are drawn in)."""
+        if not self.random:
+            return {}
+        n = self.random[RANDOM_COUNT]
+        rng = np.random.default_rng(self.random.get(RANDOM_SEED, campaign_seed))
+        values = {}
+        for key in self.random_keys():
+            (name, (a, b)), = self.random[key].items()
+            drawn = rng.normal(a, b, n) if name == "normal" else rng.uniform(a, b, n)
+            values[key] = [float(v) for v in drawn]
+        return values
 
 
 def _axis(kind: str, key: str, values: list[Any]) -> list[GridValue]:
+    """One axis's grid values; a drawn value's source is its key's line (the draws have none of their own)."""
     section, path = grid_key(key)
-    return [GridValue(canonical_key(key), section, path, v, join("grid", kind, key, j)) for j, v in enumerate(values)]
+    return [GridValue(canonical_key(key), section, path, v, join("grid", kind, key) if kind == "random" else join("grid", kind, key, j))
+            for j, v in enumerate(values)]
 
 
 class StepSpec(Model):
@@ -199,8 +236,8 @@ def varied(step: StepSpec) -> list[tuple[str, tuple[str, ...], str]]:
     """What a step's runs get from its grid and replicates, not from its blocks: (section, path in
     the section, the varying entry's path relative to the step), e.g. ``("params", ("mass_kg",),
     "grid.product.mass_kg")``; ``replicates`` > 1 varies ``params.replicate``."""
-    entries = [(*grid_key(key), join("grid", kind, key)) for kind, axes in (("product", step.grid.product), ("zip", step.grid.zip))
-               for key in axes]
+    entries = [(*grid_key(key), join("grid", kind, key)) for kind, axes in (("product", step.grid.product), ("zip", step.grid.zip),
+                                                                           ("random", step.grid.random_keys())) for key in axes]
     return entries + ([("params", (REPLICATE,), "replicates")] if step.replicates > 1 else [])
 
 
@@ -283,8 +320,9 @@ def _check_sets_reach_runs(document: Document, campaign: CampaignSpec) -> None:
 
 
 def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
+    _check_random(document, join(path, "random"), grid)
     seen: dict[str, str] = {}
-    for kind, axes in (("product", grid.product), ("zip", grid.zip)):
+    for kind, axes in (("product", grid.product), ("zip", grid.zip), ("random", grid.random_keys())):
         for key in axes:
             where = join(path, kind, key)
             if not all(key.split(".")):
@@ -302,6 +340,44 @@ def _check_grid(document: Document, path: str, grid: GridSpec) -> None:
         if n != lengths[first]:
             raise document.error(join(path, "zip", key), NO_VALUE,
                                  f"has {n} values; zipped lists must have equal lengths ({first} has {lengths[first]})")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_random(document: Document, path: str, grid: GridSpec) -> None:
+    """A random grid: a count ``n`` >= 1, an optional ``seed``, and at least one key whose value is
+    one distribution with its two numbers (a std >= 0, a low below the high)."""
+    if not grid.random:
+        return
+    allowed = ", ".join(f"{{{name}: [{a}, {b}]}}" for name, (a, b) in DISTRIBUTIONS.items())
+    n = grid.random.get(RANDOM_COUNT, NO_VALUE)
+    if n is NO_VALUE:
+        raise document.error(path, NO_VALUE, f"needs {RANDOM_COUNT}: the number of draws (an integer >= 1)")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
+        raise document.error(join(path, RANDOM_COUNT), n, f"the number of draws: an integer from 1 to {MAX_RUNS}")
+    seed = grid.random.get(RANDOM_SEED, 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise document.error(join(path, RANDOM_SEED), seed, f"an integer from 0 to {MAX_SEED} (default: the campaign's seed)")
+    if not grid.random_keys():
+        raise document.error(path, NO_VALUE, f"draws nothing: give a key (a setting like rig.motor.transport_delay_ms) and {allowed}")
+    for key in grid.random_keys():
+        where = join(path, key)
+        spec = grid.random[key]
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise document.error(where, spec, f"one distribution: {allowed}")
+        (name, numbers), = spec.items()
+        if name not in DISTRIBUTIONS:
+            raise document.error(join(where, str(name)), NO_VALUE, f"unknown distribution {name!r}; allowed: {', '.join(DISTRIBUTIONS)}")
+        first, second = DISTRIBUTIONS[name]
+        at = join(where, name)
+        if not isinstance(numbers, list) or len(numbers) != 2 or not all(map(_is_number, numbers)):
+            raise document.error(at, numbers, f"two finite numbers [{first}, {second}]")
+        if name == "normal" and numbers[1] < 0:
+            raise document.error(join(at, 1), numbers[1], "the standard deviation must be >= 0")
+        if name == "uniform" and not numbers[0] < numbers[1]:
+            raise document.error(at, numbers, "[low, high] with low < high")
 
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
