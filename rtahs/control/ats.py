@@ -44,7 +44,7 @@ import numba as nb
 import numpy as np
 
 from rtahs.config import ATS_MAX_WINDOW, CompensationConfig
-from rtahs.control.skew import butterworth_lowpass
+from rtahs.control.skew import butterworth_lowpass, lowpass_step
 
 RIDGE = 1e-2  # relative ridge on the unit-diagonal normal equations (see the module docstring)
 N_COEFFICIENTS = 3
@@ -94,25 +94,12 @@ def configure(states: np.ndarray, config: CompensationConfig, dt_s: float) -> No
 
 
 @nb.njit(cache=True)
-def _lowpass(c, signal: int, x: float) -> float:
-    """One step of the identification's low-pass on ``signal`` (0 command, 1 measured); starts at
-    the steady state of its first value."""
-    b, a, state = c.ats_lowpass_b, c.ats_lowpass_a, c.ats_lowpass_state
-    if c.ats_seen == 0:
-        state[0, signal] = (1.0 - b[0]) * x
-        state[1, signal] = (b[2] - a[2]) * x
-    y = b[0] * x + state[0, signal]
-    state[0, signal] = b[1] * x - a[1] * y + state[1, signal]
-    state[1, signal] = b[2] * x - a[2] * y
-    return y
-
-
-@nb.njit(cache=True)
 def _record(c, measured_raw: float) -> None:
     """Put the sample of this tick, (u^i, x_m^i, D x_m^i, D^2 x_m^i) low-passed, into the window."""
     dt = c.dt_s
-    command = _lowpass(c, 0, c.ats_command_sent)
-    measured = _lowpass(c, 1, measured_raw)
+    start = c.ats_seen == 0  # the low-pass starts at the steady state of the first values
+    command = lowpass_step(c.ats_lowpass_b, c.ats_lowpass_a, c.ats_lowpass_state, 0, c.ats_command_sent, start)
+    measured = lowpass_step(c.ats_lowpass_b, c.ats_lowpass_a, c.ats_lowpass_state, 1, measured_raw, start)
     if c.ats_seen >= 2:
         row = c.ats_window[c.ats_next]
         row[W_COMMAND] = command

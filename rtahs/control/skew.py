@@ -95,6 +95,20 @@ def butterworth_lowpass(cutoff_hz: float, dt_s: float) -> tuple[np.ndarray, np.n
     return b, a
 
 
+@nb.njit(cache=True)
+def lowpass_step(b, a, state, column: int, x: float, start: bool) -> float:
+    """One step of the second-order section (``butterworth_lowpass``'s b, a; transposed direct
+    form II) on the signal whose state is ``state[:, column]``; ``start``: begin at the steady
+    state of ``x`` (no start-up transient)."""
+    if start:
+        state[0, column] = (1.0 - b[0]) * x
+        state[1, column] = (b[2] - a[2]) * x
+    y = b[0] * x + state[0, column]
+    state[0, column] = b[1] * x - a[1] * y + state[1, column]
+    state[1, column] = b[2] * x - a[2] * y
+    return y
+
+
 def new_sensor_filter(config: SkewCorrectionConfig, dt_s: float) -> np.ndarray:
     """The correction's state at rest: the delay line's taps and the low-pass's coefficients."""
     state = np.zeros(1, dtype=SENSOR_FILTER_DTYPE)
@@ -142,11 +156,5 @@ def wind_force(sensor_filter, measurement, experimental_mass, out) -> None:
             accel = _delayed(f, d)
         x = force + experimental_mass[d] * accel  # Eq. 2.2
         if f.lowpass:
-            if f.count == 1:  # start at the steady state of the first value
-                f.lowpass_state[0, d] = (1.0 - f.lowpass_b[0]) * x
-                f.lowpass_state[1, d] = (f.lowpass_b[2] - f.lowpass_a[2]) * x
-            y = f.lowpass_b[0] * x + f.lowpass_state[0, d]
-            f.lowpass_state[0, d] = f.lowpass_b[1] * x - f.lowpass_a[1] * y + f.lowpass_state[1, d]
-            f.lowpass_state[1, d] = f.lowpass_b[2] * x - f.lowpass_a[2] * y
-            x = y
+            x = lowpass_step(f.lowpass_b, f.lowpass_a, f.lowpass_state, d, x, f.count == 1)
         out[d] = x
