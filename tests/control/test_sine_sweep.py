@@ -96,3 +96,14 @@ def test_adaptation_stays_bounded(improved_aic):
     # and the tracking error does not grow within the last segment
     error = np.abs(outcome.channel("measured_heave_m") - outcome.channel("target_heave_m"))
     assert error[second_half].max() <= 1.05 * error[first_half][segment // 4 :].max()
+
+
+def test_ats_meets_the_thesis_and_leaves_no_steady_error(improved_aic):
+    """ATS (docs/compensation.md) on the same sweep: within Table 3.1's 0.86 % and below Improved
+    AIC's NRMS; once a frequency is identified no delay or magnitude error is left to measure."""
+    _, _, outcome, _, analysis = sweep("ats")
+    assert outcome.status == "finished", outcome.reason
+    assert analysis.metrics["nrms_pct"] < improved_aic[4].metrics["nrms_pct"] <= 0.86
+    table = analysis.tables["per_frequency"]
+    assert (table["delay_ms"].abs() <= 1e-3).all(), table  # Improved AIC: up to 0.044 ms
+    assert ((table["magnitude_ratio"] - 1).abs() <= 1e-5).all(), table  # Improved AIC: up to 3.5e-4
