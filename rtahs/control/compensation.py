@@ -1,4 +1,4 @@
-"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC, PI + lead.
+"""Actuator delay compensation behind one interface: none, inverse, AIC, Improved AIC, ATS, PI + lead.
 
 The first four are the same extrapolation with different adaptation (thesis Eq. 2.10-2.15):
 
@@ -10,7 +10,11 @@ The first four are the same extrapolation with different adaptation (thesis Eq. 
 * ``aic``           d_alpha from the tracking indicator (Chen & Ricles 2010), dk = 0
 * ``improved_aic``  d_alpha and dk (Chen et al. 2012)
 
-and ``pi_lead`` is a feedback tracking controller, the vRTHS benchmark's sample controller
+``ats`` is the adaptive time-series compensator (Chae, Kazemibidokhti & Ricles 2013) of
+``rtahs.control.ats``: u = a0 x_t + a1 x_t' + a2 x_t'', its coefficients fitted by least squares
+over a moving window; its state is the ``ats_*`` fields of the same record.
+
+``pi_lead`` is a feedback tracking controller, the vRTHS benchmark's sample controller
 (Silva, Dyke et al. 2020): x_c = PI(GT(x_t) - x_m) with PI = kp + ki/s and the phase lead
 GT = (g s + p)/(s + p) (defaults 2 + 95/s and (50.8316 s + 8570.40)/(s + 8570.40)), both
 discretised by Tustin's rule at the controller's tick. It acts on the tick's own target x_t^i and
@@ -47,9 +51,10 @@ import numba as nb
 import numpy as np
 
 from rtahs.config import CompensationConfig, CompensationMethod
+from rtahs.control import ats
 
-METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3
-NONE, AIC, IMPROVED_AIC, PI_LEAD = (METHOD_CODES[m] for m in ("none", "aic", "improved_aic", "pi_lead"))
+METHOD_CODES = {method: code for code, method in enumerate(get_args(CompensationMethod))}  # none 0, inverse 1, aic 2, improved_aic 3, ats 4, pi_lead 5
+NONE, AIC, IMPROVED_AIC, ATS, PI_LEAD = (METHOD_CODES[m] for m in ("none", "aic", "improved_aic", "ats", "pi_lead"))
 
 # np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 COMPENSATOR_DTYPE = np.dtype(
@@ -84,6 +89,7 @@ COMPENSATOR_DTYPE = np.dtype(
         ("pi_ki", np.float64),
         ("error_previous", np.float64),
         ("error_integral", np.float64),
+        *ats.ATS_FIELDS,
     ])
 )
 
@@ -103,6 +109,7 @@ def new_compensators(config: CompensationConfig, dt_s: float, n_dof: int) -> np.
     states["lead_now"], states["lead_before"], states["lead_feedback"] = tustin_lead(config.lead_high_frequency_gain, config.lead_pole_rad_s, dt_s)
     states["pi_kp"] = config.pi_kp
     states["pi_ki"] = config.pi_ki_per_s
+    ats.configure(states, config, dt_s)
     return states
 
 
@@ -159,6 +166,8 @@ def compensate(c, target_next: float, target_current: float, measured_current: f
     """Command x_c^{i+1} for the target x_t^{i+1}, given x_t^i and the measured x_m^i."""
     if c.method == NONE:
         return target_next
+    if c.method == ATS:
+        return ats.compensate(c, target_next, target_current, measured_current)
     if c.method == PI_LEAD:
         return pi_lead(c, target_current, measured_current)
     update_indicators(c, target_current, measured_current)
