@@ -62,9 +62,9 @@ def third_order_residue(delay_ticks: int) -> float:
 
 
 def test_method_codes_keep_their_numbers():
-    """ats is appended: the codes of the other methods (stored in compiled state) are unchanged."""
-    assert get_args(CompensationMethod)[-1] == "ats"
-    assert METHOD_CODES == {"none": 0, "inverse": 1, "aic": 2, "improved_aic": 3, "ats": 4}
+    """New methods are appended (ats, then pi_lead): the codes of the others (stored in compiled state) are unchanged."""
+    assert get_args(CompensationMethod)[-2:] == ("ats", "pi_lead")
+    assert METHOD_CODES == {"none": 0, "inverse": 1, "aic": 2, "improved_aic": 3, "ats": 4, "pi_lead": 5}
 
 
 @pytest.mark.parametrize("gain", [1.1, 0.8])
