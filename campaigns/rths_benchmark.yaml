@@ -3,6 +3,9 @@
 # El Centro x 0.4, its first storey on the benchmark's servo-hydraulic actuator (rig.kind: vrths,
 # the nominal plant) at 4096 Hz. The benchmark's sample controller (pi_lead) reproduces the
 # paper's Table 3 for the four building cases; rtahs's own compensators follow on the same plant.
+# ATS (Chae et al. 2013) runs with its defaults. The Monte-Carlo steps draw 20 perturbed plants
+# (the benchmark's normal distributions of a3, b1, b2 and k_e; the same 20 for every controller
+# and case: one seed) for the sample controller, the inverse and ATS.
 # inverse, aic and improved_aic start from alpha = 108.34 ticks and k = 0.938: the values that
 # make the compensated nominal plant k (alpha z - alpha + 1) Gp(z) exactly 1 at the first mode of
 # building case 1 (3.61 Hz; docs/rths_benchmark.md).
@@ -54,3 +57,49 @@ steps:
     grid:
       product:
         building_case: [1, 2, 3, 4]
+  - name: ats
+    procedure: rths_benchmark
+    params: {ground_motion: elcentro, scale: 0.4, compensation: ats}
+    grid:
+      product:
+        building_case: [1, 2, 3, 4]
+  - name: sample_controller_uncertain
+    procedure: rths_benchmark
+    params: {ground_motion: elcentro, scale: 0.4, compensation: pi_lead}
+    grid:
+      product:
+        building_case: [1, 2, 3, 4]
+      random:
+        rig.vrths.a3: {normal: [3.3, 1.3]}
+        rig.vrths.b1: {normal: [425.0, 3.3]}
+        rig.vrths.b2: {normal: [9.9976e4, 3.3e3]}
+        rig.vrths.specimen_stiffness_n_per_m: {normal: [1.19e6, 5.0e4]}
+        n: 20
+        seed: 2020
+  - name: inverse_uncertain
+    procedure: rths_benchmark
+    params: {ground_motion: elcentro, scale: 0.4, compensation: inverse}
+    controller: {compensation: {alpha: 108.34, k_est: 0.938}}
+    grid:
+      product:
+        building_case: [1, 2, 3, 4]
+      random:
+        rig.vrths.a3: {normal: [3.3, 1.3]}
+        rig.vrths.b1: {normal: [425.0, 3.3]}
+        rig.vrths.b2: {normal: [9.9976e4, 3.3e3]}
+        rig.vrths.specimen_stiffness_n_per_m: {normal: [1.19e6, 5.0e4]}
+        n: 20
+        seed: 2020
+  - name: ats_uncertain
+    procedure: rths_benchmark
+    params: {ground_motion: elcentro, scale: 0.4, compensation: ats}
+    grid:
+      product:
+        building_case: [1, 2, 3, 4]
+      random:
+        rig.vrths.a3: {normal: [3.3, 1.3]}
+        rig.vrths.b1: {normal: [425.0, 3.3]}
+        rig.vrths.b2: {normal: [9.9976e4, 3.3e3]}
+        rig.vrths.specimen_stiffness_n_per_m: {normal: [1.19e6, 5.0e4]}
+        n: 20
+        seed: 2020
