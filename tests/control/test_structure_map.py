@@ -67,3 +67,20 @@ def test_a_structure_that_does_not_fit_the_rig_is_refused(kwargs: dict, message:
     with pytest.raises(ValueError, match=message):
         Controller(ControllerConfig(), experimental_mass=(0.0, 0.0), force_feedback=False, stroke_m=1.0, load_cell_range_n=1.0,
                    accelerometer_range_ms2=1.0, support_arm_m=0.0, **kwargs)
+
+
+def test_a_held_force_enters_eq_2_5_as_the_mean_of_two_samples() -> None:
+    """``force_held``: the structure sees (F_W^i + F_W^{i-1})/2, e.g. half a force step at its first tick."""
+    config = ControllerConfig(dt_s=DT_S, compensation=CompensationConfig(method="none"))
+    controller = Controller(config, experimental_mass=(0.0, 0.0), integrate_dof=(True, True, True), force_feedback=True, stroke_m=1.0,
+                            load_cell_range_n=1e9, accelerometer_range_ms2=1e9, support_arm_m=0.0, rig_map=PHI, force_held=True)
+    controller.set_structure(MASS, DAMPING, STIFFNESS)
+    controller.set_initial_target(np.zeros(3), np.zeros(3))
+    lift = np.sin(np.arange(300) * 0.05) + 1.0
+    measurement = np.zeros(ch.N_MEAS)
+    for value in lift:
+        measurement[ch.MEAS_LIFT_N] = value
+        controller.tick(measurement, np.zeros(3), np.zeros(3), True)
+    held = 0.5 * (lift + np.concatenate([[0.0], lift[:-1]]))
+    reference = cdm_response(MASS, DAMPING, STIFFNESS, np.outer(held, PHI[0]), DT_S)
+    np.testing.assert_allclose(controller.state["x_current"][0, :3], reference[-1], rtol=1e-12, atol=0)
