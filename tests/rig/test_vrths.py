@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from rtahs import channels as ch
 from rtahs.config import CompensationConfig, ControllerConfig, RigConfig, VrthsConfig
 from rtahs.control.compensation import tustin_lead
-from rtahs.execution import execute
+from rtahs.execution import execute, run_stepped
 from rtahs.rig.registry import backend, build_rig
 from rtahs.rig.vrths import VrthsRig, plant_matrices, transfer_function, zero_order_hold
 from rtahs.runplan import RunPlan
@@ -29,14 +29,15 @@ def test_the_zero_order_hold_plant_is_the_closed_form_times_half_a_tick(paramete
     np.testing.assert_allclose(discrete * np.exp(1j * np.pi * frequency_hz * DT_S), transfer_function(config, frequency_hz), rtol=rest)
 
 
-def _run(rig_config: RigConfig, command_m: np.ndarray, seed: int = 3):
-    """The rig's measured record when the controller's target (compensation none) is ``command_m``."""
+def _run(rig_config: RigConfig, command_m: np.ndarray, seed: int = 3, stepped: bool = False):
+    """The rig's measured record when the controller's target (compensation none) is ``command_m``
+    (compiled free run, or ``stepped`` tick by tick)."""
     n = command_m.size - 1
     target = np.column_stack([command_m, np.zeros(n + 1)])
     plan = RunPlan(n_ticks=n, dt_s=DT_S, prescribed_target=target, release_tick=n + 1, integrate_dof=(False, False), segments=(),
                    force_feedback=False)
     controller = ControllerConfig(dt_s=DT_S, compensation=CompensationConfig(method="none"))
-    return execute(plan, build_rig(rig_config, DT_S), controller, seed)
+    return (run_stepped if stepped else execute)(plan, build_rig(rig_config, DT_S), controller, seed)
 
 
 def test_the_measured_force_is_one_sample_old_and_a_run_is_the_same_bytes_by_seed() -> None:
@@ -58,13 +59,15 @@ def test_the_measured_force_is_one_sample_old_and_a_run_is_the_same_bytes_by_see
     assert np.std(error) == pytest.approx(1.6e-5, rel=0.05)  # the displacement noise (quantised to 2^-18)
 
 
-def test_a_command_too_fast_for_the_actuator_trips_the_velocity_limit_and_the_run_stops_at_rest() -> None:
+@pytest.mark.parametrize("stepped", [False, True])
+def test_a_command_too_fast_for_the_actuator_trips_the_velocity_limit_and_the_run_stops_at_rest(stepped: bool) -> None:
     command = 5e-3 * np.sin(2 * np.pi * 30.0 * np.arange(8193) * DT_S)  # 0.94 m/s asked for: beyond 300 mm/s
-    outcome = _run(RigConfig(kind="vrths", vrths=VrthsConfig(stroke_mm=50.0)), command)
+    outcome = _run(RigConfig(kind="vrths", vrths=VrthsConfig(stroke_mm=50.0)), command, stepped=stepped)
     assert outcome.status == "aborted"
     assert outcome.trip_rule == "actuator_velocity"
     assert outcome.trip["limit"] == pytest.approx(0.3)
     assert outcome.record[-1, ch.N_MEAS + ch.OUT_STATUS] == 2  # ramped to rest, stopped
+    assert np.all(np.abs(outcome.record[:, ch.MEAS_MOTOR_ABS_MAX_M]) < 50e-3)
 
 
 def test_the_stroke_limit_is_the_safety_layers_stroke_rule() -> None:
