@@ -14,6 +14,7 @@ a load cell that lags the accelerometer by 1 ms (Table 4.1 through Eq. 4.7), B/D
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
@@ -283,6 +284,45 @@ class RemoteConfig(Model):
         return self
 
 
+class VrthsConfig(Model):
+    """The actuator and specimen of the vRTHS benchmark (Silva, Dyke et al., MSSP 135 (2020)
+    106381; ``rig.kind: vrths``, ``rtahs.rig.vrths``; docs/rths_benchmark.md). Defaults: the
+    nominal plant. The uncertain parameters (a3, b1, b2, k_e and, with them, c_e) are fields so that
+    a campaign grid can perturb them; c_e = 2 zeta_e sqrt(k_e m_e) is recomputed from the k_e given.
+
+    Plant (command u -> displacement x): servo-valve q'' = -b2 q - b1 q' + a1b0 (g u - x), actuator
+    force F' = -a3 F + q - a2 x', specimen m_e x'' = F - k_e x - c_e x'.
+    """
+
+    command_gain: Annotated[float, Field(gt=0, le=100)] = Field(1.0261, description="Command gain g of the servo-valve input [-]")
+    a1b0: Annotated[float, Field(gt=0, le=1e16)] = Field(2.1283e13, description="Servo-valve gain a1 b0 of the plant [model units]")
+    a2: Annotated[float, Field(ge=0, le=1e12)] = Field(4.2297e6, description="Actuator's velocity feedback a2 [model units]")
+    a3: Annotated[float, Field(ge=0, le=1e6)] = Field(3.3, description="Actuator force's decay rate a3 (uncertain, std 1.3) [1/s]")
+    b1: Annotated[float, Field(ge=0, le=1e6)] = Field(425.0, description="Servo-valve damping b1 (uncertain, std 3.3) [1/s]")
+    b2: Annotated[float, Field(gt=0, le=1e10)] = Field(9.9976e4, description="Servo-valve stiffness b2 (uncertain, std 3.3e3) [1/s^2]")
+    specimen_mass_kg: MassKg = Field(29.13, description="Specimen mass m_e [kg]")
+    specimen_stiffness_n_per_m: Annotated[float, Field(gt=0, le=1e10)] = Field(1.19e6, description=(
+        "Specimen stiffness k_e (uncertain, std 5e4) [N/m]"))
+    specimen_damping_ratio: Annotated[float, Field(ge=0, le=10)] = Field(0.0097, description=(
+        "Specimen damping ratio zeta_e; c_e = 2 zeta_e sqrt(k_e m_e) [-]"))
+    displacement_noise_m: Annotated[float, Field(ge=0, le=1)] = Field(1.6e-5, description=(
+        "Displacement sensor's white noise at the sample rate, standard deviation [m]"))
+    force_noise_n: Annotated[float, Field(ge=0, le=1e6)] = Field(2.18, description=(
+        "Force sensor's white noise at the sample rate, standard deviation [N]"))
+    converter_limit: Annotated[float, Field(gt=0, le=1e6)] = Field(3.8, description=(
+        "Saturation of the command's and the displacement's converters, +- (model units: m) [m]"))
+    converter_resolution: Annotated[float, Field(ge=0, le=1)] = Field(2.0**-18, description=(
+        "Quantisation step of the command's and the displacement's converters (0: none) [m]"))
+    force_limit_n: Annotated[float, Field(gt=0, le=1e7)] = Field(8900.0, description="Abort limit on |F| [N]")
+    stroke_mm: Annotated[float, Field(gt=0, le=1000)] = Field(7.0, description="Abort limit on the actuator's |x| [mm]")
+    velocity_limit_mm_s: Annotated[float, Field(gt=0, le=1e6)] = Field(300.0, description="Abort limit on the actuator's |x'| [mm/s]")
+
+    @property
+    def specimen_damping_ns_per_m(self) -> float:
+        """c_e = 2 zeta_e sqrt(k_e m_e) [N s/m], from the (possibly perturbed) k_e."""
+        return 2.0 * self.specimen_damping_ratio * math.sqrt(self.specimen_stiffness_n_per_m * self.specimen_mass_kg)
+
+
 class RigConfig(Model):
     """Which rig runs the campaign and its physical parameters (DESIGN.md section 4).
 
@@ -292,8 +332,8 @@ class RigConfig(Model):
     """
 
     kind: Literal[CAMPAIGN_KINDS] = Field(DEFAULT_KIND, description=(  # the backends of rtahs.rig.registry a campaign may name
-        "The rig: simulated (hybrid, motors move the model), conventional (the model on springs and dampers) or remote "
-        "(a rig served by rtahs rig-server, docs/remote-rig.md)"))
+        "The rig: simulated (hybrid, motors move the model), conventional (the model on springs and dampers), remote "
+        "(a rig served by rtahs rig-server, docs/remote-rig.md) or vrths (the vRTHS benchmark's actuator, docs/rths_benchmark.md)"))
     motor: MotorConfig = Field(MotorConfig(), description="Linear motors and their drivers")
     load_cell: LoadCellConfig = Field(LoadCellConfig(), description="Load cells at the supports")
     accelerometer: AccelerometerConfig = Field(AccelerometerConfig(), description="Accelerometers at the supports")
@@ -303,16 +343,83 @@ class RigConfig(Model):
         "Faults the simulated rig injects (at most 8), to test the safety layer"))
     remote: Annotated[RemoteConfig | None, Field(exclude_if=lambda remote: remote is None, description=(
         "Where a remote rig listens and how long the controller waits for it (kind: remote only)"))] = None
+    vrths: Annotated[VrthsConfig, Field(exclude_if=lambda vrths: vrths == VrthsConfig(), description=(
+        "The vRTHS benchmark's actuator and specimen (kind: vrths only; default the nominal plant)"))] = VrthsConfig()
 
     @model_validator(mode="after")
     def _remote_only_for_remote(self) -> "RigConfig":
         if self.remote is not None and not backend(self.kind).networked:
             networked = ", ".join(kind for kind in CAMPAIGN_KINDS if backend(kind).networked)
             raise ValueError(f"rig.remote is only for a rig reached over the network (kind: {networked}; kind is {self.kind!r})")
+        if self.vrths != VrthsConfig() and not backend(self.kind).benchmark_plant:
+            raise ValueError(f"rig.vrths is only for the vRTHS benchmark's plant (kind: vrths; kind is {self.kind!r})")
         return self
 
 
-CompensationMethod = Literal["none", "inverse", "aic", "improved_aic"]
+CompensationMethod = Literal["none", "inverse", "aic", "improved_aic", "ats", "pi_lead"]  # new methods at the end: the codes are their positions
+
+ATS_MAX_WINDOW = 4096  # samples the ATS compensator's moving window holds (1 s at 1/4096 s, 8 s at 2 ms)
+ATS_MIN_WINDOW = 16  # fewer samples cannot separate three coefficients from the noise
+
+
+def _ordered_bounds(name: str, bounds: list[float]) -> list[float]:
+    if not bounds[0] <= bounds[1]:
+        raise ValueError(f"{name} = [{bounds[0]:g}, {bounds[1]:g}]: the lower bound must not be above the upper one (equal bounds fix the coefficient)")
+    return bounds
+
+
+class AtsConfig(Model):
+    """The adaptive time-series compensator (Chae, Kazemibidokhti & Ricles 2013; ``rtahs.control.ats``).
+
+    The command is u = a0 x_t + a1 x_t' + a2 x_t'' (backward differences of the target); a0, a1,
+    a2 are identified every ``update_ticks`` by least squares over the last ``window_s`` of the
+    inverse relation u ~ a0 x_m + a1 x_m' + a2 x_m'' (measured), each kept inside its bounds and
+    changed by at most its rate per second. A pure delay tau with gain g gives a0 = 1/g,
+    a1 = tau/g, a2 = tau (tau + dt)/(2 g). Defaults: the authors' (1 s window, updates every
+    ~16 ms, rates 2 /s, 0.05 s/s, 0.001 s^2/s, a 0.01 in threshold) with the initial
+    coefficients of the thesis rig's ~18 ms delay at 2 ms ticks, and bounds that allow a gain
+    error of a factor 2 and a delay up to 100 ms. Left out of a run's inputs while at its default.
+    """
+
+    window_s: Annotated[float, Field(gt=0, le=60)] = Field(1.0, description=(
+        f"Length of the moving window the coefficients are fitted over ({ATS_MIN_WINDOW} to {ATS_MAX_WINDOW} ticks) [s]"))
+    update_ticks: Annotated[int, Field(ge=1, le=10_000)] = Field(8, description=(
+        "The coefficients are identified again every this many ticks [ticks]"))
+    threshold_mm: Annotated[float, Field(ge=0, le=1000)] = Field(0.254, description=(
+        "No identification while the RMS of the measured displacement over the window is below this [mm]"))
+    lowpass_hz: Annotated[float, Field(gt=0, le=10_000)] = Field(50.0, description=(
+        "Cut-off of the 2nd-order Butterworth low-pass on the command and the measurement the coefficients are "
+        "fitted to (below 1/(2 dt)) [Hz]"))
+    a0_initial: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial a0, the amplitude factor (1/gain) [-]")
+    a1_initial_s: Annotated[float, Field(ge=-1, le=1)] = Field(0.018, description=(
+        "Initial a1, about the delay (the thesis rig's 18 ms) [s]"))
+    a2_initial_s2: Annotated[float, Field(ge=-1, le=1)] = Field(1.8e-4, description=(
+        "Initial a2, about tau (tau + dt)/2 [s^2]"))
+    a0_bounds: Annotated[list[Annotated[float, Field(ge=0, le=100)]], Field(min_length=2, max_length=2)] = Field([0.5, 2.0], description=(
+        "Lower and upper bound of a0 [-]"))
+    a1_bounds_s: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=2)] = Field([0.0, 0.1], description=(
+        "Lower and upper bound of a1 [s]"))
+    a2_bounds_s2: Annotated[list[Annotated[float, Field(ge=-1, le=1)]], Field(min_length=2, max_length=2)] = Field([0.0, 0.005], description=(
+        "Lower and upper bound of a2 [s^2]"))
+    a0_rate_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(2.0, description="Largest rate of change of a0 [1/s]")
+    a1_rate_s_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(0.05, description="Largest rate of change of a1 [s/s]")
+    a2_rate_s2_per_s: Annotated[float, Field(gt=0, le=1e6)] = Field(0.001, description="Largest rate of change of a2 [s^2/s]")
+
+    @model_validator(mode="after")
+    def _initial_within_bounds(self) -> "AtsConfig":
+        for name, bounds_name in (("a0_initial", "a0_bounds"), ("a1_initial_s", "a1_bounds_s"), ("a2_initial_s2", "a2_bounds_s2")):
+            low, high = _ordered_bounds(bounds_name, getattr(self, bounds_name))
+            value = getattr(self, name)
+            if not low <= value <= high:
+                raise ValueError(f"{name} = {value:g} must be within {bounds_name} [{low:g}, {high:g}]")
+        return self
+
+    def window_ticks(self, dt_s: float) -> int:
+        """The window's length in ticks of ``dt_s``."""
+        return int(round(self.window_s / dt_s))
+
+PI_KP, PI_KI_PER_S = 2.0, 95.0  # the vRTHS benchmark's sample controller: PI = 2 + 95/s
+LEAD_HIGH_FREQUENCY_GAIN, LEAD_POLE_RAD_S = 50.8316, 8570.40  # and GT = (50.8316 s + 8570.40)/(s + 8570.40)
 
 
 class CompensationConfig(Model):
@@ -330,9 +437,10 @@ class CompensationConfig(Model):
     """
 
     method: CompensationMethod = Field("improved_aic", description=(
-        "Delay compensation: none, inverse (Eq. 2.10), aic or improved_aic (Eq. 2.11-2.19)"))
-    alpha: Annotated[float, Field(ge=1, le=100)] = Field(9.0, description=(
-        "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11) [-]"))
+        "Delay compensation: none, inverse (Eq. 2.10), aic, improved_aic (Eq. 2.11-2.19), ats (Chae et al. 2013) or pi_lead "
+        "(the vRTHS benchmark's sample controller, docs/rths_benchmark.md)"))
+    alpha: Annotated[float, Field(ge=1, le=1000)] = Field(9.0, description=(
+        "Initial compensation parameter alpha, in ticks of delay (Eq. 2.11; the vRTHS plant's ~25 ms are ~105 ticks at 4096 Hz) [-]"))
     k_est: Annotated[float, Field(gt=0, le=100)] = Field(1.0, description="Initial amplitude gain estimate k (Eq. 2.11) [-]")
     kp: Gain = Field(0.4, description="Proportional gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
     ki: Gain = Field(0.04, description="Integral gain of alpha's adaptation on the tracking indicator TI (Eq. 2.15) [-]")
@@ -340,6 +448,18 @@ class CompensationConfig(Model):
     ki_k: Gain = Field(0.2, description="Integral gain of k's adaptation on the amplitude indicator AI (Eq. 2.19) [-]")
     indicator_unit_m: Annotated[float, Field(gt=0, le=1)] = Field(2e-3, description=(
         "Length unit the indicators are accumulated in (the gains are tuned for 2 mm) [m]"))
+    ats: Annotated[AtsConfig, Field(exclude_if=lambda ats: ats == AtsConfig(), description=(
+        "The adaptive time-series compensator's window, bounds and rate limits (method ats)"))] = AtsConfig()
+    # pi_lead's (u = PI(GT(x_t) - x_m)); left out of a run's inputs at their defaults (earlier results keep their names)
+    pi_kp: Annotated[float, Field(ge=0, le=1e4, exclude_if=lambda kp: kp == PI_KP, description=(
+        "pi_lead: proportional gain of the PI on the tracking error [-]"))] = PI_KP
+    pi_ki_per_s: Annotated[float, Field(ge=0, le=1e6, exclude_if=lambda ki: ki == PI_KI_PER_S, description=(
+        "pi_lead: integral gain of the PI on the tracking error [1/s]"))] = PI_KI_PER_S
+    lead_high_frequency_gain: Annotated[float, Field(ge=1, le=1e4, exclude_if=lambda g: g == LEAD_HIGH_FREQUENCY_GAIN, description=(
+        "pi_lead: phase lead GT = (g s + p)/(s + p) on the target, its gain g at high frequency (1 at 0 Hz) [-]"))] = \
+        LEAD_HIGH_FREQUENCY_GAIN
+    lead_pole_rad_s: Annotated[float, Field(gt=0, le=1e7, exclude_if=lambda p: p == LEAD_POLE_RAD_S, description=(
+        "pi_lead: the phase lead's pole p [rad/s]"))] = LEAD_POLE_RAD_S
 
 
 OVERRUN_MS = 20.0  # default controller.safety.overrun_ms
@@ -428,6 +548,13 @@ class ControllerConfig(Model):
         if abs(skew_ms) * 1e-3 > SKEW_MAX_TICKS * self.dt_s * (1 + 1e-12):
             raise ValueError(f"skew_correction.skew_ms ({skew_ms:g}) must be within {SKEW_MAX_TICKS} ticks of dt_s "
                              f"(+-{SKEW_MAX_TICKS * self.dt_s * 1e3:g} ms): the correction's delay line holds no more")
+        window = self.compensation.ats.window_ticks(self.dt_s)
+        if self.compensation.method == "ats" and not ATS_MIN_WINDOW <= window <= ATS_MAX_WINDOW:
+            raise ValueError(f"compensation.ats.window_s ({self.compensation.ats.window_s:g}) is {window} ticks of dt_s; it must be "
+                             f"{ATS_MIN_WINDOW} to {ATS_MAX_WINDOW} ticks ({ATS_MIN_WINDOW * self.dt_s:g} to {ATS_MAX_WINDOW * self.dt_s:g} s)")
+        ats_cutoff = self.compensation.ats.lowpass_hz
+        if self.compensation.method == "ats" and ats_cutoff >= 0.5 / self.dt_s:
+            raise ValueError(f"compensation.ats.lowpass_hz ({ats_cutoff:g}) must be below the Nyquist frequency 1/(2 dt_s) = {0.5 / self.dt_s:g} Hz")
         cutoff = self.skew_correction.lowpass_hz
         if cutoff is not None and cutoff >= 0.5 / self.dt_s:
             raise ValueError(f"skew_correction.lowpass_hz ({cutoff:g}) must be below the Nyquist frequency 1/(2 dt_s) = {0.5 / self.dt_s:g} Hz")
