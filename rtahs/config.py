@@ -191,6 +191,19 @@ class SelfExcitedConfig(Model):
         "Self-excited forces of the section's heave and pitch: none, or flat_plate (Theodorsen) [-]"))
 
 
+class VerticalTurbulenceConfig(Model):
+    """Vertical turbulence w(t) and the buffeting it drives (``rtahs.rig.tunnel``): von Karman's
+    vertical spectrum of intensity sigma_w/U and integral length scale L_w, fully correlated along
+    the span; the thin aerofoil's buffeting lift pi rho U B w (at the quarter chord, so a moment
+    about the mid-chord of B/4 times it) through Sears's admittance, both in the time domain by
+    the rational fits of ``rtahs.analysis.buffeting``. Off (intensity 0) by default."""
+
+    intensity: Annotated[float, Field(ge=0, lt=0.2)] = Field(0.0, description=(
+        "Vertical turbulence intensity I_w = sigma_w/U (0: none) [-]"))
+    length_scale_m: Annotated[float, Field(gt=0, le=1000)] = Field(0.2, description=(
+        "Integral length scale L_w of the vertical gust (von Karman's spectrum) [m]"))
+
+
 class TunnelConfig(Model):
     """The virtual wind tunnel (SNU open-circuit tunnel: 1-23 m/s, Ti < 1 %)."""
 
@@ -209,6 +222,10 @@ class TunnelConfig(Model):
     viv: VivConfig = Field(VivConfig(), description="Vortex-induced vibration model (Ehsan-Scanlan self-excited lift)")
     self_excited: Annotated[SelfExcitedConfig, Field(exclude_if=lambda self_excited: self_excited.model == "none", description=(
         "Self-excited flutter forces of the section's motion (default none)"))] = SelfExcitedConfig()
+    vertical_turbulence: Annotated[VerticalTurbulenceConfig, Field(
+        exclude_if=lambda vertical: vertical == VerticalTurbulenceConfig(), description=(
+            "Vertical turbulence and its buffeting lift and moment through Sears's admittance (default none)"))] = \
+        VerticalTurbulenceConfig()
 
 
 MAX_FAULTS = 8  # the compiled rig holds this many fault slots

@@ -93,7 +93,7 @@ def jones_theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
     return 1.0 - sum(a * ik / (ik + beta) for a, beta in zip(JONES_AMPLITUDES, JONES_EXPONENTS))
 
 
-def flat_plate_derivatives(reduced_frequency: float,
+def flat_plate_derivatives(reduced_frequency: ArrayLike,
                            circulation: Callable[[ArrayLike], NDArray[np.complex128]] = theodorsen) -> NDArray[np.float64]:
     """The flat plate's eight flutter derivatives at ``K = B omega / U`` (Scanlan's convention,
     the elastic axis at mid-chord), in ``DERIVATIVE_NAMES``' order, from Theodorsen's
@@ -106,9 +106,10 @@ def flat_plate_derivatives(reduced_frequency: float,
 
     (Theodorsen's lift and moment, apparent mass included, written in Scanlan's form.)
     ``circulation``: Theodorsen's function (default), or ``jones_theodorsen`` for the derivatives
-    the time-domain flat plate has."""
-    K = float(reduced_frequency)
-    c = complex(circulation(K / 2.0))
+    the time-domain flat plate has. K may be an array: each derivative is then an array like K
+    (the result's first axis is the eight)."""
+    K = np.asarray(reduced_frequency, dtype=float)
+    c = np.asarray(circulation(K / 2.0))
     F, G = c.real, c.imag
     pi = np.pi
     return np.array([

@@ -68,13 +68,30 @@ MODES = ("heave", "pitch")
 STATUS_RUNNING = 0.0  # the record's status channel before any trip
 
 
-class FlutterParams(ProcedureParams):
+class SectionParams(ProcedureParams):
+    """The 2-DOF target section on the span (no static coupling), shared by flutter and buffeting."""
+
     mass_kg: TargetMassKg = 30.0
     inertia_kgm2: Annotated[float, Field(gt=0, le=10_000, description="target mass moment of inertia I (pitch) on the span [kg m^2]")] = 0.3
     frequency_heave_hz: TargetFrequencyHz = 0.75
     frequency_pitch_hz: TargetFrequencyHz = 1.5
     damping_heave_pct: Annotated[DampingPct, Field(description="target heave damping ratio")] = 0.5
     damping_pitch_pct: Annotated[DampingPct, Field(description="target pitch damping ratio")] = 0.5
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mass, damping and stiffness of ``[heave, pitch]`` on the span."""
+        omega = 2 * np.pi * np.array([self.frequency_heave_hz, self.frequency_pitch_hz])
+        mass = np.diag([self.mass_kg, self.inertia_kgm2])
+        damping = np.diag(2 * np.array([self.damping_heave_pct, self.damping_pitch_pct]) / 100 * omega) @ mass
+        return mass, damping, np.diag(omega**2) @ mass
+
+    def check(self, dt_s: float) -> None:
+        """PlanError unless the CDM is stable for both modes (Eq. 2.6)."""
+        check_stability(self.mass_kg, self.frequency_heave_hz, dt_s, "params.frequency_heave_hz")
+        check_stability(self.inertia_kgm2, self.frequency_pitch_hz, dt_s, "params.frequency_pitch_hz")
+
+
+class FlutterParams(SectionParams):
     wind_speed_m_s: Annotated[float, Field(ge=0, le=23, description="mean wind speed U of the run")] = 0.0
     initial_heave_mm: Annotated[float, Field(ge=0, le=1000, description="heave released from")] = 5.0
     initial_pitch_deg: Annotated[float, Field(ge=0, le=20, description="pitch released from")] = 0.5
@@ -88,7 +105,7 @@ class FlutterParams(ProcedureParams):
 STRUCTURE = ("mass_kg", "inertia_kgm2", "frequency_heave_hz", "frequency_pitch_hz", "damping_heave_pct", "damping_pitch_pct")
 
 
-def _section(structure: Mapping[str, float], metadata: Mapping[str, float]) -> analytic.Section:
+def target_section(structure: Mapping[str, float], metadata: Mapping[str, float]) -> analytic.Section:
     """The run's target as the frequency-domain analysis takes it, per unit span of the model:
     ``structure`` holds the ``STRUCTURE`` parameters, ``metadata`` the plan's span, width and air
     density (``prepare``)."""
@@ -121,12 +138,8 @@ class Flutter(Procedure):
         pitch_rad = math.radians(params.initial_pitch_deg)
         check_inside_stroke("params.initial_heave_mm", params.initial_heave_mm + 1e3 * rig.specimen.support_arm_m * pitch_rad, rig)
         check_below(params, "settle_s", "duration_s")
-        check_stability(params.mass_kg, params.frequency_heave_hz, dt, "params.frequency_heave_hz")
-        check_stability(params.inertia_kgm2, params.frequency_pitch_hz, dt, "params.frequency_pitch_hz")
-        omega = 2 * np.pi * np.array([params.frequency_heave_hz, params.frequency_pitch_hz])
-        mass = np.diag([params.mass_kg, params.inertia_kgm2])
-        damping = np.diag(2 * np.array([params.damping_heave_pct, params.damping_pitch_pct]) / 100 * omega) @ mass
-        stiffness = np.diag(omega**2) @ mass
+        params.check(dt)
+        mass, damping, stiffness = params.matrices()
         plan = released_plan(mass, damping, stiffness, (params.initial_heave_mm * 1e-3, pitch_rad), (True, True), params.lead_in_s,
                              params.hold_s, params.release_s, params.duration_s, True, dt)
         plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind), span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
@@ -142,7 +155,7 @@ class Flutter(Procedure):
         response = np.column_stack([recording["measured_heave_m"][first:end:DECIMATE],
                                     recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
         response -= response.mean(axis=0) if response.size else 0.0
-        section = _section({name: getattr(params, name) for name in STRUCTURE}, meta)
+        section = target_section({name: getattr(params, name) for name in STRUCTURE}, meta)
         branches = [track[0] for track in analytic.pk_modes(section, [max(params.wind_speed_m_s, 1e-3)])]
         metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
                                            "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
@@ -214,7 +227,7 @@ class Flutter(Procedure):
         """The p-k flutter point of the group's structure (from its first run's stored inputs)."""
         run_id = group["run_id"].iloc[0]
         inputs = step.runs.set_index("run_id").loc[run_id]
-        section = _section({name: inputs[f"params.{name}"] for name in STRUCTURE}, step.load_recording(run_id).metadata)
+        section = target_section({name: inputs[f"params.{name}"] for name in STRUCTURE}, step.load_recording(run_id).metadata)
         return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160))
 
     def compare(self, step: StepResults) -> pd.DataFrame:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rtahs.procedures.base import Procedure
+from rtahs.procedures.buffeting import Buffeting
 from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.flutter import Flutter
 from rtahs.procedures.force_balance import ForceBalance
@@ -13,7 +14,7 @@ from rtahs.procedures.viv import Viv
 from rtahs.results.journal import ABORTED, FINISHED
 
 PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(),
-                                                         SensorCalibration(), Flutter())}
+                                                         SensorCalibration(), Flutter(), Buffeting())}
 
 
 def get_procedure(kind: str) -> Procedure:

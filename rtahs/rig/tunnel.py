@@ -8,6 +8,11 @@ for the moment), the load on the whole span ``span_m``:
 * **buffeting**: quasi-steady, from the along-wind turbulence u' = I_u U s(t), with s(t) an
   Ornstein-Uhlenbeck process of unit variance and time scale L_x/U: D' = rho U B C_D u',
   L' = rho U B C_L u', M' = rho U B^2 C_M u';
+* **vertical buffeting** (``tunnel.vertical_turbulence``, off by default): a vertical gust w(t)
+  of von Karman's spectrum (intensity I_w = sigma_w/U, length scale L_w) through Sears's
+  admittance, the thin aerofoil's lift L_b = pi rho U B w_chi (up) at the quarter chord and so a
+  moment M_b = L_b B/4 (nose up) about the mid-chord; both filters are the rational fits of
+  ``rtahs.analysis.buffeting`` (``gust_state_space``), sampled exactly at the ticks (``VerticalGust``);
 * **vortex shedding**: a lift q D C_L,vs sin(2 pi f_s t + phi) at f_s = St U / D (Eq. 4.8), the
   phase drifting slowly (random walk) as real shedding does;
 * **vortex-induced vibration** (motion-dependent, evaluated every tick inside the compiled rig):
@@ -40,6 +45,7 @@ import math
 import numba as nb
 import numpy as np
 from rtahs.analysis.aero import interpolate_coefficients
+from rtahs.analysis.buffeting import ONE_SIDED_WHITE_INTENSITY, gust_state_space
 from rtahs.analysis.flutter import JONES_AMPLITUDES, JONES_EXPONENTS
 from rtahs.config import SpecimenConfig, TunnelConfig
 
@@ -133,6 +139,8 @@ class WindLoadStream:
     order, the gust's drive (one normal per tick), the gust's initial value, and the shedding
     phase's random walk (one per tick); the gust and the phase each read from their own copy of the
     generator, placed where that draw starts, and the cumulative phase is carried across blocks.
+    The vertical gust (when on) draws from a generator of its own, spawned from ``rng``, so the
+    other draws are those of a run without it.
     """
 
     def __init__(self, tunnel: Tunnel, n_ticks: int, dt_s: float, rng: np.random.Generator) -> None:
@@ -151,6 +159,12 @@ class WindLoadStream:
             self._gust = OrnsteinUhlenbeck(n_ticks, dt_s, cfg.turbulence_length_scale_m / speed, rng)
             self._gust_scale = cfg.turbulence_intensity * speed
             self._buffeting = rho * speed, np.array([b * cd, b * cl, b * b * cm]), span
+        self._vertical: VerticalGust | None = None
+        if cfg.vertical_turbulence.intensity > 0.0:
+            vertical = cfg.vertical_turbulence
+            self._vertical = VerticalGust(speed, vertical.intensity * speed, vertical.length_scale_m, 0.5 * b, dt_s, rng.spawn(1)[0])
+            self._vertical_lift = math.pi * rho * speed * b * span  # L_b = this * w_chi; M_b = L_b B / 4
+            self._vertical_arm = 0.25 * b
         self._phase_rng, self._phase_sum = rng, 0.0
         self._phase_step = math.sqrt(dt_s / cfg.shedding_coherence_s)
         self._shedding_amplitude = q * spec.depth_m * cfg.viv.shedding_lift_coefficient * span
@@ -169,6 +183,10 @@ class WindLoadStream:
             gust = self._gust_scale * self._gust.next(n)
             air, arms, span = self._buffeting
             load += air * gust[:, None] * arms * span
+        if self._vertical is not None:
+            lift = self._vertical_lift * self._vertical.next(n)
+            load[:, 1] += lift
+            load[:, 2] += self._vertical_arm * lift
         t = np.arange(first, first + n) * self._dt_s
         walk = np.cumsum(np.concatenate(([self._phase_sum], self._phase_rng.standard_normal(n))))[1:]  # sequential, as one cumsum
         if n:
@@ -199,6 +217,61 @@ class OrnsteinUhlenbeck:
             out[k] = value
         self._value = value
         return out
+
+
+class VerticalGust:
+    """The vertical gust through Sears's admittance, w_chi [m/s] at each tick, drawn block by block
+    (``next``): the continuous system of ``rtahs.analysis.buffeting.gust_state_space`` driven by
+    white noise, sampled exactly at the ticks (Van Loan: the transition Phi = exp(A dt) and the
+    drive's covariance Q = int_0^dt exp(A s) B q B^T exp(A^T s) ds, q = 1/2 for a one-sided unit
+    spectrum), started from its stationary covariance P (A P + P A^T + B q B^T = 0), so the record
+    is stationary from its first tick. ``rng`` draws the initial state, then one row of drives a
+    tick: the same numbers whatever the blocks."""
+
+    def __init__(self, wind_speed_m_s: float, sigma_w_m_s: float, length_scale_m: float, half_chord_m: float, dt_s: float,
+                 rng: np.random.Generator) -> None:
+        from scipy.linalg import expm, solve_continuous_lyapunov
+
+        a, b, c = gust_state_space(wind_speed_m_s, sigma_w_m_s, length_scale_m, half_chord_m)
+        n = a.shape[0]
+        drive = ONE_SIDED_WHITE_INTENSITY * (b @ b.T)
+        van_loan = expm(np.block([[-a, drive], [np.zeros((n, n)), a.T]]) * dt_s)
+        self._transition = np.ascontiguousarray(van_loan[n:, n:].T)
+        self._drive_root = np.ascontiguousarray(_root(self._transition @ van_loan[:n, n:]))
+        self._output = np.ascontiguousarray(c[1])
+        self._rng = rng
+        self._state = _root(solve_continuous_lyapunov(a, -drive)) @ rng.standard_normal(n)
+
+    def next(self, n: int) -> np.ndarray:
+        return _propagate(self._transition, self._drive_root, self._rng.standard_normal((n, self._state.size)), self._output, self._state)
+
+
+def _root(covariance: np.ndarray) -> np.ndarray:
+    """A square root R of a covariance (R R^T = it), by its eigen-decomposition (round-off's
+    negative eigenvalues are taken as zero)."""
+    values, vectors = np.linalg.eigh(0.5 * (covariance + covariance.T))
+    return vectors * np.sqrt(np.clip(values, 0.0, None))
+
+
+@nb.njit(cache=True)
+def _propagate(transition, drive_root, normals, output, state):
+    """x_{k+1} = Phi x_k + R n_k from ``state`` (updated in place), returning C x_k of each tick
+    (row by row, so the numbers do not depend on how many rows a call has)."""
+    out = np.empty(normals.shape[0])
+    n = state.size
+    new = np.empty(n)
+    for k in range(normals.shape[0]):
+        value = 0.0
+        for i in range(n):
+            value += output[i] * state[i]
+        out[k] = value
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += transition[i, j] * state[j] + drive_root[i, j] * normals[k, j]
+            new[i] = acc
+        state[:] = new
+    return out
 
 
 @nb.njit(cache=True)
