@@ -1,6 +1,6 @@
 # rtahs campaign campaigns/buffeting.yaml
 # Buffeting of the flutter campaign's flat-plate section (30 kg, 0.3 kg m^2, heave 0.75 Hz, pitch
-# 1.5 Hz) by vertical turbulence: von Karman's spectrum, I_w = 2 %, L_w = 0.2 m, through Sears's
+# 1.5 Hz) by vertical turbulence: von Karman's spectrum, I_w = 1 %, L_w = 0.2 m, through Sears's
 # admittance, with Theodorsen's self-excited forces acting on the motion. At 10 and 13 m/s (below
 # the flutter speed, 16.1 m/s) on both rigs, 2400 s records: the RMS heave and pitch against the
 # frequency-domain prediction (within 10 %), each with its own statistical uncertainty (under 3 %).
@@ -11,7 +11,7 @@ seed: 2026
 rig:
   tunnel:
     self_excited: {model: flat_plate}
-    vertical_turbulence: {intensity: 0.02, length_scale_m: 0.2}
+    vertical_turbulence: {intensity: 0.01, length_scale_m: 0.2}
     turbulence_intensity: 0.0  # the along-wind gust's quasi-steady load is the B/D = 5 deck's, and zero on a flat plate
     coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}  # a flat plate at 0 deg: no static load
     viv: {enabled: false, shedding_lift_coefficient: 0.0}  # the vortex models are the B/D = 5 deck's
