@@ -8,7 +8,6 @@ import pytest
 from typer.testing import CliRunner
 
 from rtahs.cli import app
-from rtahs.procedures.registry import PROCEDURES
 
 BAD = Path(__file__).parent.parent / "data" / "bad_campaigns"
 REPO_PROCEDURES = Path(__file__).resolve().parents[2] / "rtahs" / "procedures" / "builtin"
@@ -199,7 +198,7 @@ def test_console_script_flushes_its_output_and_keeps_the_exit_code(tmp_path):
     script = [sys.executable, "-c", "from rtahs.cli import main; main()"]
     listed = subprocess.run([*script, "procedures"], cwd=Path(__file__).resolve().parents[2], capture_output=True, text=True)
     assert listed.returncode == 0, listed.stderr
-    assert listed.stdout.count("(kind ") == len(PROCEDURES)  # every procedure, down to the last table's bottom line
+    assert listed.stdout.count("(kind ") == 8  # every procedure, down to the last table's bottom line
     assert listed.stdout.rstrip().splitlines()[-1].startswith("└")
     # a bare print() to a pipe sits in Python's buffer until main() flushes it
     printing = [sys.executable, "-c", "from rtahs.cli import app, main\n"

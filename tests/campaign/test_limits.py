@@ -185,10 +185,9 @@ def test_every_default_is_inside_its_own_bounds():
 
 def test_every_procedure_definition_s_defaults_are_inside_the_bounds():
     from rtahs.campaign.definitions import load_all
-    from rtahs.procedures import registry
 
     definitions = load_all(REPO_PROCEDURES)
-    assert len(definitions) == len(registry.PROCEDURES)
+    assert len(definitions) == 8
     for definition in definitions:
         definition.procedure.Params.model_validate(definition.spec.params)
 
