@@ -177,7 +177,78 @@ class VivConfig(Model):
         "Averaging time of the online estimate of the response frequency used in U_r [s]"))
 
 
-SelfExcitedModel = Literal["none", "flat_plate"]
+SelfExcitedModel = Literal["none", "flat_plate", "table"]
+DERIVATIVE_COLUMNS = ("H1", "H2", "H3", "H4", "A1", "A2", "A3", "A4")  # rtahs.analysis.flutter.DERIVATIVE_NAMES
+MIN_TABLE_ROWS = 4
+MAX_TABLE_ROWS = 1000
+MAX_LAGS = 6  # the compiled tunnel holds this many lag states
+
+
+def _read_derivative_file(path_text: str) -> dict[str, list[float]]:
+    """A derivative table from a CSV file (a header row naming reduced_velocity and the eight
+    columns, then one row per reduced velocity) or a YAML file (a mapping of those names to lists),
+    the path relative to the working directory. ValueError (one line) if it cannot be read."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path_text)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ValueError(f"cannot read the derivative table {path_text!r}: {error.strerror}") from None
+    if path.suffix.lower() == ".csv":
+        rows = list(csv.DictReader(text.splitlines()))
+        names = rows[0].keys() if rows else []
+        try:
+            return {name.strip(): [float(row[name]) for row in rows] for name in names}
+        except (TypeError, ValueError):
+            raise ValueError(f"{path_text}: every cell must be a number") from None
+    if path.suffix.lower() in (".yaml", ".yml"):
+        import yaml
+
+        data = yaml.safe_load(text)
+        if not isinstance(data, dict):
+            raise ValueError(f"{path_text}: must be a mapping of reduced_velocity, {', '.join(DERIVATIVE_COLUMNS)} to lists")
+        return data
+    raise ValueError(f"{path_text}: a derivative table is a .csv or .yaml file")
+
+
+class DerivativeTable(Model):
+    """Flutter derivatives of the user's section against reduced velocity U/(f B) (Scanlan's
+    convention, ``rtahs.analysis.flutter``: heave and lift down, pitch and moment nose up). In a
+    campaign: inline (a mapping of ``reduced_velocity``, ``H1`` .. ``A4`` to lists), or the path of
+    a CSV or YAML file holding that (read when the campaign is loaded, so its numbers are part of
+    every run's inputs)."""
+
+    reduced_velocity: Annotated[list[Annotated[float, Field(gt=0, le=1e4)]], Field(
+        min_length=MIN_TABLE_ROWS, max_length=MAX_TABLE_ROWS, description="Reduced velocity U/(f B), strictly increasing [-]")]
+    H1: list[float] = Field(description="H1* at each reduced velocity [-]")
+    H2: list[float] = Field(description="H2* at each reduced velocity [-]")
+    H3: list[float] = Field(description="H3* at each reduced velocity [-]")
+    H4: list[float] = Field(description="H4* at each reduced velocity [-]")
+    A1: list[float] = Field(description="A1* at each reduced velocity [-]")
+    A2: list[float] = Field(description="A2* at each reduced velocity [-]")
+    A3: list[float] = Field(description="A3* at each reduced velocity [-]")
+    A4: list[float] = Field(description="A4* at each reduced velocity [-]")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_file(cls, data: Any) -> Any:
+        return _read_derivative_file(data) if isinstance(data, str) else data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "DerivativeTable":
+        n = len(self.reduced_velocity)
+        short = [name for name in DERIVATIVE_COLUMNS if len(getattr(self, name)) != n]
+        if short:
+            raise ValueError(f"{', '.join(short)} must have one value per reduced velocity ({n})")
+        if any(b <= a for a, b in zip(self.reduced_velocity, self.reduced_velocity[1:])):
+            raise ValueError("reduced_velocity must increase strictly")
+        return self
+
+    def columns(self) -> list[list[float]]:
+        """The eight derivative columns in ``DERIVATIVE_COLUMNS``' order."""
+        return [getattr(self, name) for name in DERIVATIVE_COLUMNS]
 
 
 class SelfExcitedConfig(Model):
@@ -185,10 +256,23 @@ class SelfExcitedConfig(Model):
     (``rtahs.rig.tunnel``). ``flat_plate``: Theodorsen's thin-aerofoil forces for the section's chord
     B about its mid-chord axis, in the time domain by Jones's two-lag approximation of the Wagner
     function (``rtahs.analysis.flutter.jones_theodorsen`` is its frequency response and the fit
-    error). ``none`` (default): no self-excited force but the VIV model's."""
+    error). ``table``: the user's flutter derivatives (``table``), in the time domain by Roger's
+    rational-function approximation with ``lags`` lag states (``rtahs.analysis.flutter.fit_roger``,
+    its fit error reported by the flutter procedure). ``none`` (default): no self-excited force but
+    the VIV model's."""
 
     model: SelfExcitedModel = Field("none", description=(
-        "Self-excited forces of the section's heave and pitch: none, or flat_plate (Theodorsen) [-]"))
+        "Self-excited forces of the section's heave and pitch: none, flat_plate (Theodorsen) or table (the user's derivatives) [-]"))
+    table: Annotated[DerivativeTable | None, Field(exclude_if=lambda table: table is None, description=(
+        "The flutter-derivative table of model: table (inline, or a .csv / .yaml file's path)"))] = None
+    lags: Annotated[int, Field(ge=1, le=MAX_LAGS, exclude_if=lambda lags: lags == 3, description=(
+        "Lag terms of Roger's approximation of the table (model: table) [-]"))] = 3
+
+    @model_validator(mode="after")
+    def _table_for_table(self) -> "SelfExcitedConfig":
+        if (self.model == "table") != (self.table is not None):
+            raise ValueError("model: table needs a table, and only model: table takes one")
+        return self
 
 
 class VerticalTurbulenceConfig(Model):

@@ -62,6 +62,7 @@ PK_TOLERANCE = 1e-10  # relative change of the iterated frequency at which the p
 PK_MAX_ITERATIONS = 500
 PK_PLAIN_ITERATIONS = 20
 PK_RELAXATION = 0.3
+ROGER_FLOOR = 1e-3  # Roger's fit weighs each point by 1/|Q|, |Q| taken as at least this fraction of the entry's largest
 
 Derivatives = Callable[[float], NDArray[np.float64]]  # K -> the eight derivatives, DERIVATIVE_NAMES' order
 
@@ -289,3 +290,86 @@ def flutter_determinant(section: Section, wind_speed_m_s: float, frequency_hz: f
     aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
     impedance = stiffness - omega**2 * mass + 1j * omega * (damping - aero_damping) - aero_stiffness
     return complex(np.linalg.det(impedance) / np.linalg.det(stiffness))
+
+
+def table_derivatives(reduced_velocity: ArrayLike, derivatives: ArrayLike) -> Derivatives:
+    """The derivatives of a table (``reduced_velocity`` U/(fB) increasing; ``derivatives`` 8 x n in
+    ``DERIVATIVE_NAMES``' order) as a function of K = 2 pi / U_r: shape-preserving (PCHIP)
+    interpolation in U_r, held at the table's ends outside it."""
+    from scipy.interpolate import PchipInterpolator
+
+    velocity, table = np.asarray(reduced_velocity, dtype=float), np.asarray(derivatives, dtype=float)
+    interpolant = PchipInterpolator(velocity, table, axis=1, extrapolate=False)
+
+    def at(reduced_frequency: ArrayLike) -> NDArray[np.float64]:
+        return interpolant(np.clip(2 * np.pi / np.asarray(reduced_frequency, dtype=float), velocity[0], velocity[-1]))
+
+    return at
+
+
+def _aerodynamic_transfer(derivatives: NDArray[np.float64], K: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """Q(K) (2 x 2 x n): the self-excited lift / (rho U^2 B / 2) and moment / (rho U^2 B^2 / 2) of
+    ``[h/B, alpha]`` = ``[h0/B, alpha0] exp(i omega t)``, K^2 [[H4* + i H1*, H3* + i H2*], [A4* + i A1*, A3* + i A2*]]."""
+    H1, H2, H3, H4, A1, A2, A3, A4 = derivatives
+    return K**2 * np.array([[H4 + 1j * H1, H3 + 1j * H2], [A4 + 1j * A1, A3 + 1j * A2]])
+
+
+@dataclass(frozen=True)
+class RogerFit:
+    """Roger's rational-function approximation of the self-excited forces, in the Laplace variable
+    p = s B / U (p = iK for a harmonic motion):
+
+        Q(p) = A_0 + A_1 p + A_2 p^2 + sum_l D_l p / (p + gamma_l)
+
+    ``stiffness`` A_0, ``damping`` A_1, ``mass`` A_2 and ``lags`` D_l (2 x 2 each; rows lift and
+    moment, columns h/B and alpha, Scanlan's axes), ``lag_rates`` gamma_l (> 0, in units of U/B).
+    In the time domain each lag is a state x_l' = q' - gamma_l (U/B) x_l of q = [h/B, alpha], and
+    the forces are (rho U^2 B / 2) diag(1, B) [A_0 q + A_1 (B/U) q' + A_2 (B/U)^2 q'' + sum D_l x_l].
+    ``error``: the fit's largest |Q_fit - Q| / |Q| on the table (``fit_roger``'s weights)."""
+
+    stiffness: NDArray[np.float64]
+    damping: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    lags: NDArray[np.float64]
+    lag_rates: tuple[float, ...]
+    error: float
+
+    def transfer(self, reduced_frequency: ArrayLike) -> NDArray[np.complex128]:
+        """Q(iK) (2 x 2 x n) of the fit."""
+        p = 1j * np.atleast_1d(np.asarray(reduced_frequency, dtype=float))
+        q = self.stiffness[..., None] + self.damping[..., None] * p + self.mass[..., None] * p**2
+        for lag, rate in zip(self.lags, self.lag_rates):
+            q = q + lag[..., None] * p / (p + rate)
+        return q
+
+    def derivatives(self, reduced_frequency: ArrayLike) -> NDArray[np.float64]:
+        """The eight flutter derivatives the fit has (``DERIVATIVE_NAMES``' order), the time
+        domain's own reference for the p-k analysis."""
+        K = np.asarray(reduced_frequency, dtype=float)
+        q = self.transfer(K).reshape(2, 2, *K.shape) / K**2
+        return np.array([q[0, 0].imag, q[0, 1].imag, q[0, 1].real, q[0, 0].real, q[1, 0].imag, q[1, 1].imag, q[1, 1].real, q[1, 0].real])
+
+
+def fit_roger(reduced_velocity: ArrayLike, derivatives: ArrayLike, n_lags: int) -> RogerFit:
+    """Roger's approximation (``RogerFit``) of a derivative table (``table_derivatives``' arguments)
+    by linear least squares, entry by entry, on the real and imaginary parts of Q(iK) at the
+    table's K = 2 pi / U_r, each point weighted by 1 / |Q| (a relative fit; |Q| no smaller than
+    ``ROGER_FLOOR`` of the entry's largest). The ``n_lags`` lag rates are fixed beforehand, spread geometrically
+    inside the table's K range: gamma_l = K_min (K_max / K_min)^(l / (n_lags + 1)), l = 1..n_lags."""
+    velocity, table = np.asarray(reduced_velocity, dtype=float), np.asarray(derivatives, dtype=float)
+    K = 2 * np.pi / velocity
+    k_min, k_max = float(K.min()), float(K.max())
+    rates = tuple(float(k_min * (k_max / k_min) ** (l / (n_lags + 1))) for l in range(1, n_lags + 1))
+    columns_real = [np.ones_like(K), np.zeros_like(K), -(K**2), *(K**2 / (K**2 + g**2) for g in rates)]
+    columns_imag = [np.zeros_like(K), K, np.zeros_like(K), *(K * g / (K**2 + g**2) for g in rates)]
+    design = np.vstack([np.column_stack(columns_real), np.column_stack(columns_imag)])
+    target = _aerodynamic_transfer(table, K)
+    scale = np.maximum(np.abs(target), ROGER_FLOOR * np.abs(target).max(axis=2, keepdims=True))  # a relative fit
+    coefficients = np.empty((3 + n_lags, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            weight = np.concatenate([1 / scale[i, j], 1 / scale[i, j]])
+            rhs = np.concatenate([target[i, j].real, target[i, j].imag])
+            coefficients[:, i, j] = np.linalg.lstsq(design * weight[:, None], rhs * weight, rcond=None)[0]
+    fit = RogerFit(coefficients[0], coefficients[1], coefficients[2], coefficients[3:], rates, 0.0)
+    return RogerFit(fit.stiffness, fit.damping, fit.mass, fit.lags, rates, float((np.abs(fit.transfer(K) - target) / scale).max()))

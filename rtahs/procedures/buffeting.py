@@ -33,7 +33,6 @@ import numpy as np
 from pydantic import Field
 
 from rtahs.analysis import buffeting as predicted
-from rtahs.analysis import flutter as analytic
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
@@ -48,7 +47,7 @@ from rtahs.procedures.base import (
     input_label,
     rig_label,
 )
-from rtahs.procedures.flutter import STATUS_RUNNING, STRUCTURE, SectionParams, target_section
+from rtahs.procedures.flutter import STATUS_RUNNING, STRUCTURE, SectionParams, derivatives_of, self_excited_metadata, target_section
 from rtahs.procedures.release import released_plan
 from rtahs.recording import Recording
 from rtahs.rig.registry import is_hybrid
@@ -66,14 +65,6 @@ class BuffetingParams(SectionParams):
     wind_speed_m_s: Annotated[float, Field(gt=0, le=23, description="mean wind speed U of the run")] = 10.0
     duration_s: Annotated[RecordS, Field(description="length of the analysed record")] = 2400.0
     transient_s: Annotated[SpanS, Field(description="after release, not analysed (the response's start-up)")] = 30.0
-
-
-def _derivatives(model: str):
-    """The frequency-domain self-excited forces of the tunnel's ``self_excited.model``: the flat
-    plate's, exact (Theodorsen) and as the time domain realises them (Jones), or none."""
-    if model == "flat_plate":
-        return analytic.flat_plate_derivatives, lambda K: analytic.flat_plate_derivatives(K, analytic.jones_theodorsen)
-    return (lambda K: np.zeros((8, *np.shape(K))),) * 2
 
 
 class Buffeting(Procedure):
@@ -97,7 +88,7 @@ class Buffeting(Procedure):
                              params.transient_s + params.duration_s, True, dt)
         plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind), span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
                              air_density=rig.tunnel.air_density, turbulence_intensity=turbulence.intensity,
-                             turbulence_length_scale_m=turbulence.length_scale_m, self_excited=rig.tunnel.self_excited.model)
+                             turbulence_length_scale_m=turbulence.length_scale_m, **self_excited_metadata(rig))
         return plan
 
     def analyze(self, recording: Recording, params: BuffetingParams) -> RunAnalysis:
@@ -113,7 +104,7 @@ class Buffeting(Procedure):
         speed = params.wind_speed_m_s
         sigma_w, length = meta["turbulence_intensity"] * speed, meta["turbulence_length_scale_m"]
         top_hz = max(10.0, 5 * max(params.frequency_heave_hz, params.frequency_pitch_hz))
-        exact, approximated = _derivatives(meta["self_excited"])
+        exact, approximated, _ = derivatives_of(meta)
         reference = predicted.buffeting_response(section, speed, sigma_w, length, top_hz, exact)
         model = predicted.buffeting_response(section, speed, sigma_w, length, top_hz, approximated, predicted.sears_fitted,
                                              predicted.von_karman_fitted)

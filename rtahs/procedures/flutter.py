@@ -115,6 +115,33 @@ def target_section(structure: Mapping[str, float], metadata: Mapping[str, float]
                             metadata["width_m"], metadata["air_density"])
 
 
+def self_excited_metadata(rig: RigConfig) -> dict:
+    """What a run's analysis needs of the tunnel's self-excited forces (``derivatives_of``): the
+    model, and a table's numbers and lag count."""
+    settings = rig.tunnel.self_excited
+    metadata: dict = {"self_excited": settings.model}
+    if settings.table is not None:
+        metadata.update(derivative_table=settings.table.model_dump(), roger_lags=settings.lags)
+    return metadata
+
+
+def derivatives_of(metadata: Mapping) -> tuple[analytic.Derivatives, analytic.Derivatives, float]:
+    """The frequency-domain self-excited forces of a run (``self_excited_metadata``): the exact
+    ones (Theodorsen's flat plate; the table, interpolated), those the time domain realises
+    (Jones's flat plate; Roger's fit of the table), and the latter's fit error (NaN for the flat
+    plate, whose Jones error is stated in ``rtahs.analysis.flutter``; 0 without forces). A run
+    without the record (before it was kept) is the flat plate's."""
+    model = metadata.get("self_excited", "flat_plate")
+    if model == "flat_plate":
+        return analytic.flat_plate_derivatives, lambda K: analytic.flat_plate_derivatives(K, analytic.jones_theodorsen), math.nan
+    if model == "table":
+        table = metadata["derivative_table"]
+        columns = [table[name] for name in analytic.DERIVATIVE_NAMES]
+        fit = analytic.fit_roger(table["reduced_velocity"], columns, metadata["roger_lags"])
+        return analytic.table_derivatives(table["reduced_velocity"], columns), fit.derivatives, fit.error
+    return (lambda K: np.zeros((8, *np.shape(K))),) * 2 + (0.0,)
+
+
 def _assigned(identified: list, analytic_modes: list) -> list:
     """The identified modes in the analytic branches' order (heave-like, pitch-like): the pairing
     closer in frequency."""
@@ -143,7 +170,7 @@ class Flutter(Procedure):
         plan = released_plan(mass, damping, stiffness, (params.initial_heave_mm * 1e-3, pitch_rad), (True, True), params.lead_in_s,
                              params.hold_s, params.release_s, params.duration_s, True, dt)
         plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind), span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
-                             air_density=rig.tunnel.air_density)
+                             air_density=rig.tunnel.air_density, **self_excited_metadata(rig))
         return plan
 
     def analyze(self, recording: Recording, params: FlutterParams) -> RunAnalysis:
@@ -156,9 +183,12 @@ class Flutter(Procedure):
                                     recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
         response -= response.mean(axis=0) if response.size else 0.0
         section = target_section({name: getattr(params, name) for name in STRUCTURE}, meta)
-        branches = [track[0] for track in analytic.pk_modes(section, [max(params.wind_speed_m_s, 1e-3)])]
+        exact, _, fit_error = derivatives_of(meta)
+        branches = [track[0] for track in analytic.pk_modes(section, [max(params.wind_speed_m_s, 1e-3)], exact)]
         metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
                                            "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
+        if meta.get("self_excited") == "table":  # the time domain's Roger fit of the table
+            metrics["roger_fit_error_pct"] = 100 * fit_error
         identified = self._identified(response, DECIMATE * dt_s, branches)
         for name, mode, branch in zip(MODES, identified, branches):
             metrics[f"frequency_{name}_mode_hz"] = mode.frequency_hz if mode is not None else math.nan
@@ -194,7 +224,7 @@ class Flutter(Procedure):
         columns = ["rig", "wind_speed_m_s", "replicate", "status", "identified_s",
                    *(f"{kind}_{name}_{source}" for name in MODES for kind, source in
                      (("frequency", "mode_hz"), ("frequency", "analytic_hz"), ("damping", "mode_pct"), ("damping", "analytic_pct"))),
-                   "run_id"]
+                   *(["roger_fit_error_pct"] if "roger_fit_error_pct" in step.runs.columns else []), "run_id"]
         runs = step.runs.reindex(columns=[c for c in step.varied if c not in columns] + columns)
         runs = runs[runs["status"].isin(["finished", "aborted"])]  # above flutter a run ends in a trip by design
         group_keys = [c for c in step.varied if c not in ("params.wind_speed_m_s", "wind_speed_m_s")]
@@ -216,6 +246,8 @@ class Flutter(Procedure):
             else:
                 record.update(flutter_speed_m_s=math.nan, flutter_speed_uncertainty_m_s=math.nan, bracket_low_m_s=math.nan,
                               bracket_high_m_s=math.nan)
+            if "roger_fit_error_pct" in group.columns:  # a derivative table: the time domain's fit of it
+                record["roger_fit_error_pct"] = float(group["roger_fit_error_pct"].iloc[0])
             point = self._analytic_point(step, group)
             record.update(flutter_speed_analytic_m_s=point.wind_speed_m_s if point else math.nan,
                           flutter_frequency_analytic_hz=point.frequency_hz if point else math.nan)
@@ -227,8 +259,9 @@ class Flutter(Procedure):
         """The p-k flutter point of the group's structure (from its first run's stored inputs)."""
         run_id = group["run_id"].iloc[0]
         inputs = step.runs.set_index("run_id").loc[run_id]
-        section = target_section({name: inputs[f"params.{name}"] for name in STRUCTURE}, step.load_recording(run_id).metadata)
-        return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160))
+        metadata = step.load_recording(run_id).metadata
+        section = target_section({name: inputs[f"params.{name}"] for name in STRUCTURE}, metadata)
+        return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160), derivatives_of(metadata)[0])
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Each rig's flutter speed beside the analytic one (within 3 %), and the hybrid's beside the

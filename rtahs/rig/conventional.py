@@ -5,7 +5,7 @@ and springs K. The model is held at the plan's prescribed position until release
 holding force ramped off as the plan's ``applied_force`` says), then moves under the tunnel's
 load, M y'' + C y' + K y = F_wind(y, y', t) + F_applied, solved directly: the linear part exactly
 (matrix exponential over ``substeps`` sub-steps a tick), the wind load held over each sub-step.
-With the self-excited flat plate (``tunnel.self_excited``) its apparent mass joins M and its
+With the self-excited forces (``tunnel.self_excited``) their apparent mass joins M and its
 circulatory and damping forces join F_wind, evaluated at the start of each sub-step.
 
 **The catch.** The rig has no controller to trip, but its model cannot travel past the motors'
@@ -94,7 +94,7 @@ def _run(transitions, segment_ticks, prescribed, applied, release_tick, integrat
             for d in range(n):
                 force[d] = applied[i, d] + wind_load[i, 1 + d]
             force[0] += viv_lift(viv_state, wind_speed_m_s, state[0], state[n], h)
-            if viv_state[0].flat_plate:  # its apparent mass is in the transitions' mass
+            if viv_state[0].self_excited:  # its apparent mass is in the transitions' mass
                 lift, moment = self_excited_load(viv_state, wind_speed_m_s, state[0], state[n], state[1], state[n + 1], 0.0, 0.0, h)
                 force[0] += lift
                 force[1] += moment
@@ -132,7 +132,7 @@ class ConventionalRig:
         wind_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
         wind_load = self.tunnel.motion_independent_load(plan.n_ticks, self.dt_s, wind_rng)
         h = self.dt_s / SUBSTEPS
-        apparent_mass = np.diag(self.tunnel.apparent_mass())  # the self-excited flat plate's, else zero
+        apparent_mass = self.tunnel.apparent_mass()  # the self-excited forces', else zero
         transitions = np.array([_transition(s.mass + apparent_mass if apparent_mass.any() else s.mass, s.damping, s.stiffness, h)
                                 for s in plan.segments])
         ticks = np.array([s.start_tick for s in plan.segments], dtype=np.int64)

@@ -157,7 +157,7 @@ def sense(rig_state, viv_state, noise, wind_load, measurement) -> None:
     rig.external_now[0] = wind_load[0]
     rig.external_now[1] = wind_load[1] + viv_lift(viv_state, rig.wind_speed_m_s, rig.servo[0, 0], rig.servo[0, 1], rig.dt_s)
     rig.external_now[2] = wind_load[2]
-    if viv_state[0].flat_plate:  # self-excited forces at the middle of the coming tick, over which they are held
+    if viv_state[0].self_excited:  # self-excited forces at the middle of the coming tick, over which they are held
         half = 0.5 * rig.dt_s
         lift, moment = self_excited_load(viv_state, rig.wind_speed_m_s, rig.servo[0, 0] + half * rig.servo[0, 1],
                                          rig.servo[0, 1] + half * accel[0], rig.servo[1, 0] + half * rig.servo[1, 1],

@@ -47,7 +47,8 @@ import numpy as np
 from rtahs.analysis.aero import interpolate_coefficients
 from rtahs.analysis.buffeting import ONE_SIDED_WHITE_INTENSITY, gust_state_space
 from rtahs.analysis.flutter import JONES_AMPLITUDES, JONES_EXPONENTS
-from rtahs.config import SpecimenConfig, TunnelConfig
+from rtahs.analysis.flutter import RogerFit, fit_roger
+from rtahs.config import MAX_LAGS, SpecimenConfig, TunnelConfig
 
 # np.record elements: state[0].field works in plain Python (NUMBA_DISABLE_JIT=1) as it does compiled
 VIV_DTYPE = np.dtype(
@@ -69,6 +70,16 @@ VIV_DTYPE = np.dtype(
         ("span_m", np.float64),
         ("lag_1", np.float64),  # Jones's lag states x_1, x_2 of the downwash [m]
         ("lag_2", np.float64),
+        ("self_excited", np.bool_),  # either self-excited model is on
+        ("table", np.bool_),  # the user's derivative table through Roger's approximation (Tunnel.roger_fit)
+        ("rfa_n_lags", np.int64),
+        ("rfa_to_q", np.float64, (2,)),  # q = [h/B, alpha] in Scanlan's axes = this * [heave up, pitch]
+        ("rfa_displacement", np.float64, (2, 2)),  # [lift up, moment] on the span of [heave, pitch]
+        ("rfa_velocity", np.float64, (2, 2)),
+        ("rfa_acceleration", np.float64, (2, 2)),
+        ("rfa_lag", np.float64, (MAX_LAGS, 2, 2)),  # of each lag state
+        ("rfa_rates", np.float64, (MAX_LAGS,)),  # gamma_l U / B [1/s]
+        ("rfa_states", np.float64, (MAX_LAGS, 2)),
     ])
 )
 JONES_A1, JONES_A2 = JONES_AMPLITUDES
@@ -87,6 +98,29 @@ class Tunnel:
     def flat_plate_on(self) -> bool:
         """Whether the self-excited flat plate acts: configured, and the wind blowing."""
         return self.config.self_excited.model == "flat_plate" and self.config.wind_speed_m_s > 0.0
+
+    @property
+    def table_on(self) -> bool:
+        """Whether the user's derivative table acts: configured, and the wind blowing."""
+        return self.config.self_excited.model == "table" and self.config.wind_speed_m_s > 0.0
+
+    def roger_fit(self) -> RogerFit:
+        """Roger's approximation of the configured derivative table (``self_excited.table``)."""
+        settings = self.config.self_excited
+        return fit_roger(settings.table.reduced_velocity, settings.table.columns(), settings.lags)
+
+    def _roger_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The table's forces in the rig's axes on the span: ``F = P0 y + P1 y' + P2 y'' + sum G_l x_l``
+        with ``x_l' = S y' - r_l x_l`` (y = [heave up, pitch], F = [lift up, moment], S the map to
+        Scanlan's q = [h/B, alpha]): returns (S's diagonal, P0, P1, P2, G (lags x 2 x 2), r)."""
+        fit, U, B = self.roger_fit(), self.config.wind_speed_m_s, self.specimen.width_m
+        to_q = np.array([-1.0 / B, 1.0])
+        to_rig = 0.5 * self.config.air_density * U**2 * B * self.specimen.span_m * np.array([-1.0, B])  # [lift up, moment] of Scanlan's
+        def rig(matrix: np.ndarray) -> np.ndarray:
+            return to_rig[:, None] * matrix * to_q[None, :]
+        lags = np.array([to_rig[:, None] * lag for lag in fit.lags])
+        return (to_q, rig(fit.stiffness), rig(fit.damping) * B / U, rig(fit.mass) * (B / U) ** 2, lags,
+                np.array(fit.lag_rates) * U / B)
 
     def coefficients(self, attack_angle_deg: float) -> tuple[float, float, float]:
         """C_D, C_L, C_M at the attack angle (shape-preserving interpolation of the table)."""
@@ -115,19 +149,33 @@ class Tunnel:
         s["epsilon"] = viv.epsilon
         s["averaging_s"] = viv.frequency_averaging_s
         s["flat_plate"] = self.flat_plate_on
+        s["table"] = self.table_on
+        s["self_excited"] = self.flat_plate_on or self.table_on
+        if self.table_on:
+            to_q, displacement, velocity, acceleration, lags, rates = self._roger_matrices()
+            s["rfa_n_lags"] = len(rates)
+            s["rfa_to_q"] = to_q
+            s["rfa_displacement"] = displacement
+            s["rfa_velocity"] = velocity
+            s["rfa_acceleration"] = acceleration
+            s["rfa_lag"][: len(rates)] = lags
+            s["rfa_rates"][: len(rates)] = rates
         s["half_chord_m"] = 0.5 * self.specimen.width_m
         s["air_density"] = cfg.air_density
         s["span_m"] = self.specimen.span_m
         return state
 
-    def apparent_mass(self) -> tuple[float, float]:
-        """The flat plate's apparent mass [kg] and inertia [kg m^2] on the span (pi rho b^2 and
-        pi rho b^4 / 8 per unit span; zero without the self-excited flat plate): the
-        non-circulatory part of its forces, which a rig may carry as mass instead of as a force."""
+    def apparent_mass(self) -> np.ndarray:
+        """The self-excited forces' apparent mass matrix [kg, kg m, kg m^2] of [heave up, pitch] on
+        the span: the part of the forces in the acceleration, which a rig may carry as mass
+        instead of as a force. The flat plate's pi rho b^2 and pi rho b^4 / 8 per unit span
+        (diagonal); the table's -P2 of Roger's approximation (``_roger_matrices``); else zero."""
+        if self.table_on:
+            return -self._roger_matrices()[3]
         if not self.flat_plate_on:
-            return 0.0, 0.0
+            return np.zeros((2, 2))
         b, rho, span = 0.5 * self.specimen.width_m, self.config.air_density, self.specimen.span_m
-        return math.pi * rho * b**2 * span, math.pi * rho * b**4 / 8.0 * span
+        return np.diag([math.pi * rho * b**2 * span, math.pi * rho * b**4 / 8.0 * span])
 
 
 class WindLoadStream:
@@ -301,9 +349,13 @@ def self_excited_load(tunnel_state, wind_speed_m_s: float, heave_m: float, heave
                       pitch_velocity_rad_s: float, heave_acceleration_m_s2: float, pitch_acceleration_rad_s2: float, dt_s: float):
     """Self-excited lift [N] and moment [N m] on the span (module docstring) at the motion given,
     which acts over the next ``dt_s``; advances Jones's lag states over it with the downwash held
-    (exact for a held downwash). Zero unless the flat plate is on (``VIV_DTYPE.flat_plate``). A rig
-    that carries the apparent mass as mass (``Tunnel.apparent_mass``) passes zero accelerations."""
+    (exact for a held downwash). The derivative table's (``VIV_DTYPE.table``) instead, by
+    ``_table_load``. Zero unless one of them is on. A rig that carries the apparent mass as mass
+    (``Tunnel.apparent_mass``) passes zero accelerations."""
     s = tunnel_state[0]
+    if s.table:
+        return _table_load(s, heave_m, heave_velocity_m_s, pitch_rad, pitch_velocity_rad_s, heave_acceleration_m_s2,
+                           pitch_acceleration_rad_s2, dt_s)
     if not s.flat_plate:
         return 0.0, 0.0
     b, rho, speed = s.half_chord_m, s.air_density, wind_speed_m_s
@@ -317,3 +369,29 @@ def self_excited_load(tunnel_state, wind_speed_m_s: float, heave_m: float, heave
     s.lag_1 = s.lag_1 * decay_1 + downwash * (1.0 - decay_1) / rate_1
     s.lag_2 = s.lag_2 * decay_2 + downwash * (1.0 - decay_2) / rate_2
     return lift * s.span_m, moment * s.span_m
+
+
+@nb.njit(cache=True)
+def _table_load(s, heave_m, heave_velocity_m_s, pitch_rad, pitch_velocity_rad_s, heave_acceleration_m_s2, pitch_acceleration_rad_s2,
+                dt_s):
+    """Roger's approximation of the derivative table in the rig's axes (``Tunnel._roger_matrices``):
+    F = P0 y + P1 y' + P2 y'' + sum G_l x_l, then each lag state advanced over ``dt_s`` with the
+    velocity held, x_l <- x_l exp(-r_l dt) + S y' (1 - exp(-r_l dt)) / r_l."""
+    y = (heave_m, pitch_rad)
+    v = (heave_velocity_m_s, pitch_velocity_rad_s)
+    a = (heave_acceleration_m_s2, pitch_acceleration_rad_s2)
+    force = [0.0, 0.0]
+    for r in range(2):
+        acc = 0.0
+        for c in range(2):
+            acc += s.rfa_displacement[r, c] * y[c] + s.rfa_velocity[r, c] * v[c] + s.rfa_acceleration[r, c] * a[c]
+        for lag in range(s.rfa_n_lags):
+            for c in range(2):
+                acc += s.rfa_lag[lag, r, c] * s.rfa_states[lag, c]
+        force[r] = acc
+    for lag in range(s.rfa_n_lags):
+        rate = s.rfa_rates[lag]
+        decay = math.exp(-rate * dt_s)
+        for c in range(2):
+            s.rfa_states[lag, c] = s.rfa_states[lag, c] * decay + s.rfa_to_q[c] * v[c] * (1.0 - decay) / rate
+    return force[0], force[1]

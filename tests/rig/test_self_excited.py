@@ -106,4 +106,4 @@ def test_without_the_model_there_is_no_self_excited_force():
     config = RigConfig()
     state = Tunnel(config.tunnel, config.specimen).viv_state()
     assert self_excited_load(state, 10.0, 0.01, 0.1, 0.02, 0.3, 1.0, 2.0, DT_S) == (0.0, 0.0)
-    assert Tunnel(config.tunnel, config.specimen).apparent_mass() == (0.0, 0.0)
+    assert not Tunnel(config.tunnel, config.specimen).apparent_mass().any()
