@@ -192,6 +192,8 @@ def _read_derivative_file(path_text: str) -> dict[str, list[float]]:
     from pathlib import Path
 
     path = Path(path_text)
+    if path.suffix.lower() not in (".csv", ".yaml", ".yml"):
+        raise ValueError(f"{path_text}: a derivative table is a .csv or .yaml file")
     try:
         text = path.read_text()
     except OSError as error:
@@ -203,14 +205,15 @@ def _read_derivative_file(path_text: str) -> dict[str, list[float]]:
             return {name.strip(): [float(row[name]) for row in rows] for name in names}
         except (TypeError, ValueError):
             raise ValueError(f"{path_text}: every cell must be a number") from None
-    if path.suffix.lower() in (".yaml", ".yml"):
-        import yaml
+    import yaml
 
+    try:
         data = yaml.safe_load(text)
-        if not isinstance(data, dict):
-            raise ValueError(f"{path_text}: must be a mapping of reduced_velocity, {', '.join(DERIVATIVE_COLUMNS)} to lists")
-        return data
-    raise ValueError(f"{path_text}: a derivative table is a .csv or .yaml file")
+    except yaml.YAMLError:
+        data = None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path_text}: must be a mapping of reduced_velocity, {', '.join(DERIVATIVE_COLUMNS)} to lists")
+    return data
 
 
 class DerivativeTable(Model):
