@@ -157,15 +157,23 @@ class Section:
         return (np.diag([m, i]), np.diag([2 * m * self.damping_heave * wh, 2 * i * self.damping_pitch * wa]),
                 np.diag([m * wh**2, i * wa**2]))
 
-    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float,
-                    derivatives: Derivatives) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float, derivatives: Derivatives,
+                    delay_s: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Aerodynamic damping and stiffness matrices ``(A_d, A_s)``: the self-excited forces are
-        ``A_d [h', alpha'] + A_s [h, alpha]`` at ``K = reduced_frequency``."""
+        ``A_d [h', alpha'] + A_s [h, alpha]`` at ``K = reduced_frequency``. With ``delay_s`` > 0
+        the forces reach the structure that much late (a hybrid loop's sensors and residual motor
+        lag): at omega = K U / B, (i omega A_d + A_s) exp(-i omega tau) = i omega A_d' + A_s' with
+        A_s' = A_s cos(omega tau) + omega A_d sin(omega tau), A_d' = A_d cos(omega tau) - A_s sin(omega tau) / omega."""
         U, B, K, rho = wind_speed_m_s, self.width_m, reduced_frequency, self.air_density_kg_m3
         H1, H2, H3, H4, A1, A2, A3, A4 = derivatives(K)
         damping = 0.5 * rho * U * B * K * np.array([[H1, H2 * B], [A1 * B, A2 * B**2]])
         stiffness = 0.5 * rho * U**2 * K**2 * np.array([[H4, H3 * B], [A4 * B, A3 * B**2]])
-        return damping, stiffness
+        if delay_s == 0.0:
+            return damping, stiffness
+        omega = K * U / B
+        phase = omega * delay_s
+        return (damping * np.cos(phase) - stiffness * np.sin(phase) / omega,
+                stiffness * np.cos(phase) + omega * damping * np.sin(phase))
 
 
 @dataclass(frozen=True)
@@ -178,10 +186,10 @@ class ModalEstimate:
 
 
 def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: float,
-                 derivatives: Derivatives) -> NDArray[np.complex128]:
+                 derivatives: Derivatives, delay_s: float = 0.0) -> NDArray[np.complex128]:
     mass, damping, stiffness = section.matrices()
     if wind_speed_m_s > 0:
-        aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, reduced_frequency, derivatives)
+        aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, reduced_frequency, derivatives, delay_s)
         damping, stiffness = damping - aero_damping, stiffness - aero_stiffness
     inverse = np.linalg.inv(mass)
     state = np.block([[np.zeros((2, 2)), np.eye(2)], [-inverse @ stiffness, -inverse @ damping]])
@@ -189,14 +197,14 @@ def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: flo
 
 
 def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
-             derivatives: Derivatives) -> complex | None:
+             derivatives: Derivatives, delay_s: float = 0.0) -> complex | None:
     """The eigenvalue (upper half-plane) of the mode near ``omega_guess``, its aerodynamics
     evaluated at its own frequency; None where the mode no longer oscillates (overdamped) or the
     iteration finds no such frequency. Plain fixed-point steps first, then relaxed ones
     (``PK_RELAXATION``): a heavily damped mode's plain iteration can cycle."""
     omega = omega_guess
     for iteration in range(PK_MAX_ITERATIONS):
-        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
+        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives, delay_s)
         upper = eigenvalues[eigenvalues.imag > 0]
         if upper.size == 0:
             return None
@@ -208,15 +216,16 @@ def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
     return None
 
 
-def pk_modes(section: Section, wind_speeds_m_s: ArrayLike,
-             derivatives: Derivatives = flat_plate_derivatives) -> list[list[ModalEstimate]]:
+def pk_modes(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Derivatives = flat_plate_derivatives,
+             delay_s: float = 0.0) -> list[list[ModalEstimate]]:
     """Each mode's frequency and damping against wind speed by the p-k method (module docstring).
 
     ``wind_speeds_m_s``: increasing, > 0 [m/s]. Returns one list per mode, heave-like first
     (the mode that starts at ``frequency_heave_hz``), each tracked from the still-air frequencies
     upwards: each speed's iteration starts from the mode's frequency at the previous speed. A mode
     that stops oscillating (overdamped: a light section's heave at high speed) has NaN frequency
-    and damping from that speed on."""
+    and damping from that speed on. ``delay_s``: the self-excited forces reach the structure that
+    late (``Section.aerodynamic``; a hybrid loop's delays)."""
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
     if speeds.ndim != 1 or speeds.size == 0 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
         raise ValueError(f"wind speeds must be a non-empty increasing list of positive speeds [m/s], got {speeds}")
@@ -224,7 +233,7 @@ def pk_modes(section: Section, wind_speeds_m_s: ArrayLike,
     previous: list[complex | None] = [complex(0.0, 2 * np.pi * hz) for hz in starts]
     modes: list[list[ModalEstimate]] = [[] for _ in starts]
     for speed in map(float, speeds):
-        found = [_pk_mode(section, speed, last.imag, derivatives) if last is not None else None for last in previous]
+        found = [_pk_mode(section, speed, last.imag, derivatives, delay_s) if last is not None else None for last in previous]
         for i, j in ((0, 1), (1, 0)):  # a mode that lost its root iterates onto the other's: it is overdamped
             mine, other = found[i], found[j]
             if mine is not None and other is not None and abs(mine - other) <= 1e-6 * abs(mine) \
@@ -250,14 +259,15 @@ class FlutterPoint:
     reduced_velocity: float
 
 
-def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
-                  derivatives: Derivatives = flat_plate_derivatives) -> FlutterPoint | None:
+def flutter_point(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Derivatives = flat_plate_derivatives,
+                  delay_s: float = 0.0) -> FlutterPoint | None:
     """The lowest speed on or inside the grid ``wind_speeds_m_s`` at which a mode's p-k damping
-    crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative."""
+    crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative; ``delay_s``:
+    the self-excited forces reach the structure that late (``Section.aerodynamic``)."""
     from scipy.optimize import brentq  # here, not at import: validating a campaign imports no scipy
 
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
-    modes = pk_modes(section, speeds, derivatives)
+    modes = pk_modes(section, speeds, derivatives, delay_s)
     found: FlutterPoint | None = None
     for index, track in enumerate(modes):
         damping = np.array([estimate.damping_ratio for estimate in track])
@@ -268,7 +278,7 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
         omega_below = 2 * np.pi * track[j].frequency_hz
 
         def eigenvalue_at(speed: float) -> complex:
-            eigenvalue = _pk_mode(section, speed, omega_below, derivatives)
+            eigenvalue = _pk_mode(section, speed, omega_below, derivatives, delay_s)
             if eigenvalue is None:
                 raise ArithmeticError(f"the p-k iteration lost mode {index} at {speed} m/s, between two speeds it converged at")
             return eigenvalue

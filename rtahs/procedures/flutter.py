@@ -13,6 +13,14 @@ heave-like or the pitch-like branch of the frequency-domain analysis at the same
 (``rtahs.analysis.flutter.pk_modes``, Theodorsen's function), whichever assignment is closer in
 frequency; the analytic frequencies and damping ratios are stored beside them.
 
+**The hybrid rig's shift.** On the hybrid rig the self-excited forces reach the numerical
+structure late: through the load cells (``rig.load_cell.delay_ms``) and the motors' residual lag
+behind the target, which each run measures at its pitch-like frequency (``residual_delay_pitch_ms``,
+a sine fit of target and measured pitch). The step's flutter table adds, for the hybrid rig, the
+loop delay (their sum, the median lag of the runs below flutter) and the p-k flutter speed with
+the forces that much late (``rtahs.analysis.flutter.Section.aerodynamic``), so the shift it
+predicts stands beside the measured one.
+
 **The flutter speed** of a group of runs (a rig, and whatever else the step varies) is where the
 pitch-like mode's identified damping first crosses zero: linear interpolation between the two
 wind speeds that bracket the crossing, with the standard uncertainty of a crossing anywhere in
@@ -34,6 +42,7 @@ from pydantic import Field
 from rtahs import plots
 from rtahs.analysis import flutter as analytic
 from rtahs.analysis.modal import era_modes
+from rtahs.analysis.sine_fit import delay_and_ratio
 from rtahs.config import ControllerConfig, RigConfig
 from rtahs.lazy import LazyModule
 from rtahs.procedures import comparison
@@ -170,7 +179,7 @@ class Flutter(Procedure):
         plan = released_plan(mass, damping, stiffness, (params.initial_heave_mm * 1e-3, pitch_rad), (True, True), params.lead_in_s,
                              params.hold_s, params.release_s, params.duration_s, True, dt)
         plan.metadata.update(rig_kind=rig.kind, hybrid=is_hybrid(rig.kind), span_m=rig.specimen.span_m, width_m=rig.specimen.width_m,
-                             air_density=rig.tunnel.air_density, **self_excited_metadata(rig))
+                             air_density=rig.tunnel.air_density, load_cell_delay_ms=rig.load_cell.delay_ms, **self_excited_metadata(rig))
         return plan
 
     def analyze(self, recording: Recording, params: FlutterParams) -> RunAnalysis:
@@ -195,6 +204,12 @@ class Flutter(Procedure):
             metrics[f"damping_{name}_mode_pct"] = 100 * mode.damping_ratio if mode is not None else math.nan
             metrics[f"frequency_{name}_analytic_hz"] = branch.frequency_hz
             metrics[f"damping_{name}_analytic_pct"] = 100 * branch.damping_ratio
+        pitch_mode = identified[1]
+        if meta.get("hybrid") and pitch_mode is not None and end - first > 2 * DECIMATE:  # the motors' residual lag behind the target
+            metrics["residual_delay_pitch_ms"] = delay_and_ratio(np.arange(end - first) * dt_s, recording["target_pitch_rad"][first:end],
+                                                                 recording["measured_pitch_rad"][first:end], pitch_mode.frequency_hz)[0]
+        else:
+            metrics["residual_delay_pitch_ms"] = math.nan
         return RunAnalysis(metrics)
 
     @staticmethod
@@ -224,7 +239,7 @@ class Flutter(Procedure):
         columns = ["rig", "wind_speed_m_s", "replicate", "status", "identified_s",
                    *(f"{kind}_{name}_{source}" for name in MODES for kind, source in
                      (("frequency", "mode_hz"), ("frequency", "analytic_hz"), ("damping", "mode_pct"), ("damping", "analytic_pct"))),
-                   *(["roger_fit_error_pct"] if "roger_fit_error_pct" in step.runs.columns else []), "run_id"]
+                   "residual_delay_pitch_ms", *(["roger_fit_error_pct"] if "roger_fit_error_pct" in step.runs.columns else []), "run_id"]
         runs = step.runs.reindex(columns=[c for c in step.varied if c not in columns] + columns)
         runs = runs[runs["status"].isin(["finished", "aborted"])]  # above flutter a run ends in a trip by design
         group_keys = [c for c in step.varied if c not in ("params.wind_speed_m_s", "wind_speed_m_s")]
@@ -251,17 +266,33 @@ class Flutter(Procedure):
             point = self._analytic_point(step, group)
             record.update(flutter_speed_analytic_m_s=point.wind_speed_m_s if point else math.nan,
                           flutter_frequency_analytic_hz=point.frequency_hz if point else math.nan)
+            record.update(self._delayed_point(step, group, point))
             records.append(record)
         return pd.DataFrame(records)
 
     @staticmethod
-    def _analytic_point(step: StepResults, group: pd.DataFrame) -> analytic.FlutterPoint | None:
-        """The p-k flutter point of the group's structure (from its first run's stored inputs)."""
+    def _analytic_point(step: StepResults, group: pd.DataFrame, delay_s: float = 0.0) -> analytic.FlutterPoint | None:
+        """The p-k flutter point of the group's structure (from its first run's stored inputs), its
+        self-excited forces ``delay_s`` late."""
         run_id = group["run_id"].iloc[0]
         inputs = step.runs.set_index("run_id").loc[run_id]
         metadata = step.load_recording(run_id).metadata
         section = target_section({name: inputs[f"params.{name}"] for name in STRUCTURE}, metadata)
-        return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160), derivatives_of(metadata)[0])
+        return analytic.flutter_point(section, np.linspace(0.25, 40.0, 160), derivatives_of(metadata)[0], delay_s)
+
+    def _delayed_point(self, step: StepResults, group: pd.DataFrame, point: analytic.FlutterPoint | None) -> dict[str, float]:
+        """A hybrid group's loop delay and the p-k flutter speed with it (NaN for the conventional
+        rig): the load cells' delay plus the motors' residual lag behind the target (the median of
+        ``residual_delay_pitch_ms`` over the group's runs below the analytic flutter speed), by
+        which the self-excited forces the load cells measure reach the numerical structure late."""
+        lags = group.loc[group["wind_speed_m_s"] < (point.wind_speed_m_s if point else math.inf), "residual_delay_pitch_ms"].dropna()
+        if group["rig"].iloc[0] != HYBRID or lags.empty or point is None:
+            return {"loop_delay_ms": math.nan, "flutter_speed_delayed_m_s": math.nan, "flutter_shift_predicted_m_s": math.nan}
+        metadata = step.load_recording(group["run_id"].iloc[0]).metadata
+        delay_ms = metadata["load_cell_delay_ms"] + float(lags.median())
+        delayed = self._analytic_point(step, group, 1e-3 * delay_ms)
+        speed = delayed.wind_speed_m_s if delayed else math.nan
+        return {"loop_delay_ms": delay_ms, "flutter_speed_delayed_m_s": speed, "flutter_shift_predicted_m_s": speed - point.wind_speed_m_s}
 
     def compare(self, step: StepResults) -> pd.DataFrame:
         """Each rig's flutter speed beside the analytic one (within 3 %), and the hybrid's beside the
@@ -274,11 +305,17 @@ class Flutter(Procedure):
                 rows.append(comparison.value_row("Flutter speed (m/s)", label, row["rig"], "p-k analysis (Theodorsen)",
                                                  row["flutter_speed_m_s"], row["flutter_speed_analytic_m_s"],
                                                  0.03 * row["flutter_speed_analytic_m_s"]))
-        conventional = table[table["rig"] == CONVENTIONAL]["flutter_speed_m_s"].dropna()
-        hybrid = table[table["rig"] == HYBRID]["flutter_speed_m_s"].dropna()
+        conventional = table[table["rig"] == CONVENTIONAL].dropna(subset=["flutter_speed_m_s"])
+        hybrid = table[table["rig"] == HYBRID].dropna(subset=["flutter_speed_m_s"])
         if len(conventional) == 1 and len(hybrid) == 1:
-            rows.append(comparison.value_row("Flutter speed (m/s)", "", HYBRID, "conventional rig", float(hybrid.iloc[0]),
-                                             float(conventional.iloc[0]), 0.05 * float(conventional.iloc[0])))
+            c, h = conventional.iloc[0], hybrid.iloc[0]
+            rows.append(comparison.value_row("Flutter speed (m/s)", "", HYBRID, "conventional rig", h["flutter_speed_m_s"],
+                                             c["flutter_speed_m_s"], 0.05 * c["flutter_speed_m_s"]))
+            if math.isfinite(h["flutter_shift_predicted_m_s"]):  # the measured shift within its uncertainty of the delayed p-k's
+                rows.append(comparison.value_row("Flutter speed shift, hybrid - conventional (m/s)", f"loop delay {h['loop_delay_ms']:.3g} ms",
+                                                 HYBRID, "p-k with the loop's delay", h["flutter_speed_m_s"] - c["flutter_speed_m_s"],
+                                                 h["flutter_shift_predicted_m_s"],
+                                                 math.hypot(h["flutter_speed_uncertainty_m_s"], c["flutter_speed_uncertainty_m_s"])))
         return comparison.frame(rows)
 
     def figures(self, step: StepResults, out_dir: Path) -> list[Figure]:

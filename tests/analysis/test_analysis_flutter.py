@@ -123,3 +123,26 @@ def test_flutter_speed_is_selbergs_within_his_formulas_accuracy(frequency_ratio)
     nu, mu = 8 * section.inertia_kgm2_m / m / B**2, np.pi * rho * B**2 / (2 * m)
     selberg = 0.44 * B * 2 * np.pi * section.frequency_pitch_hz * np.sqrt((1 - frequency_ratio**2) * np.sqrt(nu) / mu)
     assert flutter_point(section, SPEEDS).wind_speed_m_s == pytest.approx(selberg, rel=0.05)
+
+
+def test_a_delay_of_the_forces_is_their_phase_lag_and_raises_the_flutter_speed():
+    """``delay_s``: the delayed forces' real matrices are (i omega A_d + A_s) exp(-i omega tau)
+    written out, a zero delay changes nothing, and a delay adds damping (a lag of the destabilising
+    moment), so the flutter speed rises; at the delayed flutter point the harmonic determinant
+    with the delayed forces vanishes."""
+    section = Section(40.0, 0.4, 0.75, 1.5, 0.005, 0.005, 0.3)
+    speed, K, tau = 12.0, 0.2, 0.003
+    omega = K * speed / section.width_m
+    damping, stiffness = section.aerodynamic(speed, K, flat_plate_derivatives)
+    delayed_damping, delayed_stiffness = section.aerodynamic(speed, K, flat_plate_derivatives, tau)
+    assert 1j * omega * delayed_damping + delayed_stiffness == pytest.approx((1j * omega * damping + stiffness) * np.exp(-1j * omega * tau))
+    grid = np.linspace(0.25, 40.0, 160)
+    plain, late = flutter_point(section, grid), flutter_point(section, grid, delay_s=tau)
+    assert flutter_point(section, grid, delay_s=0.0) == plain
+    assert plain.wind_speed_m_s < late.wind_speed_m_s < 1.03 * plain.wind_speed_m_s
+    # at the delayed flutter point the motion is harmonic: the delayed forces' determinant vanishes
+    mass, structural_damping, structural_stiffness = section.matrices()
+    w = 2 * np.pi * late.frequency_hz
+    a_d, a_s = section.aerodynamic(late.wind_speed_m_s, section.width_m * w / late.wind_speed_m_s, flat_plate_derivatives, tau)
+    impedance = structural_stiffness - w**2 * mass + 1j * w * (structural_damping - a_d) - a_s
+    assert abs(np.linalg.det(impedance) / np.linalg.det(structural_stiffness)) < 1e-6
