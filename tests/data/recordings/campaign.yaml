@@ -63,3 +63,15 @@ steps:
         coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
         viv: {enabled: false, shedding_lift_coefficient: 0.0}
     params: {wind_speed_m_s: 8.0, frequency_heave_hz: 2.0, frequency_pitch_hz: 4.0, duration_s: 4.0, settle_s: 0.5, lead_in_s: 0.5, hold_s: 0.2}
+  # Buffeting at 10 m/s on the hybrid rig: vertical turbulence through Sears's admittance and the
+  # self-excited flat plate; 4 s, too short for a spectrum's uncertainty (NaN), enough for the RMS.
+  - name: buffeting
+    procedure: buffeting
+    rig:
+      tunnel:
+        self_excited: {model: flat_plate}
+        vertical_turbulence: {intensity: 0.01}
+        turbulence_intensity: 0.0
+        coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
+        viv: {enabled: false, shedding_lift_coefficient: 0.0}
+    params: {wind_speed_m_s: 10.0, frequency_heave_hz: 2.0, frequency_pitch_hz: 4.0, duration_s: 4.0, transient_s: 0.5}
