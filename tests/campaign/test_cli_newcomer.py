@@ -129,7 +129,7 @@ def test_procedures_without_a_procedures_folder_lists_the_built_in_ones(tmp_path
     monkeypatch.chdir(tmp_path)
     result = runner.invoke(app, ["procedures"])
     assert result.exit_code == 0, result.output
-    assert result.stdout.count("(kind ") == len(list(BUILTIN_PROCEDURES.glob("*.yaml"))) == 7
+    assert result.stdout.count("(kind ") == len(list(BUILTIN_PROCEDURES.glob("*.yaml"))) == 8
 
 
 @pytest.mark.slow
