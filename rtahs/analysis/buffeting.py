@@ -68,9 +68,11 @@ __all__ = [
     "record_length_s",
     "rms_relative_uncertainty",
     "sears",
+    "sears_fit_error",
     "sears_fitted",
-    "von_karman_vertical",
+    "von_karman_fit_error",
     "von_karman_fitted",
+    "von_karman_vertical",
 ]
 
 # Sears's |S(k)| as a minimum-phase rational function of s = i k (DC gain 1): fit_minimum_phase

@@ -204,13 +204,20 @@ class Flutter(Procedure):
             metrics[f"damping_{name}_mode_pct"] = 100 * mode.damping_ratio if mode is not None else math.nan
             metrics[f"frequency_{name}_analytic_hz"] = branch.frequency_hz
             metrics[f"damping_{name}_analytic_pct"] = 100 * branch.damping_ratio
-        pitch_mode = identified[1]
-        if meta.get("hybrid") and pitch_mode is not None and end - first > 2 * DECIMATE:  # the motors' residual lag behind the target
-            metrics["residual_delay_pitch_ms"] = delay_and_ratio(np.arange(end - first) * dt_s, recording["target_pitch_rad"][first:end],
-                                                                 recording["measured_pitch_rad"][first:end], pitch_mode.frequency_hz)[0]
-        else:
-            metrics["residual_delay_pitch_ms"] = math.nan
+        metrics["residual_delay_pitch_ms"] = self._residual_delay_ms(recording, first, end, identified[1]) if meta.get("hybrid") else math.nan
         return RunAnalysis(metrics)
+
+    @staticmethod
+    def _residual_delay_ms(recording: Recording, first: int, end: int, pitch_mode) -> float:
+        """The motors' lag [ms] behind the target in pitch at the pitch-like mode's frequency (a sine
+        fit of both over the analysed ticks); NaN without that mode or a pitch to fit."""
+        if pitch_mode is None or end - first <= 2 * DECIMATE:
+            return math.nan
+        try:
+            return delay_and_ratio(np.arange(end - first) * recording.dt_s, recording["target_pitch_rad"][first:end],
+                                   recording["measured_pitch_rad"][first:end], pitch_mode.frequency_hz)[0]
+        except ValueError:  # no pitch at that frequency in the target
+            return math.nan
 
     @staticmethod
     def _identified(response: np.ndarray, dt_s: float, branches: list) -> list:
