@@ -62,6 +62,7 @@ PK_TOLERANCE = 1e-10  # relative change of the iterated frequency at which the p
 PK_MAX_ITERATIONS = 500
 PK_PLAIN_ITERATIONS = 20
 PK_RELAXATION = 0.3
+ROGER_FLOOR = 1e-3  # Roger's fit weighs each point by 1/|Q|, |Q| taken as at least this fraction of the entry's largest
 
 Derivatives = Callable[[float], NDArray[np.float64]]  # K -> the eight derivatives, DERIVATIVE_NAMES' order
 
@@ -93,7 +94,7 @@ def jones_theodorsen(k: ArrayLike) -> NDArray[np.complex128]:
     return 1.0 - sum(a * ik / (ik + beta) for a, beta in zip(JONES_AMPLITUDES, JONES_EXPONENTS))
 
 
-def flat_plate_derivatives(reduced_frequency: float,
+def flat_plate_derivatives(reduced_frequency: ArrayLike,
                            circulation: Callable[[ArrayLike], NDArray[np.complex128]] = theodorsen) -> NDArray[np.float64]:
     """The flat plate's eight flutter derivatives at ``K = B omega / U`` (Scanlan's convention,
     the elastic axis at mid-chord), in ``DERIVATIVE_NAMES``' order, from Theodorsen's
@@ -106,9 +107,10 @@ def flat_plate_derivatives(reduced_frequency: float,
 
     (Theodorsen's lift and moment, apparent mass included, written in Scanlan's form.)
     ``circulation``: Theodorsen's function (default), or ``jones_theodorsen`` for the derivatives
-    the time-domain flat plate has."""
-    K = float(reduced_frequency)
-    c = complex(circulation(K / 2.0))
+    the time-domain flat plate has. K may be an array: each derivative is then an array like K
+    (the result's first axis is the eight)."""
+    K = np.asarray(reduced_frequency, dtype=float)
+    c = np.asarray(circulation(K / 2.0))
     F, G = c.real, c.imag
     pi = np.pi
     return np.array([
@@ -155,15 +157,23 @@ class Section:
         return (np.diag([m, i]), np.diag([2 * m * self.damping_heave * wh, 2 * i * self.damping_pitch * wa]),
                 np.diag([m * wh**2, i * wa**2]))
 
-    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float,
-                    derivatives: Derivatives) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float, derivatives: Derivatives,
+                    delay_s: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Aerodynamic damping and stiffness matrices ``(A_d, A_s)``: the self-excited forces are
-        ``A_d [h', alpha'] + A_s [h, alpha]`` at ``K = reduced_frequency``."""
+        ``A_d [h', alpha'] + A_s [h, alpha]`` at ``K = reduced_frequency``. With ``delay_s`` > 0
+        the forces reach the structure that much late (a hybrid loop's sensors and residual motor
+        lag): at omega = K U / B, (i omega A_d + A_s) exp(-i omega tau) = i omega A_d' + A_s' with
+        A_s' = A_s cos(omega tau) + omega A_d sin(omega tau), A_d' = A_d cos(omega tau) - A_s sin(omega tau) / omega."""
         U, B, K, rho = wind_speed_m_s, self.width_m, reduced_frequency, self.air_density_kg_m3
         H1, H2, H3, H4, A1, A2, A3, A4 = derivatives(K)
         damping = 0.5 * rho * U * B * K * np.array([[H1, H2 * B], [A1 * B, A2 * B**2]])
         stiffness = 0.5 * rho * U**2 * K**2 * np.array([[H4, H3 * B], [A4 * B, A3 * B**2]])
-        return damping, stiffness
+        if delay_s == 0.0:
+            return damping, stiffness
+        omega = K * U / B
+        phase = omega * delay_s
+        return (damping * np.cos(phase) - stiffness * np.sin(phase) / omega,
+                stiffness * np.cos(phase) + omega * damping * np.sin(phase))
 
 
 @dataclass(frozen=True)
@@ -176,10 +186,10 @@ class ModalEstimate:
 
 
 def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: float,
-                 derivatives: Derivatives) -> NDArray[np.complex128]:
+                 derivatives: Derivatives, delay_s: float = 0.0) -> NDArray[np.complex128]:
     mass, damping, stiffness = section.matrices()
     if wind_speed_m_s > 0:
-        aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, reduced_frequency, derivatives)
+        aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, reduced_frequency, derivatives, delay_s)
         damping, stiffness = damping - aero_damping, stiffness - aero_stiffness
     inverse = np.linalg.inv(mass)
     state = np.block([[np.zeros((2, 2)), np.eye(2)], [-inverse @ stiffness, -inverse @ damping]])
@@ -187,14 +197,14 @@ def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: flo
 
 
 def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
-             derivatives: Derivatives) -> complex | None:
+             derivatives: Derivatives, delay_s: float = 0.0) -> complex | None:
     """The eigenvalue (upper half-plane) of the mode near ``omega_guess``, its aerodynamics
     evaluated at its own frequency; None where the mode no longer oscillates (overdamped) or the
     iteration finds no such frequency. Plain fixed-point steps first, then relaxed ones
     (``PK_RELAXATION``): a heavily damped mode's plain iteration can cycle."""
     omega = omega_guess
     for iteration in range(PK_MAX_ITERATIONS):
-        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
+        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives, delay_s)
         upper = eigenvalues[eigenvalues.imag > 0]
         if upper.size == 0:
             return None
@@ -206,15 +216,16 @@ def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
     return None
 
 
-def pk_modes(section: Section, wind_speeds_m_s: ArrayLike,
-             derivatives: Derivatives = flat_plate_derivatives) -> list[list[ModalEstimate]]:
+def pk_modes(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Derivatives = flat_plate_derivatives,
+             delay_s: float = 0.0) -> list[list[ModalEstimate]]:
     """Each mode's frequency and damping against wind speed by the p-k method (module docstring).
 
     ``wind_speeds_m_s``: increasing, > 0 [m/s]. Returns one list per mode, heave-like first
     (the mode that starts at ``frequency_heave_hz``), each tracked from the still-air frequencies
     upwards: each speed's iteration starts from the mode's frequency at the previous speed. A mode
     that stops oscillating (overdamped: a light section's heave at high speed) has NaN frequency
-    and damping from that speed on."""
+    and damping from that speed on. ``delay_s``: the self-excited forces reach the structure that
+    late (``Section.aerodynamic``; a hybrid loop's delays)."""
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
     if speeds.ndim != 1 or speeds.size == 0 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
         raise ValueError(f"wind speeds must be a non-empty increasing list of positive speeds [m/s], got {speeds}")
@@ -222,7 +233,7 @@ def pk_modes(section: Section, wind_speeds_m_s: ArrayLike,
     previous: list[complex | None] = [complex(0.0, 2 * np.pi * hz) for hz in starts]
     modes: list[list[ModalEstimate]] = [[] for _ in starts]
     for speed in map(float, speeds):
-        found = [_pk_mode(section, speed, last.imag, derivatives) if last is not None else None for last in previous]
+        found = [_pk_mode(section, speed, last.imag, derivatives, delay_s) if last is not None else None for last in previous]
         for i, j in ((0, 1), (1, 0)):  # a mode that lost its root iterates onto the other's: it is overdamped
             mine, other = found[i], found[j]
             if mine is not None and other is not None and abs(mine - other) <= 1e-6 * abs(mine) \
@@ -248,14 +259,15 @@ class FlutterPoint:
     reduced_velocity: float
 
 
-def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
-                  derivatives: Derivatives = flat_plate_derivatives) -> FlutterPoint | None:
+def flutter_point(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Derivatives = flat_plate_derivatives,
+                  delay_s: float = 0.0) -> FlutterPoint | None:
     """The lowest speed on or inside the grid ``wind_speeds_m_s`` at which a mode's p-k damping
-    crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative."""
+    crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative; ``delay_s``:
+    the self-excited forces reach the structure that late (``Section.aerodynamic``)."""
     from scipy.optimize import brentq  # here, not at import: validating a campaign imports no scipy
 
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
-    modes = pk_modes(section, speeds, derivatives)
+    modes = pk_modes(section, speeds, derivatives, delay_s)
     found: FlutterPoint | None = None
     for index, track in enumerate(modes):
         damping = np.array([estimate.damping_ratio for estimate in track])
@@ -266,7 +278,7 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike,
         omega_below = 2 * np.pi * track[j].frequency_hz
 
         def eigenvalue_at(speed: float) -> complex:
-            eigenvalue = _pk_mode(section, speed, omega_below, derivatives)
+            eigenvalue = _pk_mode(section, speed, omega_below, derivatives, delay_s)
             if eigenvalue is None:
                 raise ArithmeticError(f"the p-k iteration lost mode {index} at {speed} m/s, between two speeds it converged at")
             return eigenvalue
@@ -288,3 +300,86 @@ def flutter_determinant(section: Section, wind_speed_m_s: float, frequency_hz: f
     aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)
     impedance = stiffness - omega**2 * mass + 1j * omega * (damping - aero_damping) - aero_stiffness
     return complex(np.linalg.det(impedance) / np.linalg.det(stiffness))
+
+
+def table_derivatives(reduced_velocity: ArrayLike, derivatives: ArrayLike) -> Derivatives:
+    """The derivatives of a table (``reduced_velocity`` U/(fB) increasing; ``derivatives`` 8 x n in
+    ``DERIVATIVE_NAMES``' order) as a function of K = 2 pi / U_r: shape-preserving (PCHIP)
+    interpolation in U_r, held at the table's ends outside it."""
+    from scipy.interpolate import PchipInterpolator
+
+    velocity, table = np.asarray(reduced_velocity, dtype=float), np.asarray(derivatives, dtype=float)
+    interpolant = PchipInterpolator(velocity, table, axis=1, extrapolate=False)
+
+    def at(reduced_frequency: ArrayLike) -> NDArray[np.float64]:
+        return interpolant(np.clip(2 * np.pi / np.asarray(reduced_frequency, dtype=float), velocity[0], velocity[-1]))
+
+    return at
+
+
+def _aerodynamic_transfer(derivatives: NDArray[np.float64], K: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """Q(K) (2 x 2 x n): the self-excited lift / (rho U^2 B / 2) and moment / (rho U^2 B^2 / 2) of
+    ``[h/B, alpha]`` = ``[h0/B, alpha0] exp(i omega t)``, K^2 [[H4* + i H1*, H3* + i H2*], [A4* + i A1*, A3* + i A2*]]."""
+    H1, H2, H3, H4, A1, A2, A3, A4 = derivatives
+    return K**2 * np.array([[H4 + 1j * H1, H3 + 1j * H2], [A4 + 1j * A1, A3 + 1j * A2]])
+
+
+@dataclass(frozen=True)
+class RogerFit:
+    """Roger's rational-function approximation of the self-excited forces, in the Laplace variable
+    p = s B / U (p = iK for a harmonic motion):
+
+        Q(p) = A_0 + A_1 p + A_2 p^2 + sum_l D_l p / (p + gamma_l)
+
+    ``stiffness`` A_0, ``damping`` A_1, ``mass`` A_2 and ``lags`` D_l (2 x 2 each; rows lift and
+    moment, columns h/B and alpha, Scanlan's axes), ``lag_rates`` gamma_l (> 0, in units of U/B).
+    In the time domain each lag is a state x_l' = q' - gamma_l (U/B) x_l of q = [h/B, alpha], and
+    the forces are (rho U^2 B / 2) diag(1, B) [A_0 q + A_1 (B/U) q' + A_2 (B/U)^2 q'' + sum D_l x_l].
+    ``error``: the fit's largest |Q_fit - Q| / |Q| on the table (``fit_roger``'s weights)."""
+
+    stiffness: NDArray[np.float64]
+    damping: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    lags: NDArray[np.float64]
+    lag_rates: tuple[float, ...]
+    error: float
+
+    def transfer(self, reduced_frequency: ArrayLike) -> NDArray[np.complex128]:
+        """Q(iK) (2 x 2 x n) of the fit."""
+        p = 1j * np.atleast_1d(np.asarray(reduced_frequency, dtype=float))
+        q = self.stiffness[..., None] + self.damping[..., None] * p + self.mass[..., None] * p**2
+        for lag, rate in zip(self.lags, self.lag_rates):
+            q = q + lag[..., None] * p / (p + rate)
+        return q
+
+    def derivatives(self, reduced_frequency: ArrayLike) -> NDArray[np.float64]:
+        """The eight flutter derivatives the fit has (``DERIVATIVE_NAMES``' order), the time
+        domain's own reference for the p-k analysis."""
+        K = np.asarray(reduced_frequency, dtype=float)
+        q = self.transfer(K).reshape(2, 2, *K.shape) / K**2
+        return np.array([q[0, 0].imag, q[0, 1].imag, q[0, 1].real, q[0, 0].real, q[1, 0].imag, q[1, 1].imag, q[1, 1].real, q[1, 0].real])
+
+
+def fit_roger(reduced_velocity: ArrayLike, derivatives: ArrayLike, n_lags: int) -> RogerFit:
+    """Roger's approximation (``RogerFit``) of a derivative table (``table_derivatives``' arguments)
+    by linear least squares, entry by entry, on the real and imaginary parts of Q(iK) at the
+    table's K = 2 pi / U_r, each point weighted by 1 / |Q| (a relative fit; |Q| no smaller than
+    ``ROGER_FLOOR`` of the entry's largest). The ``n_lags`` lag rates are fixed beforehand, spread geometrically
+    inside the table's K range: gamma_l = K_min (K_max / K_min)^(l / (n_lags + 1)), l = 1..n_lags."""
+    velocity, table = np.asarray(reduced_velocity, dtype=float), np.asarray(derivatives, dtype=float)
+    K = 2 * np.pi / velocity
+    k_min, k_max = float(K.min()), float(K.max())
+    rates = tuple(float(k_min * (k_max / k_min) ** (l / (n_lags + 1))) for l in range(1, n_lags + 1))
+    columns_real = [np.ones_like(K), np.zeros_like(K), -(K**2), *(K**2 / (K**2 + g**2) for g in rates)]
+    columns_imag = [np.zeros_like(K), K, np.zeros_like(K), *(K * g / (K**2 + g**2) for g in rates)]
+    design = np.vstack([np.column_stack(columns_real), np.column_stack(columns_imag)])
+    target = _aerodynamic_transfer(table, K)
+    scale = np.maximum(np.abs(target), ROGER_FLOOR * np.abs(target).max(axis=2, keepdims=True))  # a relative fit
+    coefficients = np.empty((3 + n_lags, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            weight = np.concatenate([1 / scale[i, j], 1 / scale[i, j]])
+            rhs = np.concatenate([target[i, j].real, target[i, j].imag])
+            coefficients[:, i, j] = np.linalg.lstsq(design * weight[:, None], rhs * weight, rcond=None)[0]
+    fit = RogerFit(coefficients[0], coefficients[1], coefficients[2], coefficients[3:], rates, 0.0)
+    return RogerFit(fit.stiffness, fit.damping, fit.mass, fit.lags, rates, float((np.abs(fit.transfer(K) - target) / scale).max()))
