@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rtahs.procedures.base import Procedure
+from rtahs.procedures.bridge_flutter import BridgeFlutter
 from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.flutter import Flutter
 from rtahs.procedures.force_balance import ForceBalance
@@ -14,7 +15,8 @@ from rtahs.procedures.viv import Viv
 from rtahs.results.journal import ABORTED, FINISHED
 
 PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(),
-                                                         SensorCalibration(), Flutter(), RthsBenchmark())}
+                                                         SensorCalibration(), Flutter(), RthsBenchmark(),
+                                                         BridgeFlutter())}
 
 
 def get_procedure(kind: str) -> Procedure:

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 
-from rtahs import channels as ch
 from rtahs.analysis.damping import equivalent_damping_ratio
 from rtahs.config import RigConfig
 from rtahs.control.stability import cdm_stability_ratio
@@ -57,20 +56,23 @@ def released_heave_plan(mass_kg: float, frequency_hz: float, damping_pct: float,
                          release_s, duration_s, force_feedback, dt_s)
 
 
-def released_plan(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, initial_position: tuple[float, float],
-                  integrate_dof: tuple[bool, bool], lead_in_s: float, hold_s: float, release_s: float, duration_s: float,
-                  force_feedback: bool, dt_s: float) -> RunPlan:
-    """Lead-in, hold and release of the target (M, C, K) from ``initial_position`` (heave [m], pitch
-    [rad]; a DOF not integrated stays at zero): each integrated DOF is moved there smoothly, held by
-    the numerical force K x_0, which is let go over ``release_s``; ``metadata['release_time_s']``
-    marks t = 0, and the free record lasts ``duration_s``."""
+def released_plan(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, initial_position: tuple[float, ...],
+                  integrate_dof: tuple[bool, ...], lead_in_s: float, hold_s: float, release_s: float, duration_s: float,
+                  force_feedback: bool, dt_s: float, rig_map: np.ndarray | None = None) -> RunPlan:
+    """Lead-in, hold and release of the target (M, C, K) from ``initial_position`` (the structure's
+    DOFs: heave [m] and pitch [rad] without a ``rig_map``, the modal coordinates with one; a DOF not
+    integrated stays at zero): each integrated DOF is moved there smoothly, held by the numerical
+    force K_jj x_0,j (K diagonal: no static coupling), which is let go over ``release_s``;
+    ``metadata['release_time_s']`` marks t = 0, and the free record lasts ``duration_s``.
+    ``rig_map``: the plan's Phi (``RunPlan.rig_map``), for a structure of other DOFs than the rig's."""
     ramp = max(2, int(round(lead_in_s / dt_s)))
     release = ramp + int(round(hold_s / dt_s))
     n_ticks = check_run_ticks("params.duration_s", duration_s, release + int(round(duration_s / dt_s)), dt_s)
-    target = np.zeros((n_ticks + 1, ch.N_DOF))
-    holding = np.zeros((n_ticks, ch.N_DOF))
+    n_dof = len(integrate_dof)
+    target = np.zeros((n_ticks + 1, n_dof))
+    holding = np.zeros((n_ticks, n_dof))
     n_release = int(round(release_s / dt_s))
-    for dof in range(ch.N_DOF):
+    for dof in range(n_dof):
         if not integrate_dof[dof]:
             continue
         x0 = initial_position[dof]
@@ -81,4 +83,4 @@ def released_plan(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, 
         holding[release - 1 : release - 1 + n_release, dof] = smooth_ramp(n_release, holding_n, 0.0)
     return RunPlan(n_ticks=n_ticks, dt_s=dt_s, prescribed_target=target, release_tick=release, integrate_dof=integrate_dof,
                    segments=(StructureSegment(release - 1, mass, damping, stiffness),), force_feedback=force_feedback,
-                   applied_force=holding, metadata={"release_time_s": (release - 1) * dt_s})
+                   applied_force=holding, metadata={"release_time_s": (release - 1) * dt_s}, rig_map=rig_map)

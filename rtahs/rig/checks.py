@@ -30,7 +30,12 @@ def check_rig(config: RigConfig, dt_s: float, plan: RunPlan | None = None) -> No
 
 def check_conventional(config: RigConfig, dt_s: float, plan: RunPlan) -> None:
     """``ConfigError`` for a plan the conventional rig cannot build: one without a structure
-    (a motion the motors prescribe, as delay identification and the force balance need)."""
+    (a motion the motors prescribe, as delay identification and the force balance need), or a
+    structure of other DOFs than the section's own heave and pitch (a plan with a rig map: the
+    modes of a full bridge; springs on the section are one 2-DOF structure, not N modes)."""
     if not plan.segments:
         raise ConfigError("rig.kind", config.kind, "cannot run this procedure: the conventional rig has no motors and needs a target "
                                                     "structure (springs) to build; allowed here: simulated")
+    if plan.rig_map is not None:
+        raise ConfigError("rig.kind", config.kind, f"cannot be a structure of {plan.n_structure} modes mapped onto the section: its "
+                                                    "springs are the section's own heave and pitch; allowed here: simulated")
