@@ -21,7 +21,8 @@ forces (``rig.tunnel.self_excited``) couple them through the wind.
 trip, if the run ended in one), every ``flutter.DECIMATE`` ticks, less their mean, go to ERA
 (``rtahs.analysis.modal``) for N modes (N - 1, ... when the record holds fewer oscillating ones:
 above flutter a mode is overdamped within a cycle). The identified modes are assigned to the
-modal p-k branches at the same speed (``modal_flutter.pk_modes``, Theodorsen's function) by the
+modal p-k branches at the same speed (``modal_flutter.pk_modes``, Theodorsen's function, each
+branch tracked up from still air: ``analytic_branches``) by the
 assignment of least total frequency difference; the analytic frequency and damping of each
 branch are stored beside them, with ``damping_error_max_pct``, the largest |identified - p-k|
 damping of the run's modes.
@@ -140,6 +141,15 @@ def modal_matrices(modes: list[ModeParams]) -> tuple[np.ndarray, np.ndarray, np.
     return np.diag(mass), np.diag(2 * zeta * mass * omega), np.diag(mass * omega**2), phi
 
 
+def analytic_branches(structure: analytic.ModalSection, wind_speed_m_s: float) -> list:
+    """Each mode's p-k estimate at ``wind_speed_m_s``, each tracked up to it from still air along
+    ``ANALYTIC_SPEEDS_M_S``: started at a high speed from the still-air frequencies, a mode's
+    iteration can land on a neighbour's root (a vertical mode on the torsional flutter branch)."""
+    speed = max(wind_speed_m_s, 1e-3)
+    track = np.append(ANALYTIC_SPEEDS_M_S[ANALYTIC_SPEEDS_M_S < speed], speed)
+    return [estimates[-1] for estimates in analytic.pk_modes(structure, track)]
+
+
 def assigned(identified: list, branches: list) -> list:
     """Each branch's identified mode (or None): the assignment of the identified modes to the
     analytic branches with the least total frequency difference."""
@@ -203,7 +213,7 @@ class BridgeFlutter(Procedure):
                                     recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
         response -= response.mean(axis=0) if response.size else 0.0
         structure = modal_section(params.modes, meta)
-        branches = [track[0] for track in analytic.pk_modes(structure, [max(params.wind_speed_m_s, 1e-3)])]
+        branches = analytic_branches(structure, params.wind_speed_m_s)
         metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
                                            "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
         errors = []
