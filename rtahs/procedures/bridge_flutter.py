@@ -77,7 +77,7 @@ pd = LazyModule("pandas")
 
 ShapeValue = Annotated[float, Field(ge=-100, le=100)]
 ANALYTIC_SPEEDS_M_S = np.linspace(0.25, 40.0, 160)  # the grid the p-k flutter point is bracketed on (as the flutter procedure's)
-LINES_PER_PANEL = len(plots.STYLES)  # a panel draws at most this many lines
+MODE_COLORS = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:olive")  # one per mode
 
 
 class ModeParams(Model):
@@ -298,20 +298,19 @@ class BridgeFlutter(Procedure):
         if rows.empty:
             return []
         names = self._mode_names(step)
+        means, first = rows.groupby("wind_speed_m_s").mean(numeric_only=True), rows.groupby("wind_speed_m_s").first()
+        styles = [style for color in MODE_COLORS[: len(names)]
+                  for style in ({"color": color, "ls": "none", "marker": "o"}, {"color": color, "lw": 1.0, "marker": ""})]
         panels = []
         for quantity, unit, suffix in (("damping", "%", "pct"), ("frequency", "Hz", "hz")):
             lines = {}
-            for rig, group in rows.groupby("rig", sort=False):
-                means = group.groupby("wind_speed_m_s").mean(numeric_only=True)
-                first = group.groupby("wind_speed_m_s").first()
-                for name in names:
-                    lines[f"{rig}, {name}"] = (means.index.to_numpy(), means[f"{quantity}_{name}_mode_{suffix}"].to_numpy())
-                    lines[f"p-k analysis, {name}"] = (first.index.to_numpy(), first[f"{quantity}_{name}_analytic_{suffix}"].to_numpy())
-            items = list(lines.items())
-            for k in range(0, len(items), LINES_PER_PANEL):  # one panel per as many lines as there are styles
-                panels.append((f"{quantity} ({unit})", dict(items[k : k + LINES_PER_PANEL])))
+            for name in names:
+                lines[f"{name}, identified (ERA)"] = (means.index.to_numpy(), means[f"{quantity}_{name}_mode_{suffix}"].to_numpy())
+                lines[f"{name}, p-k analysis"] = (first.index.to_numpy(), first[f"{quantity}_{name}_analytic_{suffix}"].to_numpy())
+            panels.append((f"{quantity} ({unit})", lines))
         path = plots.line_panels(out_dir / f"{step.name}_modes.png", panels, "wind speed (m/s)",
-                                 "Bridge modes against wind speed: identified (ERA) and modal p-k analysis", markers=True)
-        return [Figure(path, "Damping ratio and frequency of each bridge mode against wind speed, identified from the section's "
-                             "heave and pitch and from the modal p-k analysis with Theodorsen's function (computed without any "
-                             "simulation); the flutter speed is where a mode's damping crosses zero")]
+                                 "Bridge modes against wind speed: identified (ERA) and modal p-k analysis", styles=styles)
+        return [Figure(path, "Damping ratio and frequency of each bridge mode against wind speed: dots identified by ERA from the "
+                             "section's measured heave and pitch, lines the modal p-k analysis with Theodorsen's function (computed "
+                             "without any simulation); the flutter speed is where a mode's damping crosses zero. Above it a run's "
+                             "record ends at its trip, and a vertical mode overdamped within a few cycles is identified poorly")]
