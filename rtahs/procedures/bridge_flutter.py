@@ -19,8 +19,9 @@ forces (``rig.tunnel.self_excited``) couple them through the wind.
 
 **Analysis of a run.** The measured heave and pitch from ``settle_s`` after the release (to a
 trip, if the run ended in one), every ``flutter.DECIMATE`` ticks, less their mean, go to ERA
-(``rtahs.analysis.modal``) for N modes (N - 1, ... when the record holds fewer oscillating ones:
-above flutter a mode is overdamped within a cycle). The identified modes are assigned to the
+(``rtahs.analysis.modal``) for N modes (N - 1, ... when the record holds fewer oscillating ones, or
+ERA's realisation of N has a mode far from every branch: above flutter a vertical mode is
+overdamped within a cycle; ``identified_modes``). The identified modes are assigned to the
 modal p-k branches at the same speed (``modal_flutter.pk_modes``, Theodorsen's function, each
 branch tracked up from still air: ``analytic_branches``) by the
 assignment of least total frequency difference; the analytic frequency and damping of each
@@ -77,6 +78,7 @@ pd = LazyModule("pandas")
 
 ShapeValue = Annotated[float, Field(ge=-100, le=100)]
 ANALYTIC_SPEEDS_M_S = np.linspace(0.25, 40.0, 160)  # the grid the p-k flutter point is bracketed on (as the flutter procedure's)
+BRANCH_WINDOW = 0.2  # an identified mode more than 20 % off its p-k branch's frequency is not that mode
 MODE_COLORS = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:olive")  # one per mode
 
 
@@ -163,13 +165,18 @@ def assigned(identified: list, branches: list) -> list:
 
 
 def identified_modes(response: np.ndarray, dt_s: float, branches: list) -> list:
-    """ERA's modes of the record on the analytic branches (``assigned``): as many as the record
-    holds, from len(branches) down to one; all None when not even one is found."""
+    """ERA's modes of the record on the analytic branches (``assigned``): the most modes, from
+    len(branches) down to one, that ERA realises with each within ``BRANCH_WINDOW`` of its
+    branch's frequency (a realisation of a higher order than the record holds adds spurious
+    poles: above flutter a vertical mode is overdamped within a cycle); all None when not even
+    one is found."""
     for n_modes in range(len(branches), 0, -1):
         try:
-            return assigned(era_modes(response, dt_s, n_modes), branches)
+            found = assigned(era_modes(response, dt_s, n_modes), branches)
         except (ValueError, ArithmeticError):
             continue
+        if all(abs(mode.frequency_hz / branch.frequency_hz - 1) <= BRANCH_WINDOW for mode, branch in zip(found, branches) if mode is not None):
+            return found
     return [None] * len(branches)
 
 
