@@ -7,7 +7,7 @@ RESULTS ?= results
 # parallel runs of a campaign; the results are the same bytes for any value
 JOBS    ?= $(shell nproc 2>/dev/null || echo 1)
 
-CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis free-vibration-corrected flutter
+CAMPAIGNS := delay-identification sine-sweep force-balance free-vibration viv thesis free-vibration-corrected flutter flutter-bridge
 REPORTS   := $(addprefix report-,$(CAMPAIGNS))
 
 .PHONY: help install test test-cpus bench crash-test recordings clean $(CAMPAIGNS) $(REPORTS)
