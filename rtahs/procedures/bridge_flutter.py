@@ -125,22 +125,17 @@ class BridgeFlutterParams(ProcedureParams):
         return self
 
 
-def modal_section(modes: list[ModeParams], metadata: dict[str, Any]) -> analytic.ModalSection:
-    """The run's modes as the frequency-domain analysis takes them, per unit span of the model
-    (modal masses over the plan's span, as ``flutter._section`` scales mass and inertia)."""
-    span = metadata["span_m"]
-    return analytic.ModalSection(tuple(analytic.StructuralMode(m.mass_kg / span, m.frequency_hz, m.damping_pct / 100, m.heave_m_per_m,
-                                                               m.pitch_rad_per_m) for m in modes),
-                                 metadata["width_m"], metadata["air_density"])
+def modal_section(modes: list[ModeParams], span_m: float, width_m: float, air_density: float) -> analytic.ModalSection:
+    """The modes as ``modal_flutter`` takes them: per unit span of a model ``span_m`` long (modal
+    masses over the span, as ``flutter._section`` scales mass and inertia; ``span_m`` = 1: the
+    modal masses as given, the numerical substructure's)."""
+    return analytic.ModalSection(tuple(analytic.StructuralMode(m.mass_kg / span_m, m.frequency_hz, m.damping_pct / 100, m.heave_m_per_m,
+                                                               m.pitch_rad_per_m) for m in modes), width_m, air_density)
 
 
-def modal_matrices(modes: list[ModeParams]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """M, C, K (diagonal, on the span) and Phi (2 x N) of the modes."""
-    mass = np.array([m.mass_kg for m in modes])
-    omega = 2 * np.pi * np.array([m.frequency_hz for m in modes])
-    zeta = np.array([m.damping_pct for m in modes]) / 100
-    phi = np.array([[m.heave_m_per_m for m in modes], [m.pitch_rad_per_m for m in modes]])
-    return np.diag(mass), np.diag(2 * zeta * mass * omega), np.diag(mass * omega**2), phi
+def run_section(modes: list[ModeParams], metadata: dict[str, Any]) -> analytic.ModalSection:
+    """A run's modes per unit span of its model (the plan's span, width and air density: ``prepare``)."""
+    return modal_section(modes, metadata["span_m"], metadata["width_m"], metadata["air_density"])
 
 
 def analytic_branches(structure: analytic.ModalSection, wind_speed_m_s: float) -> list:
@@ -197,7 +192,8 @@ class BridgeFlutter(Procedure):
 
     def prepare(self, params: BridgeFlutterParams, rig: RigConfig, controller: ControllerConfig) -> RunPlan:
         dt = controller.dt_s
-        mass, damping, stiffness, phi = modal_matrices(params.modes)
+        structure = modal_section(params.modes, 1.0, rig.specimen.width_m, rig.tunnel.air_density)  # the whole model's modes
+        (mass, damping, stiffness), phi = structure.matrices(), structure.shapes
         initial = np.array([m.initial_mm for m in params.modes]) * 1e-3
         heave_m, pitch_rad = np.abs(phi) @ np.abs(initial)  # the largest excursion the sum of the modes can reach
         check_inside_stroke("params.modes", 1e3 * (heave_m + rig.specimen.support_arm_m * pitch_rad), rig)
@@ -219,7 +215,7 @@ class BridgeFlutter(Procedure):
         response = np.column_stack([recording["measured_heave_m"][first:end:DECIMATE],
                                     recording["measured_pitch_rad"][first:end:DECIMATE]]).astype(float)
         response -= response.mean(axis=0) if response.size else 0.0
-        structure = modal_section(params.modes, meta)
+        structure = run_section(params.modes, meta)
         branches = analytic_branches(structure, params.wind_speed_m_s)
         metrics: dict[str, float | str] = {"wind_speed_m_s": params.wind_speed_m_s, "replicate": float(params.replicate),
                                            "identified_s": (end - first) * dt_s, "rig": rig_label(meta.get("rig_kind", "simulated"))}
@@ -281,7 +277,7 @@ class BridgeFlutter(Procedure):
             else:
                 record.update(flutter_speed_m_s=math.nan, flutter_speed_uncertainty_m_s=math.nan, bracket_low_m_s=math.nan,
                               bracket_high_m_s=math.nan, flutter_mode="")
-            point = analytic.flutter_point(modal_section(modes, step.load_recording(run_id).metadata), ANALYTIC_SPEEDS_M_S)
+            point = analytic.flutter_point(run_section(modes, step.load_recording(run_id).metadata), ANALYTIC_SPEEDS_M_S)
             record.update(flutter_speed_analytic_m_s=point.wind_speed_m_s if point else math.nan,
                           flutter_frequency_analytic_hz=point.frequency_hz if point else math.nan,
                           flutter_mode_analytic=modes[point.mode].name if point else "")
