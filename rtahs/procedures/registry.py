@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rtahs.procedures.base import Procedure
+from rtahs.procedures.bridge_flutter import BridgeFlutter
 from rtahs.procedures.buffeting import Buffeting
 from rtahs.procedures.delay_identification import DelayIdentification
 from rtahs.procedures.flutter import Flutter
@@ -15,7 +16,8 @@ from rtahs.procedures.viv import Viv
 from rtahs.results.journal import ABORTED, FINISHED
 
 PROCEDURES: dict[str, Procedure] = {p.name: p for p in (DelayIdentification(), SineSweep(), ForceBalance(), FreeVibration(), Viv(),
-                                                         SensorCalibration(), Flutter(), RthsBenchmark(), Buffeting())}
+                                                         SensorCalibration(), Flutter(), RthsBenchmark(), Buffeting(),
+                                                         BridgeFlutter())}
 
 
 def get_procedure(kind: str) -> Procedure:
