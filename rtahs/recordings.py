@@ -137,6 +137,25 @@ steps:
         coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
         viv: {enabled: false, shedding_lift_coefficient: 0.0}
     params: {wind_speed_m_s: 10.0, frequency_heave_hz: 2.0, frequency_pitch_hz: 4.0, duration_s: 4.0, transient_s: 0.5}
+  # Three bridge modes through the section at 8 m/s on the hybrid rig (a rig map of 2 x 3): stiffer
+  # modes than the campaign's (2, 4.5 and 3.2 Hz) so that 2 s identify them.
+  - name: bridge_flutter
+    procedure: bridge_flutter
+    rig:
+      tunnel:
+        self_excited: {model: flat_plate}
+        coefficients: {attack_angle_deg: [-6, 0, 6], cd: [0, 0, 0], cl: [0, 0, 0], cm: [0, 0, 0]}
+        viv: {enabled: false, shedding_lift_coefficient: 0.0}
+    params:
+      modes:
+        - {name: vertical_1, mass_kg: 30.0, frequency_hz: 2.0, damping_pct: 0.5, heave_m_per_m: 0.866, pitch_rad_per_m: 0.0, initial_mm: 5.0}
+        - {name: torsion_1, mass_kg: 0.3, frequency_hz: 4.5, damping_pct: 0.5, heave_m_per_m: 0.0, pitch_rad_per_m: 0.866, initial_mm: 10.0}
+        - {name: vertical_2, mass_kg: 30.0, frequency_hz: 3.2, damping_pct: 0.5, heave_m_per_m: 0.866, pitch_rad_per_m: 0.0, initial_mm: 3.0}
+      wind_speed_m_s: 8.0
+      duration_s: 2.5
+      settle_s: 0.5
+      lead_in_s: 0.5
+      hold_s: 0.2
 """
 
 
