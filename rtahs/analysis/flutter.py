@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +50,7 @@ __all__ = [
     "ModalEstimate",
     "Section",
     "flat_plate_derivatives",
+    "first_zero_damping",
     "flutter_determinant",
     "flutter_point",
     "jones_theodorsen",
@@ -264,12 +266,21 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Der
     """The lowest speed on or inside the grid ``wind_speeds_m_s`` at which a mode's p-k damping
     crosses zero (None if no mode does), refined by Brent's method to 1e-9 relative; ``delay_s``:
     the self-excited forces reach the structure that late (``Section.aerodynamic``)."""
+    speeds = np.asarray(wind_speeds_m_s, dtype=float)
+    return first_zero_damping(pk_modes(section, speeds, derivatives, delay_s), speeds,
+                              lambda speed, omega: _pk_mode(section, speed, omega, derivatives, delay_s), section.width_m)
+
+
+def first_zero_damping(tracks: list[list[ModalEstimate]], speeds: NDArray[np.float64],
+                       mode_near: Callable[[float, float], complex | None], width_m: float) -> FlutterPoint | None:
+    """The lowest speed at which one of the p-k ``tracks`` (one per mode, over ``speeds``) crosses
+    zero damping, refined by Brent's method between the two grid speeds that bracket it;
+    ``mode_near(speed, omega)`` is that mode's p-k eigenvalue at ``speed`` iterated from ``omega``
+    (None if the iteration fails). Shared by ``flutter_point`` and ``modal_flutter.flutter_point``."""
     from scipy.optimize import brentq  # here, not at import: validating a campaign imports no scipy
 
-    speeds = np.asarray(wind_speeds_m_s, dtype=float)
-    modes = pk_modes(section, speeds, derivatives, delay_s)
     found: FlutterPoint | None = None
-    for index, track in enumerate(modes):
+    for index, track in enumerate(tracks):
         damping = np.array([estimate.damping_ratio for estimate in track])
         crossings = np.flatnonzero((damping[:-1] > 0) & (damping[1:] <= 0))
         if crossings.size == 0:
@@ -278,7 +289,7 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Der
         omega_below = 2 * np.pi * track[j].frequency_hz
 
         def eigenvalue_at(speed: float) -> complex:
-            eigenvalue = _pk_mode(section, speed, omega_below, derivatives, delay_s)
+            eigenvalue = mode_near(speed, omega_below)
             if eigenvalue is None:
                 raise ArithmeticError(f"the p-k iteration lost mode {index} at {speed} m/s, between two speeds it converged at")
             return eigenvalue
@@ -286,15 +297,28 @@ def flutter_point(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Der
         speed = brentq(lambda u: -eigenvalue_at(u).real, speeds[j], speeds[j + 1], xtol=1e-12, rtol=1e-9)
         frequency_hz = eigenvalue_at(speed).imag / (2 * np.pi)
         if found is None or speed < found.wind_speed_m_s:
-            found = FlutterPoint(speed, frequency_hz, index, speed / (frequency_hz * section.width_m))
+            found = FlutterPoint(speed, frequency_hz, index, speed / (frequency_hz * width_m))
     return found
 
 
-def flutter_determinant(section: Section, wind_speed_m_s: float, frequency_hz: float,
+class HarmonicModel(Protocol):
+    """What ``flutter_determinant`` needs of a structure in the wind: its M, C, K and the
+    aerodynamic damping and stiffness at a reduced frequency, in the same coordinates."""
+
+    width_m: float
+
+    def matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+
+    def aerodynamic(self, wind_speed_m_s: float, reduced_frequency: float,
+                    derivatives: Derivatives) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]: ...
+
+
+def flutter_determinant(section: HarmonicModel, wind_speed_m_s: float, frequency_hz: float,
                         derivatives: Derivatives = flat_plate_derivatives) -> complex:
     """``det(K_s - omega^2 M + i omega C_s - i omega A_d - A_s)`` for a harmonic motion at
     ``frequency_hz``: zero at a flutter point (the check of ``flutter_point``), scaled by
-    ``det(K_s)`` so that it is dimensionless."""
+    ``det(K_s)`` so that it is dimensionless. ``section``: this module's ``Section`` or
+    ``modal_flutter.ModalSection`` (the N x N determinant of the modal coordinates)."""
     omega = 2 * np.pi * frequency_hz
     mass, damping, stiffness = section.matrices()
     aero_damping, aero_stiffness = section.aerodynamic(wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives)

@@ -25,7 +25,7 @@ upwards; a mode whose iteration lands on another mode's root has lost its own (i
 and is not tracked further.
 
 **Flutter** (``flutter_point``): the lowest speed at which a mode's damping crosses zero;
-``flutter_determinant`` is the harmonic flutter condition
+``flutter.flutter_determinant`` (re-exported here) is the harmonic flutter condition
 ``det(K - w^2 M + i w (C - Q_d) - Q_s) = 0`` (N x N) that checks it independently.
 """
 
@@ -46,7 +46,9 @@ from rtahs.analysis.flutter import (
     FlutterPoint,
     ModalEstimate,
     Section,
+    first_zero_damping,
     flat_plate_derivatives,
+    flutter_determinant,
 )
 
 __all__ = ["ModalSection", "StructuralMode", "flutter_determinant", "flutter_point", "pk_modes"]
@@ -194,37 +196,8 @@ def flutter_point(structure: ModalSection, wind_speeds_m_s: ArrayLike,
     """The lowest speed on or inside the grid at which a mode's p-k damping crosses zero (None if
     none does), refined by Brent's method to 1e-9 relative; ``FlutterPoint.mode`` is the mode's
     index in ``structure.modes``."""
-    from scipy.optimize import brentq  # here, not at import: validating a campaign imports no scipy
-
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
-    found: FlutterPoint | None = None
-    for index, track in enumerate(pk_modes(structure, speeds, derivatives)):
-        damping = np.array([estimate.damping_ratio for estimate in track])
-        crossings = np.flatnonzero((damping[:-1] > 0) & (damping[1:] <= 0))
-        if crossings.size == 0:
-            continue
-        j = int(crossings[0])
-        omega_below = 2 * np.pi * track[j].frequency_hz
-
-        def eigenvalue_at(speed: float) -> complex:
-            eigenvalue = _pk_mode(structure, speed, omega_below, derivatives)
-            if eigenvalue is None:
-                raise ArithmeticError(f"the p-k iteration lost mode {index} at {speed} m/s, between two speeds it converged at")
-            return eigenvalue
-
-        speed = brentq(lambda u: -eigenvalue_at(u).real, speeds[j], speeds[j + 1], xtol=1e-12, rtol=1e-9)
-        frequency_hz = eigenvalue_at(speed).imag / (2 * np.pi)
-        if found is None or speed < found.wind_speed_m_s:
-            found = FlutterPoint(speed, frequency_hz, index, speed / (frequency_hz * structure.width_m))
-    return found
+    return first_zero_damping(pk_modes(structure, speeds, derivatives), speeds,
+                              lambda speed, omega: _pk_mode(structure, speed, omega, derivatives), structure.width_m)
 
 
-def flutter_determinant(structure: ModalSection, wind_speed_m_s: float, frequency_hz: float,
-                        derivatives: Derivatives = flat_plate_derivatives) -> complex:
-    """``det(K - w^2 M + i w (C - Q_d) - Q_s) / det(K)`` of a harmonic motion at ``frequency_hz``:
-    zero at a flutter point."""
-    omega = 2 * np.pi * frequency_hz
-    mass, damping, stiffness = structure.matrices()
-    aero_damping, aero_stiffness = structure.aerodynamic(wind_speed_m_s, structure.width_m * omega / wind_speed_m_s, derivatives)
-    impedance = stiffness - omega**2 * mass + 1j * omega * (damping - aero_damping) - aero_stiffness
-    return complex(np.linalg.det(impedance) / np.linalg.det(stiffness))
