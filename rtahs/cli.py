@@ -176,19 +176,15 @@ def _varied(run: Run) -> str:
 
 
 def _print_runs(campaign: Campaign, planned: Planned) -> None:
-    from rich.table import Table
-
+    """Every run, one plain line each (greppable, never wrapped, as ``--dry-run`` lists them), then
+    one per step that waits for an earlier step's result."""
     from rtahs.campaign.plan import waiting_lines
 
     runs = planned.runs
-    table = Table(title=f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}")
-    for column in ("step", "#", "run_id", "procedure", "varied"):
-        table.add_column(column, overflow="fold")
-    for run in runs:
-        table.add_row(run.step, str(run.index), run.run_id, run.procedure, _varied(run))
-    console.print(table)
-    for line in waiting_lines(planned):  # validated too, with the values they take at their defaults
-        console.print(line, markup=False, soft_wrap=True)
+    lines = [f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}"]
+    lines += [f"  {run.step} [{run.index}] {run.run_id}  {run.procedure}  {_varied(run)}".rstrip() for run in runs]
+    lines += [f"  {line}" for line in waiting_lines(planned)]  # validated too, with the values they take at their defaults
+    console.print("\n".join(lines), markup=False, soft_wrap=True, highlight=False)
 
 
 def _print_actions(campaign: Campaign, planned: Planned, out_dir: Path, resume: bool) -> None:
