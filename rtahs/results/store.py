@@ -29,17 +29,18 @@ from rtahs import channels as ch
 from rtahs.recording import UNITS, Recording
 from rtahs.results.atomic import claim, naming, write_bytes, write_with
 
-COMPRESSION = "zstd"
-# zstd's level: a run's time series is written once per run, on the campaign's critical path, at
-# level 1 (a 60 s run: 7.5 ms instead of 19 ms at level 3, 1 % larger; the values are the same,
-# the bytes are not those of rtahs before this level); the tables (runs.parquet, tick timing) at 3
-TIMESERIES_LEVEL, TABLE_LEVEL = 1, 3
+COMPRESSION, TABLE_LEVEL = "zstd", 3  # the tables (runs.parquet, tick timing): small, written once per session
+# a run's time series is written once per run, on the campaign's critical path: LZ4 (raw), no
+# column statistics, every column declared non-null (no definition levels to encode). A 60 s run
+# of the 108-case campaign: 2.4 ms and 1.35 MB, against 6.2 ms and 1.29 MB with zstd at level 1,
+# statistics and nullable columns, the earlier format (the same values, other bytes; both are read)
+TIMESERIES_ENCODING = {"compression": "lz4", "write_statistics": False}
 FLOAT_FORMAT = "%.10g"
 ROW_GROUP_TICKS = 65_536  # rows per row group of a time series: ~6 MB of channels, 131 s at 2 ms
 PARTIAL_SUFFIX = ".partial.arrows"  # a time series being streamed (Arrow IPC stream)
 PARTIAL, FINISHED = "partial", "finished"
-RECORD_FIELDS = [pa.field("time_s", pa.float64(), metadata={"unit": UNITS["time_s"]})] + [
-    pa.field(c.name, pa.float32(), metadata={"unit": c.unit}) for c in ch.RECORD_CHANNELS]  # a streamed run's columns
+RECORD_FIELDS = [pa.field("time_s", pa.float64(), nullable=False, metadata={"unit": UNITS["time_s"]})] + [
+    pa.field(c.name, pa.float32(), nullable=False, metadata={"unit": c.unit}) for c in ch.RECORD_CHANNELS]  # a streamed run's columns
 
 
 def sha256_file(path: Path) -> str:
@@ -88,12 +89,13 @@ def read_table_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _parquet_options(schema: pa.Schema, level: int = TABLE_LEVEL) -> dict[str, Any]:
-    """Parquet with zstd at ``level``; float columns byte-stream-split (sensor noise defeats
-    dictionaries and plain zstd: splitting the bytes makes a 60 s run 39 % smaller and 5x faster
-    to write)."""
+def _parquet_options(schema: pa.Schema, encoding: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Parquet with zstd at ``TABLE_LEVEL``, or as ``encoding`` says (``TIMESERIES_ENCODING``);
+    float columns byte-stream-split (sensor noise defeats dictionaries and plain compression:
+    splitting the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
     floats = [f.name for f in schema if pa.types.is_floating(f.type)]
-    return {"compression": COMPRESSION, "compression_level": level, "use_dictionary": [f.name for f in schema if f.name not in floats],
+    compression = encoding or {"compression": COMPRESSION, "compression_level": TABLE_LEVEL}
+    return {**compression, "use_dictionary": [f.name for f in schema if f.name not in floats],
             "column_encoding": dict.fromkeys(floats, "BYTE_STREAM_SPLIT")}
 
 
@@ -115,7 +117,7 @@ def _timeseries_schema(fields: list[pa.Field], dt_s: float, metadata_json: str, 
 
 def _write_row_groups(file: BinaryIO, schema: pa.Schema, tables: Iterable[pa.Table]) -> None:
     """``tables`` (each at most ``ROW_GROUP_TICKS`` rows, contiguous) as one Parquet file, a row group each."""
-    with pq.ParquetWriter(file, schema, **_parquet_options(schema, TIMESERIES_LEVEL)) as writer:
+    with pq.ParquetWriter(file, schema, **_parquet_options(schema, TIMESERIES_ENCODING)) as writer:
         for table in tables:
             writer.write_table(table, row_group_size=ROW_GROUP_TICKS)
 
@@ -127,7 +129,7 @@ def write_timeseries(path: Path, recording: Recording) -> None:
     and ``metadata`` (JSON of the plan's metadata). Row groups of ``ROW_GROUP_TICKS`` rows: the
     same bytes as ``TimeseriesWriter`` writes for the same channels.
     """
-    fields = [pa.field(name, pa.from_numpy_dtype(np.asarray(values).dtype), metadata={"unit": UNITS.get(name, "")})
+    fields = [pa.field(name, pa.from_numpy_dtype(np.asarray(values).dtype), nullable=False, metadata={"unit": UNITS.get(name, "")})
               for name, values in recording.channels.items()]
     schema = _timeseries_schema(fields, recording.dt_s, json.dumps(jsonable(recording.metadata)), recording.status, recording.reason)
     table = pa.Table.from_arrays([pa.array(np.asarray(v)) for v in recording.channels.values()], schema=schema)
@@ -171,9 +173,12 @@ class TimeseriesWriter:
     def __call__(self, chunk: np.ndarray) -> None:
         """Append ``chunk`` (ticks x ``channels.N_RECORD``) as the next ticks of the run; it is in
         the file (handed to the OS) when this returns."""
-        time_s = np.arange(self.n_ticks, self.n_ticks + chunk.shape[0]) * self.dt_s
-        channels = np.ascontiguousarray(chunk.T, dtype=np.float32)  # one pass: a contiguous row per channel
-        batch = pa.RecordBatch.from_arrays([pa.array(time_s)] + [pa.array(row) for row in channels], schema=self._schema)
+        n = chunk.shape[0]
+        time_s = np.arange(self.n_ticks, self.n_ticks + n) * self.dt_s
+        # one pass: a contiguous row per channel, one Arrow array over them all, a slice each (no copy)
+        channels = pa.array(np.ascontiguousarray(chunk.T, dtype=np.float32).ravel())
+        batch = pa.RecordBatch.from_arrays([pa.array(time_s)] + [channels.slice(i * n, n) for i in range(chunk.shape[1])],
+                                           schema=self._schema)
         with naming(self.partial):
             self._stream.write_batch(batch)
             self._file.flush()

@@ -29,7 +29,9 @@ def test_timeseries_round_trip_with_units_and_metadata(tmp_path):
     assert back.metadata == {"release_time_s": 0.5, "frequencies_hz": [1.0, 2.0], "peak": 3.0}
     units = units_of(path)
     assert units["time_s"] == "s" and units["measured_heave_m"] == "m" and units["force_moment_nm"] == "N m"
-    assert pq.read_metadata(path).row_group(0).column(1).compression == "ZSTD"
+    column = pq.read_metadata(path).row_group(0).column(1)  # the time series' encoding: LZ4, no statistics, non-null
+    assert (column.compression, column.is_stats_set) == ("LZ4", False)  # pyarrow writes the LZ4_RAW codec under this name
+    assert not any(field.nullable for field in pq.read_schema(path))
 
 
 def test_writes_are_byte_identical_and_leave_no_temporaries(tmp_path):
