@@ -59,8 +59,13 @@ def _numba_cache_dir() -> Path:
         if b"import numba" in source or path.relative_to(package).as_posix() == CACHE_FORMAT:
             digest.update(path.relative_to(package).as_posix().encode())
             digest.update(source)
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return base / "rtahs" / "numba" / digest.hexdigest()[:16]
+    return cache_home() / "numba" / digest.hexdigest()[:16]
+
+
+def cache_home() -> Path:
+    """rtahs's caches of derived data (compiled code, parsed sources): ``$XDG_CACHE_HOME/rtahs``,
+    by default ``~/.cache/rtahs``. Deleting it costs time, never results."""
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "rtahs"
 
 
 def _is_command_line() -> bool:

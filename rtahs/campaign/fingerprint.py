@@ -27,19 +27,32 @@ package's ``__init__`` counts only where it is imported by name. The campaign ma
 neither: a change there that alters results must change the format or the run ids itself.
 
 Each fingerprint is computed once per process and procedure kind (``of_procedure``, cached).
+Parsing and dumping ~40 modules costs ~0.15 s a kind, at every campaign's start: what a source
+file gives (its dump's sha256 and the imports it names) is kept across processes in
+``parsed_sources.json`` in ``rtahs.cache_home()`` (``ParsedSources``), keyed by the sha256 of the
+file's bytes, the Python version (``ast.dump`` differs between versions) and how it was read (whole,
+or without which methods, in which package). An import's target is resolved against the files
+present at every lookup (``from rtahs.x import y``: module ``rtahs.x.y`` if there is such a file),
+never cached. The cache file carries the sha256 of its contents: one that does not match, or
+cannot be read or written, is ignored (a fingerprint then costs its parse, never its value).
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
 import functools
 import hashlib
 import importlib.util
 import inspect
+import json
+import os
+import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from rtahs import cache_home
 from rtahs.procedures import registry
 from rtahs.rig.registry import BACKEND_MODULES
 
@@ -49,6 +62,9 @@ SIMULATION_ROOTS = ("rtahs.execution", "rtahs.recording", *sorted(BACKEND_MODULE
 STEP_METHODS = ("summarize", "compare", "notes", "figures")  # rebuilt from stored data every session: in neither
 ANALYSIS_METHODS = ("analyze",)
 PACKAGE = "rtahs"
+PARSED_SOURCES = "parsed_sources.json"  # in rtahs.cache_home()
+PARSED_SOURCES_MAX = 2048  # entries kept (the newest): ~100 per version of the package
+ImportRef = tuple[str, str]  # ("rtahs.x", "") for ``import rtahs.x``, ("rtahs.x", "y") for ``from rtahs.x import y``
 
 
 @dataclass(frozen=True)
@@ -69,6 +85,7 @@ def of_procedure(kind: str) -> CodeFingerprint:
     files = sorted({_source_file(c) for c in classes})
     simulation = _closure(SIMULATION_ROOTS, [(path, (*ANALYSIS_METHODS, *STEP_METHODS)) for path in files])
     analysis = _closure((), [(path, STEP_METHODS) for path in files])
+    _parsed_sources().save()
     return CodeFingerprint(simulation, analysis)
 
 
@@ -83,13 +100,12 @@ def _source_file(cls: type) -> Path:
 def _closure(modules: Iterable[str], stripped: Iterable[tuple[Path, tuple[str, ...]]]) -> str:
     """The hash of ``modules`` whole, of each file of ``stripped`` without those methods, and of
     every ``rtahs`` module they import (transitively), in a fixed order."""
-    trees: dict[str, str] = {}
+    trees: dict[str, str] = {}  # what counts -> the sha256 of its syntax tree, dumped
     todo: list[str] = []
     for path, methods in stripped:
-        tree = _without_methods(ast.parse(path.read_bytes()), methods)
         module = _module_of(path)
-        trees[f"{module or path.name} without {','.join(methods)}"] = ast.dump(tree)
-        todo += _imported(tree, module.rpartition(".")[0], used=_used_names(tree))
+        trees[f"{module or path.name} without {','.join(methods)}"], refs = _parsed(path.read_bytes(), module.rpartition(".")[0], methods)
+        todo += _resolved(refs)
     todo += modules
     while todo:
         name = todo.pop()
@@ -104,10 +120,71 @@ def _closure(modules: Iterable[str], stripped: Iterable[tuple[Path, tuple[str, .
 
 @functools.cache
 def _whole(name: str) -> tuple[str, tuple[str, ...]]:
-    """The ``rtahs`` module ``name``'s syntax tree (dumped) and the ``rtahs`` modules it imports."""
+    """The sha256 of the ``rtahs`` module ``name``'s syntax tree (dumped) and the ``rtahs`` modules it imports."""
     source = _source_path(name)
-    tree = ast.parse(source.read_bytes())
-    return ast.dump(tree), tuple(_imported(tree, name if source.name == "__init__.py" else name.rpartition(".")[0]))
+    digest, refs = _parsed(source.read_bytes(), name if source.name == "__init__.py" else name.rpartition(".")[0], None)
+    return digest, tuple(_resolved(refs))
+
+
+def _parsed(source: bytes, package: str, methods: tuple[str, ...] | None) -> tuple[str, tuple[ImportRef, ...]]:
+    """The sha256 of ``source``'s syntax tree, dumped, and the ``rtahs`` imports it names
+    (``package``: where its relative imports start); with ``methods``, the tree without those
+    methods and only the imports whose bound names what is left reads. From the cache of parsed
+    sources when this source was read so before."""
+    key = hashlib.sha256(f"{sys.version_info[:2]}|{package}|{methods}\n".encode() + source).hexdigest()
+    cache = _parsed_sources()
+    if (known := cache.get(key)) is not None:
+        return known
+    tree = ast.parse(source)
+    if methods is not None:
+        tree = _without_methods(tree, methods)
+    parsed = hashlib.sha256(ast.dump(tree).encode()).hexdigest(), tuple(_import_refs(tree, package, None if methods is None else _used_names(tree)))
+    cache.put(key, parsed)
+    return parsed
+
+
+class ParsedSources:
+    """What ``_parsed`` found, by key, read from and saved to the file ``path`` (sealed with the
+    sha256 of its contents; a file that does not match, or any error reading or writing it, is an
+    empty cache, never an error)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.changed = path, False
+        self.entries: dict[str, tuple[str, tuple[ImportRef, ...]]] = {}
+        try:
+            seal, _, payload = path.read_bytes().partition(b"\n")
+            if seal.decode() == hashlib.sha256(payload).hexdigest():
+                self.entries = {key: (digest, tuple((module, name) for module, name in refs))
+                                for key, (digest, refs) in json.loads(payload).items()}
+        except (OSError, ValueError, TypeError):  # none yet, unreadable, or not ours: parse again
+            self.entries = {}
+
+    def get(self, key: str) -> tuple[str, tuple[ImportRef, ...]] | None:
+        return self.entries.get(key)
+
+    def put(self, key: str, parsed: tuple[str, tuple[ImportRef, ...]]) -> None:
+        self.entries[key], self.changed = parsed, True
+
+    def save(self) -> None:
+        """Write the cache (the newest ``PARSED_SOURCES_MAX`` entries) if it changed, atomically."""
+        if not self.changed:
+            return
+        kept = dict(list(self.entries.items())[-PARSED_SOURCES_MAX:])
+        payload = json.dumps(kept, separators=(",", ":")).encode()
+        temporary = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")  # a process's own: never half-read
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            temporary.write_bytes(hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+            os.replace(temporary, self.path)
+            self.changed = False
+        except OSError:  # a read-only or full disk: the next process parses again
+            with contextlib.suppress(OSError):
+                temporary.unlink(missing_ok=True)
+
+
+@functools.cache
+def _parsed_sources() -> ParsedSources:
+    return ParsedSources(cache_home() / PARSED_SOURCES)
 
 
 def _without_methods(tree: ast.Module, methods: tuple[str, ...]) -> ast.Module:
@@ -124,22 +201,27 @@ def _used_names(tree: ast.Module) -> set[str]:
     return {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
 
 
-def _imported(tree: ast.Module, package: str, used: set[str] | None = None) -> list[str]:
-    """The ``rtahs`` modules ``tree`` imports (``used``: only those whose bound names it reads)."""
-    found = []
+def _import_refs(tree: ast.Module, package: str, used: set[str] | None) -> list[ImportRef]:
+    """The ``rtahs`` imports ``tree`` names (``used``: only those whose bound names it reads), unresolved."""
+    found: list[ImportRef] = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 bound = alias.asname or alias.name.partition(".")[0]
                 if alias.name.startswith(PACKAGE + ".") and (used is None or bound in used):
-                    found.append(alias.name)
+                    found.append((alias.name, ""))
         elif isinstance(node, ast.ImportFrom):
             base = _absolute(node, package)
             for alias in node.names:
-                if not (base == PACKAGE or base.startswith(PACKAGE + ".")) or (used is not None and (alias.asname or alias.name) not in used):
-                    continue
-                submodule = f"{base}.{alias.name}"
-                found.append(submodule if _is_module(submodule) else base)
+                if (base == PACKAGE or base.startswith(PACKAGE + ".")) and (used is None or (alias.asname or alias.name) in used):
+                    found.append((base, alias.name))
+    return found
+
+
+def _resolved(refs: Iterable[ImportRef]) -> list[str]:
+    """The ``rtahs`` modules ``refs`` import: ``from rtahs.x import y`` is module ``rtahs.x.y``
+    where there is such a file, else ``rtahs.x`` (the package's ``__init__``)."""
+    found = [module if not name else f"{module}.{name}" if _is_module(f"{module}.{name}") else module for module, name in refs]
     return [name for name in found if name != PACKAGE]
 
 

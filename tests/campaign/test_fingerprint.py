@@ -250,3 +250,68 @@ def test_the_closing_line_counts_the_re_analysed_runs(tmp_path):
                             reanalysed={"a", "b"})
     assert _summary("basic", result).startswith("basic: 3 finished (1 kept from before, 2 re-analysed), 0 aborted, 0 failed")
     assert "re-analysed" not in _summary("basic", CampaignResult(out_dir=tmp_path, statuses={"a": "finished"}))
+
+
+# --- the cache of parsed sources, across processes ---------------------------------------------
+
+@pytest.fixture
+def fresh_process(tmp_path, monkeypatch):
+    """Calls that see what a new process would: an empty memory, the parsed sources' cache under ``tmp_path``."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    caches = (fingerprint.of_procedure, fingerprint._whole, fingerprint._is_module, fingerprint._parsed_sources)
+
+    def new_process() -> None:
+        for cache in caches:
+            cache.cache_clear()
+
+    new_process()
+    yield new_process
+    new_process()
+
+
+def test_a_new_process_reads_the_parsed_sources_and_gets_the_same_fingerprints(fresh_process, monkeypatch):
+    first = fingerprint.of_procedure("free_vibration")
+    cache_file = fingerprint.cache_home() / fingerprint.PARSED_SOURCES
+    assert cache_file.is_file()
+    fresh_process()
+    parses = []
+    real_parse = fingerprint.ast.parse
+    monkeypatch.setattr(fingerprint.ast, "parse", lambda *a, **k: parses.append(a) or real_parse(*a, **k))
+    assert fingerprint.of_procedure("free_vibration") == first
+    assert parses == []  # every source known by its bytes: nothing parsed again
+
+
+@pytest.mark.parametrize("damage", [
+    lambda data: data[:-7],  # truncated
+    lambda data: data.replace(b'"', b"'", 1),  # edited: the seal no longer matches
+    lambda data: b"not a cache",
+])
+def test_a_damaged_cache_of_parsed_sources_is_parsed_again_to_the_same_fingerprints(fresh_process, damage):
+    first = fingerprint.of_procedure("free_vibration")
+    cache_file = fingerprint.cache_home() / fingerprint.PARSED_SOURCES
+    cache_file.write_bytes(damage(cache_file.read_bytes()))
+    fresh_process()
+    assert fingerprint.of_procedure("free_vibration") == first
+    fresh_process()  # and the file rewritten whole
+    assert fingerprint.ParsedSources(cache_file).entries
+
+
+def test_an_unwritable_cache_costs_a_parse_not_the_fingerprint(fresh_process, tmp_path, monkeypatch):
+    first = fingerprint.of_procedure("free_vibration")
+    fresh_process()
+    blocked = tmp_path / "blocked"
+    blocked.write_text("a file where the cache's folder would be")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    assert fingerprint.of_procedure("free_vibration") == first
+    assert list(tmp_path.glob("blocked*")) == [blocked]
+
+
+def test_a_new_module_file_changes_what_an_import_reaches_though_its_importer_is_cached(package_copy, fresh_process):
+    """``from rtahs.analysis import novel_helper`` is the package's __init__ until novel_helper.py appears: resolved at
+    every lookup, never taken from the cache."""
+    importer = package_copy / "signals.py"
+    importer.write_text(importer.read_text() + "\n\nfrom rtahs.analysis import novel_helper\n\n\ndef _uses() -> object:\n    return novel_helper\n")
+    before = fingerprint.of_procedure("free_vibration")
+    fresh_process()
+    (package_copy / "analysis" / "novel_helper.py").write_text("VALUE = 1\n")
+    assert fingerprint.of_procedure("free_vibration").simulation != before.simulation
