@@ -10,7 +10,8 @@ imports nothing heavy itself (no numba: the command line's help and ``validate``
   ``numba.core.caching`` is first imported (``_SealOnImport``), whoever imports it;
 * Arrow's memory pool: the C heap (``ARROW_DEFAULT_MEMORY_POOL=system`` unless set), which gives
   freed buffers back, so that a long run's memory does not grow with its length;
-* glibc's malloc with a fixed mmap threshold (``_large_blocks_mapped_alone``), for the same reason;
+* glibc's malloc with a fixed mmap threshold of 4 MiB (``_large_blocks_mapped_alone``), for the same
+  reason;
 * for the ``rtahs`` command line only: a Ctrl-C while it is still importing exits 130 without a
   traceback and without running anything (``rtahs.cli.main`` restores Python's own handler when
   the command starts). The handler leaves at once rather than raise ``KeyboardInterrupt``: a
@@ -101,21 +102,29 @@ os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 
 def _large_blocks_mapped_alone() -> None:
-    """glibc's malloc: every block of 128 KiB or more in a mapping of its own, given back when freed.
+    """glibc's malloc: every block of ``MAPPED_ALONE_BYTES`` (4 MiB) or more in a mapping of its own,
+    given back when freed.
 
     By default glibc raises that threshold each time such a block is freed (up to 32 MiB), after
     which big arrays come from the heap, where ``calloc`` must clear them (``np.zeros`` of a plan's
     per-tick arrays becomes resident at once) and freed memory stays resident: a 3600 s run then
     peaks ~30 MB higher than its data. Fixing the threshold (``mallopt(M_MMAP_THRESHOLD)``) turns
-    the adjustment off. Where there is no glibc (``mallopt`` missing), nothing changes.
+    the adjustment off. At glibc's initial 128 KiB, every block the runs make and free again (a
+    chunk of the record, 360 KB; its float32 copy; an analysis's FFT, 1-2 MB; a Parquet file's
+    buffers) was a fresh mapping whose pages fault in one by one: 4 ms of a 30 ms run. At 4 MiB
+    they are reused from the heap (a 60 s free-vibration run 30.5 -> 26.6 ms), while a long run's
+    per-tick arrays (14 MB and up at 3600 s) are still mapped alone: the 3600 s runs peak 1-13 MB
+    higher (free vibration 364 MB against 351 MB; ratio to a 60 s run 1.08, sine sweep 1.14).
+    Where there is no glibc (``mallopt`` missing), nothing changes.
     """
     try:
         mallopt = ctypes.CDLL(None).mallopt
     except (OSError, AttributeError):
         return
-    mallopt(_M_MMAP_THRESHOLD, 128 * 1024)
+    mallopt(_M_MMAP_THRESHOLD, MAPPED_ALONE_BYTES)
 
 
+MAPPED_ALONE_BYTES = 4 << 20
 _M_MMAP_THRESHOLD = -3  # <malloc.h>
 _large_blocks_mapped_alone()
 
