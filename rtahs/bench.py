@@ -12,6 +12,9 @@ First the figures issue 13 asks for (``headline`` in bench.json, each against it
 * the 108-case campaign, a fresh ``rtahs campaign`` process with ``--jobs 2``, storage and report
   included: simulated seconds per wall second;
 * the 324-case campaign: ``--jobs 2`` against ``--jobs 1`` (the ratio of the medians);
+* the 10,000-run study (``campaigns/examples/large_study.yaml``: 10 s runs, ``store: metrics``) on
+  a LocalCluster of 2 workers, a fresh process, report included: the client's peak memory (VmHWM,
+  read every 0.2 s), against 600 MB (``--skip-study`` leaves it out);
 * optional parts written by others, each skipped with a note when absent: the Dask executor on the
   324-case campaign (if ``rtahs campaign --help`` offers ``--executor``) and the real-time figures
   (``rtahs.realtime_bench.realtime_figures(workdir)``).
@@ -78,6 +81,8 @@ from rtahs.rig.simulated import SimulatedRig
 PROJECT = Path(__file__).resolve().parent.parent
 CAMPAIGN = PROJECT / "campaigns" / "free_vibration.yaml"
 LARGE_CAMPAIGN = ("--set", "steps.0.replicates=9")  # the 108 cases x 3 more replicates: 324 runs
+STUDY = PROJECT / "campaigns" / "examples" / "large_study.yaml"  # 10,000 runs of 10 s, store: metrics
+MEMORY_SAMPLE_S = 0.2  # how often the study's client memory is read (VmHWM: its peak between reads too)
 QUIET_LOAD_CORES = 0.25  # a trial is quiet when other processes kept at most this many cores busy, on average
 TARGETS = {  # issue 13, on this 2-core machine: (what, the bound, "max" or "min")
     "help_wall_s": ("rtahs --help, wall [s]", 0.3, "max"),
@@ -86,6 +91,7 @@ TARGETS = {  # issue 13, on this 2-core machine: (what, the bound, "max" or "min
     "campaign108_jobs2_realtime_ratio": ("108 cases, fresh process, --jobs 2, storage and report [x real time]", 2000.0, "min"),
     "campaign324_speedup_jobs2_over_jobs1": ("324 cases, --jobs 2 over --jobs 1 [x]", 1.7, "min"),
     "dask_overhead_over_jobs2": ("324 cases, Dask LocalCluster over local --jobs 2 [x]", 1.25, "max"),
+    "study_client_memory_mb": ("10,000-run study (10 s runs, store: metrics) on a LocalCluster, client's peak memory [MB]", 600.0, "max"),
 }
 
 
@@ -395,6 +401,38 @@ def dask_campaign(workdir: Path, repeats: int, local_jobs2_wall_s: float) -> dic
     }
 
 
+def _peak_memory_mb(pid: int) -> float:
+    """The process ``pid``'s peak resident memory so far (VmHWM) [MB], 0 once it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return 0.0
+
+
+def large_study(workdir: Path) -> dict[str, object]:
+    """The 10,000-run study (``STUDY``: 10 s runs, ``store: metrics``) with ``--executor dask
+    --jobs 2`` (a LocalCluster of 2 workers), a fresh process, report included: the client's peak
+    resident memory (its VmHWM read every ``MEMORY_SAMPLE_S`` until it exits; the workers are
+    other processes), its wall time and runs' statuses, with the machine's load."""
+    out = workdir / "study"
+    shutil.rmtree(out, ignore_errors=True)
+    peak_mb = 0.0
+    with tempfile.TemporaryFile() as log, machine_load() as load:
+        process = subprocess.Popen(campaign_argv(STUDY, out, 2, "--executor", "dask"), stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT)
+        while process.poll() is None:
+            peak_mb = max(peak_mb, _peak_memory_mb(process.pid))
+            time.sleep(MEMORY_SAMPLE_S)
+        if process.returncode != 0:
+            log.seek(0)
+            raise RuntimeError(f"the study exited {process.returncode}: {log.read()[-2000:].decode(errors='replace')}")
+    records = _run_records(out / "large_study")
+    statuses = {status: sum(r["status"] == status for r in records) for status in sorted({r["status"] for r in records})}
+    return {**load, "client_peak_memory_mb": peak_mb, "runs": len(records), "statuses": statuses,
+            "simulated_s": _simulated_s(records), "realtime_ratio": _simulated_s(records) / load["wall_s"],
+            "disk_mb": _disk_bytes(out) / 1e6, "quiet": load["other_load_cores"] <= QUIET_LOAD_CORES}
+
+
 def realtime_section(workdir: Path) -> dict[str, object]:
     """``rtahs.realtime_bench.realtime_figures(workdir)`` where that module exists (written elsewhere), else a note."""
     if importlib.util.find_spec("rtahs.realtime_bench") is None:
@@ -437,6 +475,12 @@ def headline(report: dict) -> dict[str, object]:
                                                       dask["quiet"])
     elif dask:
         figures["dask_overhead_over_jobs2"] = dask
+    study = report.get("study", {})
+    if "client_peak_memory_mb" in study:
+        figures["study_client_memory_mb"] = _target("study_client_memory_mb", study["client_peak_memory_mb"], study["quiet"])
+        figures["study_client_memory_mb"] |= {"runs": study["runs"], "statuses": study["statuses"]}
+    elif study:
+        figures["study_client_memory_mb"] = study
     return figures
 
 
@@ -456,6 +500,7 @@ def main() -> None:
     parser.add_argument("--skip-large", action="store_true", help="leave out the 324-case campaign (~2-3 min) and the Dask one")
     parser.add_argument("--skip-cold", action="store_true", help="leave out the campaign with an empty compile cache (~1-2 min)")
     parser.add_argument("--skip-memory", action="store_true", help="leave out the peak-memory ratios (~1 min)")
+    parser.add_argument("--skip-study", action="store_true", help="leave out the 10,000-run study on a LocalCluster (~1.5 min)")
     parser.add_argument("--repeats", type=int, default=5, help="campaigns per jobs setting, alternating (median of the quiet ones)")
     args = parser.parse_args()
     report: dict[str, object] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "quiet_load_cores": QUIET_LOAD_CORES}}
@@ -481,6 +526,8 @@ def main() -> None:
                 report["campaign_large"]["identical_jobs1_jobs2"] = not differences(workdir / "largejobs1" / "free_vibration",
                                                                                     workdir / "largejobs2" / "free_vibration")
                 report["campaign_dask"] = dask_campaign(workdir, args.repeats, report["campaign_large"]["jobs2"]["wall_s"])
+            if not args.skip_study:
+                report["study"] = large_study(workdir) if _offers_executor() else {"skipped": "not available: no --executor"}
             if not args.skip_cold:
                 report["campaign_cold_cache"] = cold_campaign(workdir)
             campaign_in_process(1, workdir)  # warm this process up: imports, compiled code, plotting

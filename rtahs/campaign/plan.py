@@ -21,6 +21,7 @@ inputs, so a resumed campaign recognises finished runs.
 from __future__ import annotations
 
 import itertools
+import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -162,6 +163,7 @@ def plan_campaign(campaign: Campaign, results: Callable[[Run], Result] = nothing
     why: dict[str, list[str]] = {}
     by_step: dict[str, list[Run]] = {}
     first_with: dict[str, Run] = {}
+    shared: dict[tuple[str, str], Any] = {}  # the runs' equal rig and controller configs, one (frozen) object each
     for i, step in enumerate(campaign.spec.steps):
         definition = campaign.definitions[step.procedure]
         if step.replicates > 1 and REPLICATE not in definition.procedure.Params.model_fields:
@@ -182,7 +184,7 @@ def plan_campaign(campaign: Campaign, results: Callable[[Run], Result] = nothing
         replicates = range(step.replicates) if step.replicates > 1 else [None]
         runs = by_step.setdefault(step.name, [])
         for index, (point, replicate) in enumerate(itertools.product(step.grid.points(campaign.spec.seed), replicates)):
-            run = _resolve(campaign, i, index, definition, point, replicate, taken, None if pending else values)
+            run = _resolve(campaign, i, index, definition, point, replicate, taken, None if pending else values, shared)
             runs.append(run)
             if pending:
                 waiting.append(run)
@@ -217,9 +219,12 @@ def _metric(document: Document, take: Taken, metrics: Mapping[str, Any]) -> Any:
 
 
 def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefinition,
-             point: tuple[GridValue, ...], replicate: int | None, taken: list[Taken], values: Mapping[str, Any] | None) -> Run:
+             point: tuple[GridValue, ...], replicate: int | None, taken: list[Taken], values: Mapping[str, Any] | None,
+             shared: dict[tuple[str, str], Any]) -> Run:
     """One run's inputs; ``values`` are the ones it takes from earlier steps (by key), None while
-    it waits: then each taken field keeps its default (it is checked to be a field)."""
+    it waits: then each taken field keeps its default (it is checked to be a field). A rig or
+    controller config equal to one in ``shared`` is that object (configs are frozen): a plan of
+    10,000 runs holds one copy of each distinct config, not 10,000 (~13 kB a run)."""
     document, step = campaign.document, campaign.spec.steps[i]
     here = f"steps.{i}"
     layers = {section: Layered((document, join(here, section))) for section in SECTIONS}
@@ -257,6 +262,8 @@ def _resolve(campaign: Campaign, i: int, index: int, definition: ProcedureDefini
     inputs = {"procedure": definition.spec.procedure, "params": params_json, "rig": rig.model_dump(mode="json"),
               "controller": controller.model_dump(mode="json"), "seed": seed}
     run_id = run_id_of(inputs)
+    rig = shared.setdefault(("rig", json.dumps(inputs["rig"])), rig)
+    controller = shared.setdefault(("controller", json.dumps(inputs["controller"])), controller)
     return Run(run_id, step.name, index, definition.spec.procedure, params, rig, controller, seed, grid,
                {take.key: (take.source, values[take.key]) for take in taken} if values is not None else {}, step.store)
 

@@ -22,6 +22,22 @@ def error_of(plan):
     return error
 
 
+def test_runs_with_equal_configs_share_one_object_and_keep_their_values(plan):
+    """A 10,000-run plan holds one copy of each distinct rig and controller config (they are frozen)."""
+    runs = plan("""\
+        name: g
+        steps:
+          - name: s
+            procedure: fake
+            grid:
+              product: {mass_kg: [10, 20, 30], rig.motor.stroke_mm: [30.0, 35.0]}
+            replicates: 2
+    """)
+    assert len({id(r.rig) for r in runs}) == 2 and len({id(r.controller) for r in runs}) == 1
+    assert all(r.rig.motor.stroke_mm == r.grid["rig.motor.stroke_mm"] for r in runs)
+    assert len({r.run_id for r in runs}) == len(runs) == 12
+
+
 def test_product_then_zip_expansion(plan):
     runs = plan("""\
         name: g
