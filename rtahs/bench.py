@@ -238,9 +238,10 @@ def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, flo
     stamp = [datetime.fromisoformat(e["time"].replace("Z", "+00:00")).timestamp() for e in entries]
     begin = next(t for t, e in zip(stamp, entries) if e.get("event") == "begin")
     last_run = max(t for t, e in zip(stamp, entries) if e.get("state") in END_STATES)
-    end = next(t for t, e in zip(stamp, entries) if e.get("event") == "end")
+    end_index, end = next((i, t) for i, (t, e) in enumerate(zip(stamp, entries)) if e.get("event") == "end")
+    cluster = {key: float(value) for key, value in entries[end_index].items() if key.startswith("dask_")}  # --executor dask
     return {"startup_s": begin - launched_at, "runs_s": last_run - begin, "tables_and_report_s": end - last_run,
-            "exit_s": ended_at - end}
+            "exit_s": ended_at - end, **cluster}
 
 
 def _run_costs(records: list[dict]) -> dict[str, float]:
@@ -384,19 +385,25 @@ with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster,
 def dask_campaign(workdir: Path, repeats: int, local_jobs2_wall_s: float) -> dict[str, object]:
     """The 324-case campaign with ``--executor dask --jobs 2`` (a LocalCluster of 2 workers), fresh
     processes: the quiet median, its overhead over local ``--jobs 2`` with and without the cluster's
-    own start-up (timed apart: a fresh process that imports ``distributed`` and starts and closes
-    such a cluster), and whether its results are the bytes of ``--jobs 1``. Skipped with a note
-    where the command offers no ``--executor``."""
+    own start-up and close (as the campaign itself timed them, ``DaskPool.timing`` in its journal's
+    end line; the workers' warm-up stays in, as the local parent's does; a bare LocalCluster's
+    start in a fresh process is quoted beside), and whether its results are the bytes of
+    ``--jobs 1``. Skipped with a note where the command offers no ``--executor``."""
     if not _offers_executor():
         return {"skipped": "not available: `rtahs campaign --help` offers no --executor"}
     trials = [campaign_cli(2, workdir, *LARGE_CAMPAIGN, "--executor", "dask", label="dask") for _ in range(repeats)]
+    for trial in trials:  # the cluster's own start and close, as the campaign timed them (its journal's end line)
+        trial["wall_without_cluster_s"] = trial["wall_s"] - trial["dask_start_s"] - trial["dask_close_s"]
     headline = quiet_median(trials)
+    without = quiet_median(trials, "wall_without_cluster_s")["wall_without_cluster_s"]
     started = subprocess.run([sys.executable, "-c", CLUSTER_START], capture_output=True, text=True, check=True, cwd=PROJECT)
-    cluster_start_s = float(started.stdout.split()[-1])
     return headline | {
-        "cluster_start_s": cluster_start_s,
+        "cluster_start_in_campaign_s": float(np.median([t["dask_start_s"] for t in trials])),
+        "cluster_close_in_campaign_s": float(np.median([t["dask_close_s"] for t in trials])),
+        "workers_warm_up_s": float(np.median([t["dask_warm_up_s"] for t in trials])),  # counted: local --jobs 2 warms up too
+        "cluster_start_bare_s": float(started.stdout.split()[-1]),  # a LocalCluster alone, in a fresh process
         "overhead_over_jobs2": headline["wall_s"] / local_jobs2_wall_s,
-        "overhead_over_jobs2_without_cluster_start": (headline["wall_s"] - cluster_start_s) / local_jobs2_wall_s,
+        "overhead_over_jobs2_without_cluster_start": without / local_jobs2_wall_s,
         "identical_to_jobs1": not differences(workdir / "largejobs1" / "free_vibration", workdir / "daskjobs2" / "free_vibration"),
     }
 

@@ -130,7 +130,8 @@ class DaskPool:
             raise DaskUnavailable(f"--scheduler {settings.scheduler}: the Dask scheduler has no workers")
         self.slots = RUNS_PER_THREAD * threads
         self.workers = len(self.client.nthreads())
-        self.startup_s = time.perf_counter() - started
+        self.startup_s = time.perf_counter() - started  # the cluster's own life (``make bench`` leaves it out), with close_s
+        self.close_s = 0.0
         # results fetched by the client's own thread as runs complete, while this one stores the
         # previous ones (a worker busy with a run answers slowly: it holds the GIL); the client's
         # loop named, since no default client is set
@@ -138,6 +139,11 @@ class DaskPool:
         self._results: dict[Any, Any] = {}  # done futures -> what they returned (or how they failed)
         self._warm = warm
         self.warmed: set[str] = set()  # procedure kinds every worker has run once
+        self.warm_up_s = 0.0
+
+    def timing(self) -> dict[str, float]:
+        """Seconds the cluster took to start (connect, for a scheduler), to warm its workers and to close."""
+        return {"dask_start_s": self.startup_s, "dask_warm_up_s": self.warm_up_s, "dask_close_s": self.close_s}
 
     def describe(self) -> str:
         """One line: where the runs go, and how long the cluster took to start."""
@@ -157,7 +163,8 @@ class DaskPool:
         started = time.perf_counter()
         self.client.run(self._warm, list(first.values()))
         self.warmed.update(first)
-        return time.perf_counter() - started
+        self.warm_up_s = time.perf_counter() - started
+        return self.warm_up_s
 
     def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Any:
         assert not analysis_only, "re-analyses are done in the client (analyses_here)"
@@ -194,6 +201,7 @@ class DaskPool:
         processes end (``at_once``: nothing waits for the runs in flight, which are lost anyway)."""
         client, cluster = getattr(self, "client", None), self.cluster
         self.client, self.cluster = None, None  # closed once
+        started = time.perf_counter()
         try:
             if client is not None:
                 client.close(timeout=CLIENT_CLOSE_TIMEOUT_S)
@@ -201,5 +209,7 @@ class DaskPool:
                 cluster.close(timeout=CLUSTER_CLOSE_TIMEOUT_S)
         except (TimeoutError, OSError):  # a scheduler gone or slow to answer: nothing of ours is left there
             pass
+        if client is not None:
+            self.close_s = time.perf_counter() - started
 
 

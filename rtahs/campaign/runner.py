@@ -225,7 +225,8 @@ class _Session:
             for problem in result.problems:
                 self.console.print(problem, markup=False, soft_wrap=True)
             journal.end(outcome=result.stopped or ("complete" if result.complete else "done with failures"), exit_code=result.exit_code,
-                        **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)})
+                        **{status.replace(" ", "_"): result.count(status) for status in (FINISHED, ABORTED, FAILED, INTERRUPTED, NOT_RUN)},
+                        **(self.dask.timing() if self.dask is not None else {}))
         except StoppedAtOnce:
             raise
         except KeyboardInterrupt:

@@ -112,6 +112,8 @@ def test_dask_results_are_the_bytes_of_one_job(lab, cluster):
     assert differences(ref_dir, out_dir) == []
     begin = next(e for e in read_journal(out_dir / "journal.jsonl") if e.get("event") == "begin")
     assert begin["executor"] == "dask" and begin["workers"] == 2
+    end = next(e for e in read_journal(out_dir / "journal.jsonl") if e.get("event") == "end")  # the cluster's own times, for make bench
+    assert end["dask_start_s"] > 0 and end["dask_warm_up_s"] > 0 and end["dask_close_s"] > 0
     again, _, _ = run(lab, "small", "dask", dask=on(cluster))  # resumed: every run kept, nothing sent
     assert again.kept == {r.run_id for r in runs}
 
