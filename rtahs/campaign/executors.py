@@ -11,11 +11,13 @@ the same for both.
   scheduler (``--scheduler tcp://HOST:PORT``). A worker writes no file: it returns run.json's
   record and the bytes of the run's other files (``one_run.compute_run``), and the client alone
   stores them (``run_folder.store_files``), so the workers need rtahs installed but no shared
-  file system. At most ``slots`` runs are out at once (two per worker thread: a worker never
-  waits for the client to store a result), taken as they complete (``distributed.as_completed``),
-  so the client's memory does not grow with the campaign. A worker that dies loses only the runs
-  it held: the scheduler gives them to another worker (``distributed.scheduler.allowed-failures``
-  times; then the run is failed, ``KilledWorker``). The workers of a LocalCluster ignore Ctrl-C
+  file system. Short runs go several to a Dask task (``one_run.compute_runs``: as many as take
+  ``TASK_TARGET_S`` of a worker, by the runs done so far), so that Dask's own cost per task is a
+  small part of it. At most two tasks per worker thread are out at once (a worker never waits for
+  the client to store a result), taken as they complete (``distributed.as_completed``), so the
+  client's memory does not grow with the campaign. A worker that dies loses only the runs of the
+  tasks it held: the scheduler gives them to another worker (``distributed.scheduler.allowed-failures``
+  times; then their runs are failed, ``KilledWorker``). The workers of a LocalCluster ignore Ctrl-C
   and SIGTERM (the client decides, as with ``--jobs``) and die with the client.
 
 A re-analysis (only the analysis code changed) reads the stored time series, which a Dask worker
@@ -25,7 +27,9 @@ cannot see: with ``DaskPool`` the runner does those in its own process.
 from __future__ import annotations
 
 import os
+import statistics
 import time
+from collections import deque
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -33,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtahs.campaign.one_run import compute_run, execute_run, reanalyze_run
+from rtahs.campaign.one_run import compute_runs, execute_run, reanalyze_run
 from rtahs.campaign.plan import Run
 from rtahs.campaign.run_folder import store_files
 from rtahs.interrupt import kill_pool, worker_pool
@@ -41,7 +45,14 @@ from rtahs.interrupt import kill_pool, worker_pool
 LOCAL, DASK = "local", "dask"
 EXECUTORS = (LOCAL, DASK)
 DASK_EXTRA = "pip install 'rtahs[dask]'"
-RUNS_PER_THREAD = 2  # Dask runs out at once per worker thread
+TASKS_PER_THREAD = 2  # Dask tasks out at once per worker thread
+# Dask's own cost per task (submit, schedule, send back; measured: ~3 ms of the client's CPU and
+# ~3.5 ms of the worker's on this machine) is a third of a 20 ms run: short runs go several to a
+# task, as many as take about TASK_TARGET_S of a worker (from the runs done so far; one at first),
+# at most MAX_RUNS_PER_TASK. A worker that dies loses the runs of its task, which run again.
+TASK_TARGET_S = 0.1
+MAX_RUNS_PER_TASK = 16
+RECENT_RUNS = 32  # the runs whose wall time sets the task's size
 CLIENT_CLOSE_TIMEOUT_S = 5.0
 # A LocalCluster's workers do not sample their running task's stack every 10 ms (Dask's statistical
 # profiler, for its dashboard): it cost a run 25 % more time. Workers of a --scheduler are
@@ -96,8 +107,18 @@ class LocalPool:
             self.pool.shutdown(wait=True, cancel_futures=True)
 
 
+@dataclass(eq=False)
+class DaskRun:
+    """A run sent to Dask (what ``DaskPool.submit`` returns, the runner's future of it): the
+    ``position``-th run of the Dask task ``task`` (None while it waits to fill a task)."""
+
+    run: Run
+    task: Any = None
+    position: int = 0
+
+
 class DaskPool:
-    """The runs on Dask workers (module docstring); the client stores their folders."""
+    """The runs on Dask workers (module docstring), one or more to a task; the client stores their folders."""
 
     analyses_here = True  # a worker cannot read the stored time series
 
@@ -128,15 +149,19 @@ class DaskPool:
         if threads == 0:
             self.close(at_once=True)
             raise DaskUnavailable(f"--scheduler {settings.scheduler}: the Dask scheduler has no workers")
-        self.slots = RUNS_PER_THREAD * threads
-        self.workers = len(self.client.nthreads())
+        self.threads, self.workers = threads, len(self.client.nthreads())
+        self._max_tasks = TASKS_PER_THREAD * threads
         self.startup_s = time.perf_counter() - started  # the cluster's own life (``make bench`` leaves it out), with close_s
         self.close_s = 0.0
         # results fetched by the client's own thread as runs complete, while this one stores the
         # previous ones (a worker busy with a run answers slowly: it holds the GIL); the client's
         # loop named, since no default client is set
         self._completed = distributed.as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
-        self._results: dict[Any, Any] = {}  # done futures -> what they returned (or how they failed)
+        self._results: dict[DaskRun, tuple[str, Any]] = {}  # done runs -> (their task's status, what it gave for them)
+        self._filling: list[DaskRun] = []  # submitted runs not sent yet: the next task
+        self._tasks: dict[Any, list[DaskRun]] = {}  # tasks out -> their runs
+        self._runs_out = 0  # submitted, not yet handed back by ``completed``
+        self._run_walls: deque[float] = deque(maxlen=RECENT_RUNS)
         self._warm = warm
         self.warmed: set[str] = set()  # procedure kinds every worker has run once
         self.warm_up_s = 0.0
@@ -148,7 +173,7 @@ class DaskPool:
     def describe(self) -> str:
         """One line: where the runs go, and how long the cluster took to start."""
         where = f"a LocalCluster of {self.workers} worker process(es)" if self.cluster is not None else f"{self.client.scheduler.address}"
-        return f"dask: runs on {where}, {self.slots // RUNS_PER_THREAD} thread(s) (connected in {self.startup_s:.1f} s)"
+        return f"dask: runs on {where}, {self.threads} thread(s) (connected in {self.startup_s:.1f} s)"
 
     def warm_up(self, runs: Iterable[Run]) -> float:
         """Every worker runs the first of ``runs`` of each procedure kind not run yet, dropping
@@ -166,30 +191,66 @@ class DaskPool:
         self.warm_up_s = time.perf_counter() - started
         return self.warm_up_s
 
-    def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Any:
+    @property
+    def slots(self) -> int:
+        """How many runs may be out now: those out, and one more while fewer than ``TASKS_PER_THREAD``
+        tasks per worker thread are."""
+        return self._runs_out + (len(self._tasks) < self._max_tasks)
+
+    def runs_per_task(self) -> int:
+        """As many runs as take ``TASK_TARGET_S`` of a worker, by the median of the recent ones (one before any is done)."""
+        if not self._run_walls:
+            return 1
+        return max(1, min(MAX_RUNS_PER_TASK, int(TASK_TARGET_S / max(statistics.median(self._run_walls), 1e-6))))
+
+    def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> DaskRun:
         assert not analysis_only, "re-analyses are done in the client (analyses_here)"
-        future = self.client.submit(compute_run, run, provenance=self.provenance, pure=False, key=f"run-{run.run_id}-{time.monotonic_ns()}")
-        self._completed.add(future)
-        return future
+        sent = DaskRun(run)
+        self._filling.append(sent)
+        self._runs_out += 1
+        if len(self._filling) >= self.runs_per_task():
+            self._send()
+        return sent
 
-    def completed(self, futures: Iterable[Any]) -> list[Any]:
-        """The runs done since the last call (``futures`` are the ones out: the same set), waiting for one at least."""
-        batch = self._completed.next_batch(block=True)
-        self._results.update(batch)
-        return [future for future, _ in batch]
+    def _send(self) -> None:
+        """The runs filling the next task go, as one task (none: nothing)."""
+        runs, self._filling = self._filling, []
+        if not runs:
+            return
+        task = self.client.submit(compute_runs, [sent.run for sent in runs], provenance=self.provenance, pure=False,
+                                  key=f"runs-{runs[0].run.run_id}-{len(runs)}-{time.monotonic_ns()}")
+        for position, sent in enumerate(runs):
+            sent.task, sent.position = task, position
+        self._tasks[task] = runs
+        self._completed.add(task)
 
-    def record(self, future: Any, run: Run, directory: Path) -> dict[str, Any]:
+    def completed(self, futures: Iterable[Any]) -> list[DaskRun]:
+        """The runs done since the last call (``futures`` are the ones out: the same set), waiting for
+        one at least; a part-filled task goes first (no further run may come to fill it)."""
+        self._send()
+        done: list[DaskRun] = []
+        for task, result in self._completed.next_batch(block=True):
+            runs = self._tasks.pop(task)
+            status = task.status
+            task.release()
+            for sent in runs:
+                self._results[sent] = (status, result[sent.position] if status == "finished" else result)
+            done += runs
+        self._runs_out -= len(done)
+        return done
+
+    def record(self, future: DaskRun, run: Run, directory: Path) -> dict[str, Any]:
         """Store a done run's folder from what its worker returned; its run.json record. Raises
-        what the run raised (``KilledWorker``: its workers kept dying; a cancelled run's error)."""
-        result = self._results.pop(future)
-        future.release()
-        if future.status == "error":
+        what its task raised (``KilledWorker``: its workers kept dying; a cancelled task's error)."""
+        status, result = self._results.pop(future)
+        if status == "error":
             _, error, traceback = result
             raise error.with_traceback(traceback)
         if isinstance(result, BaseException):
             raise result
         record, files = result
         store_files(directory, files, record)
+        self._run_walls.append(float(record.get("timing", {}).get("run_wall_s", 0.0)))
         return record
 
     @staticmethod

@@ -85,6 +85,11 @@ def compute_run(run: Run, *, provenance: dict[str, Any]) -> tuple[dict[str, Any]
     return _produce(run, folder, realtime=False, provenance=provenance, stop_requested=None), folder.files
 
 
+def compute_runs(runs: list[Run], *, provenance: dict[str, Any]) -> list[tuple[dict[str, Any], dict[str, bytes]]]:
+    """``compute_run`` of each of ``runs``, in order: one Dask task of several short runs."""
+    return [compute_run(run, provenance=provenance) for run in runs]
+
+
 def _produce(run: Run, folder: RunFolder, *, realtime: bool, provenance: dict[str, Any],
              stop_requested: Callable[[], bool] | None) -> dict[str, Any]:
     """Run, store in ``folder`` and analyze one run; returns its run.json record (not written)."""

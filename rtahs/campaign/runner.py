@@ -60,7 +60,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rtahs.campaign import fingerprint
 from rtahs.campaign.actions import KEEP, REANALYZE, plan_actions, stale_runs
 from rtahs.campaign.display import COMPILING, compile_cache_empty, run_label
-from rtahs.campaign.executors import RUNS_PER_THREAD, DaskPool, DaskSettings, LocalPool
+from rtahs.campaign.executors import DaskPool, DaskSettings, LocalPool
 from rtahs.campaign.failures import FailureLimit
 from rtahs.campaign.one_run import base_record, execute_run, reanalyze_run
 from rtahs.campaign.plan import Campaign, Run, resolved_document
@@ -178,7 +178,7 @@ class _Session:
         self.in_flight: dict[str, Run] = {}
         self.dask = dask  # the Dask workers, else --jobs forked processes (opened when needed)
         self.pool: LocalPool | DaskPool | None = None
-        self.workers = dask.slots // RUNS_PER_THREAD if dask is not None else jobs  # runs at once, for the speed shown
+        self.workers = dask.threads if dask is not None else jobs  # runs at once, for the speed shown
         self.preloading: threading.Thread | None = None  # the plotting library's import, with jobs > 1
         self.unwritten: list[dict[str, Any]] = []  # journal lines of runs that ended or started since the last write
         self.rate = {"simulated_s": 0.0, "wall_s": 0.0}

@@ -118,7 +118,7 @@ def test_dask_results_are_the_bytes_of_one_job(lab, cluster):
     assert again.kept == {r.run_id for r in runs}
 
 
-def test_a_killed_worker_loses_only_its_run_which_is_run_again(lab, cluster):
+def test_a_killed_worker_loses_only_the_runs_of_its_task_which_run_again(lab, cluster):
     local, client = cluster
     pids = {nanny.worker_address: nanny.process.pid for nanny in local.workers.values()}
     killed: list[int] = []
@@ -127,8 +127,8 @@ def test_a_killed_worker_loses_only_its_run_which_is_run_again(lab, cluster):
         deadline = time.monotonic() + 60
         while not killed and time.monotonic() < deadline:
             for address, keys in client.processing().items():
-                if any(str(key).startswith("run-") for key in keys) and address in pids:
-                    os.kill(pids[address], signal.SIGKILL)  # the worker holds a run: it dies with it
+                if any(str(key).startswith("runs-") for key in keys) and address in pids:
+                    os.kill(pids[address], signal.SIGKILL)  # the worker holds a task of runs: it dies with it
                     killed.append(pids[address])
                     return
             time.sleep(0.001)
@@ -189,11 +189,13 @@ def test_an_unreachable_scheduler_exits_2_writing_nothing(lab):
 
 @pytest.mark.slow
 def test_ctrl_c_to_the_group_lets_the_runs_out_finish_and_resumes_to_the_same_bytes(lab):
-    """``--executor dask --jobs 2`` starts its own LocalCluster, whose workers ignore the terminal's Ctrl-C."""
+    """``--executor dask --jobs 2`` starts its own LocalCluster, whose workers ignore the terminal's Ctrl-C.
+    40 runs of 60 s: the runs out when Ctrl-C comes (tasks of ~0.1 s of a worker each, two per
+    worker, ``executors.TASK_TARGET_S``) are fewer than the campaign's."""
     many = textwrap.dedent(SMALL).replace("{store}", "").replace("name: small", "name: many").replace(
-        "damping_pct: [6.0, 8.0]", "damping_pct: [4.0, 5.0, 6.0, 7.0, 8.0]").replace("duration_s: 1.5", "duration_s: 10.0")
+        "damping_pct: [6.0, 8.0]", "damping_pct: [4.0, 4.5, 5.0, 5.5, 6.0, 6.5, 7.0, 7.5, 8.0, 8.5]")
     (lab / "campaigns" / "many.yaml").write_text(many)
-    (lab / "procedures" / "fv.yaml").write_text(textwrap.dedent(FV).replace("duration_s: 1.5", "duration_s: 10.0"))
+    (lab / "procedures" / "fv.yaml").write_text(textwrap.dedent(FV).replace("duration_s: 1.5", "duration_s: 60.0"))
     process = subprocess.Popen([sys.executable, "-m", "rtahs.cli", "campaign", "campaigns/many.yaml", "--out", "out", "--executor",
                                 "dask", "--jobs", "2"], cwd=lab, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)
@@ -209,11 +211,11 @@ def test_ctrl_c_to_the_group_lets_the_runs_out_finish_and_resumes_to_the_same_by
     started = [e["run_id"] for e in entries if e.get("state") == "started"]
     ended = {e["run_id"]: e["state"] for e in entries if e.get("state") in END_STATES}
     assert set(ended) == set(started) and set(ended.values()) == {"finished"}  # the runs out came back and were stored
-    assert 3 <= len(started) < 20
+    assert 3 <= len(started) < 40
     assert sorted(p.name for p in (lab / "out" / "many" / "runs").iterdir()) == sorted(started)
     resumed = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "out", "--executor", "dask", "--jobs", "2"])
     assert resumed.exit_code == 0, resumed.output
-    assert f"20 finished ({len(started)} kept from before)" in resumed.stdout
+    assert f"40 finished ({len(started)} kept from before)" in resumed.stdout
     reference = cli.invoke(app, ["campaign", "campaigns/many.yaml", "--out", "reference"])
     assert reference.exit_code == 0, reference.output
     assert differences(lab / "out" / "many", lab / "reference" / "many") == []
