@@ -5,10 +5,11 @@ First the figures issue 13 asks for (``headline`` in bench.json, each against it
 * ``rtahs --help`` and ``rtahs validate campaigns/free_vibration.yaml``: wall time of a fresh process;
 * the per-run cost beyond the compiled loop with one job: the slope of the ``--jobs 1`` wall time
   from the 108-case campaign to the 324-case one (the same cases, 9 replicates instead of 3:
-  ``--set steps.0.replicates=9``) less the median run's compiled loop (``compiled_loop``: the
-  kernel alone, ns a tick, times the run's ticks); and the run's own share of it, the median
-  ``timing.run_wall_s`` less the loop (prepare, rig, storage, analysis, run.json: the runner's
-  journal and tables aside);
+  ``--set steps.0.replicates=9``) less the median run's compiled loop as those runs timed it
+  (run.json ``timing.kernel_s``: the kernel alone, the same moment; ``compiled_loop``, the
+  kernel timed apart in ns a tick times the run's ticks, is quoted beside); and the run's own
+  share of it, the median ``timing.run_wall_s`` less the loop (prepare, rig, storage, analysis,
+  run.json: the runner's journal and tables aside);
 * the 108-case campaign, a fresh ``rtahs campaign`` process with ``--jobs 2``, storage and report
   included: simulated seconds per wall second;
 * the 324-case campaign: ``--jobs 2`` against ``--jobs 1`` (the ratio of the medians);
@@ -246,9 +247,14 @@ def _phases(results: Path, launched_at: float, ended_at: float) -> dict[str, flo
 
 def _run_costs(records: list[dict]) -> dict[str, float]:
     """The median run's wall time inside the runner (run.json ``timing.run_wall_s``: prepare, rig,
-    loop, storage, analysis, run.json) [ms] and its ticks."""
+    loop, storage, analysis, run.json) [ms], its ticks, and the median run's time in the compiled
+    kernel alone (``timing.kernel_s``, the same runs at the same moment: what the per-run cost
+    beyond the loop subtracts; each process's first run, which loads the compiled code, is past
+    the median)."""
+    kernel = [float(r["timing"]["kernel_s"]) for r in records if "kernel_s" in r.get("timing", {})]
     return {"run_ms_median": 1e3 * float(np.median([float(r["timing"]["run_wall_s"]) for r in records])),
-            "ticks_median_run": float(np.median([float(r["simulated_s"]) / float(r["controller"]["dt_s"]) for r in records]))}
+            "ticks_median_run": float(np.median([float(r["simulated_s"]) / float(r["controller"]["dt_s"]) for r in records])),
+            **({"kernel_ms_median": 1e3 * float(np.median(kernel))} if kernel else {})}
 
 
 def campaign_cli(jobs: int, workdir: Path, *extra: str, label: str = "") -> dict[str, float]:
@@ -468,9 +474,12 @@ def headline(report: dict) -> dict[str, object]:
     if small and large and "compiled_loop" in report:
         one, many = small["jobs1"], large["jobs1"]
         slope_ms = 1e3 * (many["wall_s"] - one["wall_s"]) / (many["runs"] - one["runs"])
-        loop_ms = report["compiled_loop"]["ns_per_tick"] * many["ticks_median_run"] / 1e6
+        alone_ms = report["compiled_loop"]["ns_per_tick"] * many["ticks_median_run"] / 1e6  # timed apart, at another moment
+        # the kernel as the two campaigns' own runs timed it (the machine's speed drifts between sections)
+        loop_ms = float(np.mean([one["kernel_ms_median"], many["kernel_ms_median"]])) if "kernel_ms_median" in many else alone_ms
         figures["per_run_beyond_loop_ms"] = _target("per_run_beyond_loop_ms", slope_ms - loop_ms, one["quiet"] and many["quiet"])
         figures["per_run_beyond_loop_ms"] |= {"slope_ms_per_run": slope_ms, "compiled_loop_ms_per_run": loop_ms,
+                                              "compiled_loop_timed_apart_ms_per_run": alone_ms,
                                               "inside_a_run_ms": many["run_ms_median"] - loop_ms,  # the run's own share, runner aside
                                               "in_compiled_loops": (slope_ms - loop_ms) / loop_ms}  # load slows both alike: comparable
     if large:

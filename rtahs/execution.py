@@ -195,12 +195,14 @@ def run_free(plan: RunPlan, rig: SimulatedRig | vrths.VrthsRig, config: Controll
     applied = plan.applied_force_array()
     n_done, next_segment = 0, 0
     started = time.perf_counter()
+    kernel_s = 0.0  # in the compiled kernel alone (the rig's inputs and the sink apart), for make bench
     while n_done < plan.n_ticks:
         prescribed, applied_now = plan.prescribed_target[n_done:], applied[n_done:]
         if isinstance(rig, SimulatedRig):
             noise, wind_load = rig.inputs(n_done)
             n = noise.shape[0]
             chunk = np.zeros((n, ch.N_RECORD))
+            entered = time.perf_counter()
             done, next_segment = _free_run(controller.state, controller.compensators, controller.guard, controller.sensor_filter, rig.state,
                                            rig.viv_state, noise, wind_load, prescribed[: n + 1], applied_now[:n],
                                            plan.release_tick, *segments, n_done, next_segment, chunk)
@@ -208,15 +210,17 @@ def run_free(plan: RunPlan, rig: SimulatedRig | vrths.VrthsRig, config: Controll
             noise = rig.inputs(n_done)
             n = noise.shape[0]
             chunk = np.zeros((n, ch.N_RECORD))
+            entered = time.perf_counter()
             done, next_segment = _free_run_vrths(controller.state, controller.compensators, controller.guard, controller.sensor_filter,
                                                  rig.state, noise, prescribed[: n + 1], applied_now[:n], plan.release_tick, *segments, n_done,
                                                  next_segment, chunk)
+        kernel_s += time.perf_counter() - entered
         sink(chunk[:done])
         n_done += done
         if done < n:
             break
     wall_s = time.perf_counter() - started
-    return _outcome(controller, record(), n_done, config.dt_s, {"wall_s": wall_s}, "compiled")
+    return _outcome(controller, record(), n_done, config.dt_s, {"wall_s": wall_s, "kernel_s": kernel_s}, "compiled")
 
 
 def run_stepped(plan: RunPlan, rig: Rig, config: ControllerConfig, seed: int, *, realtime: bool = False,

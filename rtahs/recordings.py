@@ -40,9 +40,9 @@ from rtahs.results.store import write_bytes
 DEFAULT_OUT = Path("tests/data/recordings")
 CAMPAIGN_FILE = "campaign.yaml"
 README = "README.md"
-MAX_TOTAL_BYTES = 2_000_000
+MAX_TOTAL_BYTES = 2_200_000  # the recordings: 1.99 MB checked in (zstd), 2.06 MB when regenerated (time series in LZ4 since issue 13)
 VOLATILE_FIELDS: tuple[tuple[str, ...], ...] = (
-    ("started_at",), ("finished_at",), ("timing", "wall_s"), ("timing", "run_wall_s"), ("versions",), ("error",),
+    ("started_at",), ("finished_at",), ("timing", "wall_s"), ("timing", "kernel_s"), ("timing", "run_wall_s"), ("versions",), ("error",),
     ("code",), ("files",), ("timing", "files"))
 """run.json fields that may differ between two generations: wall-clock dates and times, the
 environment's package versions, a failed analysis's traceback (absolute file paths and line
