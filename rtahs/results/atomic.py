@@ -140,6 +140,6 @@ def write_with(path: Path, write: Callable[[BinaryIO], None]) -> None:
         raise
 
 
-def write_bytes(path: Path, data: bytes) -> None:
+def write_bytes(path: Path, data: bytes | memoryview) -> None:
     """Write ``data`` to ``path`` atomically (temporary file in the same directory, then rename)."""
     write_with(path, lambda file: file.write(data))
