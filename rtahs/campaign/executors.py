@@ -46,6 +46,7 @@ LOCAL, DASK = "local", "dask"
 EXECUTORS = (LOCAL, DASK)
 DASK_EXTRA = "pip install 'rtahs[dask]'"
 TASKS_PER_THREAD = 2  # Dask tasks out at once per worker thread
+RUNS_OUT_PER_JOB = 2  # local runs out at once per forked worker (LocalPool)
 # Dask's own cost per task (submit, schedule, send back; measured: ~3 ms of the client's CPU and
 # ~3.5 ms of the worker's on this machine) is a third of a 20 ms run: short runs go several to a
 # task, as many as take about TASK_TARGET_S of a worker (from the runs done so far; one at first),
@@ -74,18 +75,42 @@ class DaskSettings:
 
 
 class LocalPool:
-    """``jobs`` forked worker processes; each run's worker writes its folder."""
+    """``jobs`` forked worker processes; each run's worker writes its folder.
+
+    ``RUNS_OUT_PER_JOB`` runs are out per worker: the next one waits in the pool's queue, so that
+    a worker never idles while the parent takes in its last result (324 cases with ``--jobs 2``:
+    fewer than two runs active 30 % of the parallel phase with one out per worker, 20 % with two;
+    the phase 4.29 -> 3.92 s). Workers take runs first come, first served: when the pool breaks
+    (a worker killed), only the first ``jobs`` of its runs out can have started (``unstarted``).
+    """
 
     analyses_here = False  # re-analyses go to the workers like runs
 
     def __init__(self, jobs: int, provenance: dict[str, Any]) -> None:
-        self.slots, self.provenance = jobs, provenance
+        self.jobs, self.slots, self.provenance = jobs, RUNS_OUT_PER_JOB * jobs, provenance
         self.pool = worker_pool(jobs)
+        self._order: dict[Future, int] = {}  # the futures out, by when they were submitted
+        self._unstarted_taken = False
 
     def submit(self, run: Run, directory: Path, *, analysis_only: bool) -> Future:
         if analysis_only:
-            return self.pool.submit(reanalyze_run, run, directory)
-        return self.pool.submit(execute_run, run, directory, realtime=False, provenance=self.provenance)
+            future = self.pool.submit(reanalyze_run, run, directory)
+        else:
+            future = self.pool.submit(execute_run, run, directory, realtime=False, provenance=self.provenance)
+        self._order[future] = len(self._order)
+        return future
+
+    def owns(self, future: Any) -> bool:
+        return future in self._order
+
+    def unstarted(self, futures: Iterable[Any]) -> list[Any]:
+        """Once this pool broke: its futures among ``futures`` that no worker can have taken (after the
+        first ``jobs`` not done, in the order they were submitted), to run again; once per pool."""
+        if self._unstarted_taken:
+            return []
+        self._unstarted_taken = True
+        mine = sorted((f for f in futures if f in self._order), key=self._order.__getitem__)
+        return mine[self.jobs:]
 
     def completed(self, futures: Iterable[Future]) -> list[Future]:
         """The futures among ``futures`` that are done, waiting for one at least."""
@@ -93,7 +118,9 @@ class LocalPool:
 
     def record(self, future: Future, run: Run, directory: Path) -> dict[str, Any]:
         """The run.json record of a done run (its worker wrote the folder); raises what the worker raised."""
-        return future.result()
+        record = future.result()  # a broken pool's future stays in the order, for ``unstarted``
+        del self._order[future]
+        return record
 
     @staticmethod
     def broken(error: BaseException) -> bool:
@@ -256,6 +283,14 @@ class DaskPool:
     @staticmethod
     def broken(error: BaseException) -> bool:
         return False  # a worker that died is replaced by its nanny or the cluster; the scheduler carries on
+
+    @staticmethod
+    def owns(future: Any) -> bool:
+        return True
+
+    @staticmethod
+    def unstarted(futures: Iterable[Any]) -> list[Any]:
+        return []  # never broken: the scheduler gives a dead worker's tasks to another
 
     def close(self, *, at_once: bool) -> None:
         """Let go of the workers (a closed client's runs are dropped by the scheduler); a LocalCluster's

@@ -315,18 +315,33 @@ class _Session:
             self._write_unwritten()
             pool = self._open_pool()
             for future in pool.completed(futures):
+                if future not in futures:  # run again: its broken pool never started it
+                    continue
                 run = futures.pop(future)
                 try:
                     record = pool.record(future, run, run_dir(self.out_dir, run.run_id))
                 except Exception as exc:  # the worker died (BrokenProcessPool, KilledWorker) or its result was lost
                     if storage_failure(exc):  # the folder's failure (full, read-only; in a worker or here): the session ends
                         raise
-                    if pool.broken(exc):
+                    if pool.broken(exc) and pool.owns(future):
+                        again = self._run_again(pool.unstarted([future, *futures]), future, run, futures, queue)
                         self._close_pool(at_once=True)
+                        if again:
+                            continue
                     record = self._lost(run, f"worker process failed: {type(exc).__name__}: {' '.join(str(exc).split())}")
                 self.unwritten.append(self._settle(run, record))
             self._submit(queue, futures)
         self._write_unwritten()
+
+    def _run_again(self, unstarted: list[Any], future: Any, run: Run, futures: dict[Any, Run], queue: deque[Run]) -> bool:
+        """A broken pool's runs that no worker had taken go back to the front of ``queue``, in the order
+        they went out (they are neither failed nor counted); returns whether ``future`` (``run``, out
+        of ``futures`` already) is one of them."""
+        again = [run if f is future else futures.pop(f) for f in unstarted]
+        for lost in again:
+            self.in_flight.pop(lost.run_id, None)
+        queue.extendleft(reversed(again))
+        return future in unstarted
 
     def _warm_up(self, pending: list[Run]) -> list[Run]:
         """Run here, before any worker is forked, the first run of each backend with a compiled

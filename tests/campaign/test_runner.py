@@ -206,3 +206,46 @@ def test_a_second_ctrl_c_in_the_report_ends_the_journal_and_names_itself(project
 def test_progress_bar_runs(project, planned):
     campaign, runs = planned
     assert run_campaign(campaign, runs[:1], Path("results") / "basic", progress=True).exit_code == 0
+
+
+_DOOMED: dict[str, object] = {}  # which run kills its worker, and the test's own process (forked workers inherit it)
+
+
+def _dies_in_its_worker(run, directory, **kwargs):
+    """``one_run.execute_run``, but the doomed run SIGKILLs its worker, as the OOM killer would (module level: pickled by name)."""
+    from rtahs.campaign import one_run
+
+    if os.getpid() != _DOOMED["parent"] and run.run_id == _DOOMED["run_id"]:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return one_run.execute_run(run, directory, **kwargs)
+
+
+def test_a_killed_local_worker_fails_the_runs_its_pool_held_and_runs_the_queued_ones_again(project, write_campaign, monkeypatch):
+    """Two runs are out per worker (``executors.RUNS_OUT_PER_JOB``): when a worker dies, the pool
+    breaks; only its first ``jobs`` runs out can have started, and those are failed. The runs queued
+    behind them go out again to a new pool and finish."""
+    from rtahs.campaign import executors
+
+    text = """\
+        name: many
+        seed: 3
+        steps:
+          - name: free
+            procedure: fake
+            params: {frequency_hz: 2.0}
+            grid:
+              product:
+                mass_kg: [10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]
+    """
+    campaign = load_campaign(write_campaign(text))
+    runs = plan_runs(campaign)
+    doomed = runs[2].run_id  # the warm-up runs runs[0] in the parent; runs[1..4] go out first, two to each worker
+    monkeypatch.setitem(_DOOMED, "run_id", doomed)
+    monkeypatch.setitem(_DOOMED, "parent", os.getpid())
+    monkeypatch.setattr(executors, "execute_run", _dies_in_its_worker)
+    result = run_campaign(campaign, runs, project / "results" / "many", progress=False, jobs=2)
+    failed = {i for i, status in result.statuses.items() if status == "failed"}
+    assert doomed in failed and len(failed) <= 2  # the dead worker's run, and at most the other worker's
+    assert all(result.reasons[i].startswith("worker process failed: BrokenProcessPool") for i in failed)
+    assert set(result.statuses.values()) <= {"finished", "failed"}  # the queued runs ran again: none left out
+    assert len(failed) + sum(status == "finished" for status in result.statuses.values()) == len(runs)
