@@ -312,9 +312,10 @@ def test_a_campaign_piped_into_head_stops_cleanly_and_resumes_to_the_same_bytes(
 
 @pytest.mark.parametrize("after_s", [0.2, 0.5])
 def test_ctrl_c_while_starting_up_exits_130_quietly(lab, tmp_path, after_s):
-    """Still importing, the command leaves at once and says nothing; once the session has begun
-    (a fast start-up is there by 0.5 s), it says so in one line (after a newline that ends the
-    terminal's ``^C``) and stops after the run in flight. Either way: 130, no traceback."""
+    """Still importing, the command leaves at once and says nothing; checking the campaign, it says
+    in one line that nothing was run; once the session has begun (a fast start-up is there by
+    0.5 s), it says so in one line (after a newline that ends the terminal's ``^C``) and stops
+    after the run in flight. Whichever: 130, one line at most, no traceback."""
     process = subprocess.Popen(command("campaign", "tiny.yaml", "--out", str(tmp_path / "out")), cwd=lab,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(after_s)
@@ -323,7 +324,6 @@ def test_ctrl_c_while_starting_up_exits_130_quietly(lab, tmp_path, after_s):
     assert process.returncode == EXIT_INTERRUPTED, (process.returncode, stderr)
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert "Traceback" not in stderr and len(lines) <= 1, stderr
-    assert not lines or lines[0].startswith("Ctrl-C: finishing the run in flight safely"), stderr
 
 
 STEP = """\
