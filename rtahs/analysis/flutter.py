@@ -37,7 +37,7 @@ for real omega, which checks the p-k solution independently.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -64,6 +64,7 @@ PK_TOLERANCE = 1e-10  # relative change of the iterated frequency at which the p
 PK_MAX_ITERATIONS = 500
 PK_PLAIN_ITERATIONS = 20
 PK_RELAXATION = 0.3
+SAME_ROOT = 1e-6  # relative distance at which two modes' p-k eigenvalues are one root
 ROGER_FLOOR = 1e-3  # Roger's fit weighs each point by 1/|Q|, |Q| taken as at least this fraction of the entry's largest
 
 Derivatives = Callable[[float], NDArray[np.float64]]  # K -> the eight derivatives, DERIVATIVE_NAMES' order
@@ -201,12 +202,21 @@ def _eigenvalues(section: Section, wind_speed_m_s: float, reduced_frequency: flo
 def _pk_mode(section: Section, wind_speed_m_s: float, omega_guess: float,
              derivatives: Derivatives, delay_s: float = 0.0) -> complex | None:
     """The eigenvalue (upper half-plane) of the mode near ``omega_guess``, its aerodynamics
-    evaluated at its own frequency; None where the mode no longer oscillates (overdamped) or the
+    evaluated at its own frequency (``pk_root``)."""
+    return pk_root(lambda k: _eigenvalues(section, wind_speed_m_s, k, derivatives, delay_s), wind_speed_m_s, section.width_m, omega_guess)
+
+
+def pk_root(eigenvalues_at: Callable[[float], NDArray[np.complex128]], wind_speed_m_s: float, width_m: float,
+            omega_guess: float) -> complex | None:
+    """The p-k iteration of one mode, for any structure: ``eigenvalues_at(k)`` are the aeroelastic
+    system's eigenvalues with its aerodynamics at reduced frequency ``k = B omega / U``; returns
+    the eigenvalue (upper half-plane) whose frequency is the one its aerodynamics were taken at,
+    from ``omega_guess`` [rad/s]; None where the mode no longer oscillates (overdamped) or the
     iteration finds no such frequency. Plain fixed-point steps first, then relaxed ones
     (``PK_RELAXATION``): a heavily damped mode's plain iteration can cycle."""
     omega = omega_guess
     for iteration in range(PK_MAX_ITERATIONS):
-        eigenvalues = _eigenvalues(section, wind_speed_m_s, section.width_m * omega / wind_speed_m_s, derivatives, delay_s)
+        eigenvalues = eigenvalues_at(width_m * omega / wind_speed_m_s)
         upper = eigenvalues[eigenvalues.imag > 0]
         if upper.size == 0:
             return None
@@ -228,19 +238,32 @@ def pk_modes(section: Section, wind_speeds_m_s: ArrayLike, derivatives: Derivati
     that stops oscillating (overdamped: a light section's heave at high speed) has NaN frequency
     and damping from that speed on. ``delay_s``: the self-excited forces reach the structure that
     late (``Section.aerodynamic``; a hybrid loop's delays)."""
+    return track_modes(lambda speed, omega: _pk_mode(section, speed, omega, derivatives, delay_s),
+                       (section.frequency_heave_hz, section.frequency_pitch_hz), wind_speeds_m_s)
+
+
+def track_modes(mode_near: Callable[[float, float], complex | None], still_air_hz: Sequence[float],
+                wind_speeds_m_s: ArrayLike) -> list[list[ModalEstimate]]:
+    """Each mode's frequency and damping at each of ``wind_speeds_m_s`` (increasing, > 0 [m/s]),
+    one list per mode of ``still_air_hz``: ``mode_near(speed, omega)`` is the p-k eigenvalue
+    (``pk_root``) of the mode near ``omega`` [rad/s] at ``speed``, each speed's iteration started
+    from the mode's frequency at the previous speed. Two modes on one root (within ``SAME_ROOT``):
+    the one that moved further lost its own, it is overdamped. A mode that stops oscillating has
+    NaN frequency and damping from that speed on."""
     speeds = np.asarray(wind_speeds_m_s, dtype=float)
     if speeds.ndim != 1 or speeds.size == 0 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
         raise ValueError(f"wind speeds must be a non-empty increasing list of positive speeds [m/s], got {speeds}")
-    starts = (section.frequency_heave_hz, section.frequency_pitch_hz)
-    previous: list[complex | None] = [complex(0.0, 2 * np.pi * hz) for hz in starts]
-    modes: list[list[ModalEstimate]] = [[] for _ in starts]
+    n = len(still_air_hz)
+    previous: list[complex | None] = [complex(0.0, 2 * np.pi * hz) for hz in still_air_hz]
+    modes: list[list[ModalEstimate]] = [[] for _ in range(n)]
     for speed in map(float, speeds):
-        found = [_pk_mode(section, speed, last.imag, derivatives, delay_s) if last is not None else None for last in previous]
-        for i, j in ((0, 1), (1, 0)):  # a mode that lost its root iterates onto the other's: it is overdamped
-            mine, other = found[i], found[j]
-            if mine is not None and other is not None and abs(mine - other) <= 1e-6 * abs(mine) \
-                    and abs(mine - previous[i]) > abs(other - previous[j]):
-                found[i] = None
+        found = [mode_near(speed, last.imag) if last is not None else None for last in previous]
+        for i in range(n):
+            for j in range(n):
+                mine, other = found[i], found[j]
+                if i != j and mine is not None and other is not None and abs(mine - other) <= SAME_ROOT * abs(mine) \
+                        and abs(mine - previous[i]) > abs(other - previous[j]):
+                    found[i] = None
         for track, eigenvalue in zip(modes, found):
             if eigenvalue is None:  # overdamped from here on: not tracked further
                 track.append(ModalEstimate(speed, np.nan, np.nan))

@@ -38,10 +38,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from rtahs.analysis.flutter import (
     AIR_DENSITY_KG_M3,
-    PK_MAX_ITERATIONS,
-    PK_PLAIN_ITERATIONS,
-    PK_RELAXATION,
-    PK_TOLERANCE,
     Derivatives,
     FlutterPoint,
     ModalEstimate,
@@ -49,11 +45,11 @@ from rtahs.analysis.flutter import (
     first_zero_damping,
     flat_plate_derivatives,
     flutter_determinant,
+    pk_root,
+    track_modes,
 )
 
 __all__ = ["ModalSection", "StructuralMode", "flutter_determinant", "flutter_point", "pk_modes"]
-
-SAME_ROOT = 1e-6  # relative distance at which two modes' p-k eigenvalues are one root
 
 
 @dataclass(frozen=True)
@@ -146,49 +142,18 @@ def _eigenvalues(structure: ModalSection, wind_speed_m_s: float, reduced_frequen
 def _pk_mode(structure: ModalSection, wind_speed_m_s: float, omega_guess: float,
              derivatives: Derivatives) -> complex | None:
     """The eigenvalue (upper half-plane) of the mode near ``omega_guess`` with its aerodynamics at
-    its own frequency; None where no oscillating root is found. Plain fixed-point steps, then
-    relaxed ones (``flutter.PK_RELAXATION``), as ``flutter.pk_modes``."""
-    omega = omega_guess
-    for iteration in range(PK_MAX_ITERATIONS):
-        eigenvalues = _eigenvalues(structure, wind_speed_m_s, structure.width_m * omega / wind_speed_m_s, derivatives)
-        upper = eigenvalues[eigenvalues.imag > 0]
-        if upper.size == 0:
-            return None
-        eigenvalue = upper[np.argmin(np.abs(upper.imag - omega))]
-        if abs(eigenvalue.imag - omega) <= PK_TOLERANCE * omega:
-            return complex(eigenvalue)
-        relaxation = 1.0 if iteration < PK_PLAIN_ITERATIONS else PK_RELAXATION
-        omega += relaxation * (eigenvalue.imag - omega)
-    return None
+    its own frequency; None where no oscillating root is found (``flutter.pk_root``)."""
+    return pk_root(lambda k: _eigenvalues(structure, wind_speed_m_s, k, derivatives), wind_speed_m_s, structure.width_m, omega_guess)
 
 
 def pk_modes(structure: ModalSection, wind_speeds_m_s: ArrayLike,
              derivatives: Derivatives = flat_plate_derivatives) -> list[list[ModalEstimate]]:
     """Each mode's frequency and damping against wind speed (increasing, > 0 [m/s]) by the p-k
-    method, one list per mode in the structure's order, each tracked from its still-air frequency:
-    each speed's iteration starts from the mode's frequency at the previous speed. A mode that
-    stops oscillating has NaN frequency and damping from that speed on."""
-    speeds = np.asarray(wind_speeds_m_s, dtype=float)
-    if speeds.ndim != 1 or speeds.size == 0 or np.any(~(speeds > 0)) or np.any(np.diff(speeds) <= 0):
-        raise ValueError(f"wind speeds must be a non-empty increasing list of positive speeds [m/s], got {speeds}")
-    n = structure.n_modes
-    previous: list[complex | None] = [complex(0.0, 2 * np.pi * mode.frequency_hz) for mode in structure.modes]
-    tracks: list[list[ModalEstimate]] = [[] for _ in range(n)]
-    for speed in map(float, speeds):
-        found = [_pk_mode(structure, speed, last.imag, derivatives) if last is not None else None for last in previous]
-        for i in range(n):  # two modes on one root: the one that moved further lost its own (overdamped)
-            for j in range(n):
-                mine, other = found[i], found[j]
-                if i != j and mine is not None and other is not None and abs(mine - other) <= SAME_ROOT * abs(mine) \
-                        and abs(mine - previous[i]) > abs(other - previous[j]):
-                    found[i] = None
-        for track, eigenvalue in zip(tracks, found):
-            if eigenvalue is None:
-                track.append(ModalEstimate(speed, np.nan, np.nan))
-            else:
-                track.append(ModalEstimate(speed, eigenvalue.imag / (2 * np.pi), -eigenvalue.real / abs(eigenvalue)))
-        previous = found
-    return tracks
+    method, one list per mode in the structure's order, each tracked from its still-air frequency
+    (``flutter.track_modes``). A mode that stops oscillating has NaN frequency and damping from
+    that speed on."""
+    return track_modes(lambda speed, omega: _pk_mode(structure, speed, omega, derivatives),
+                       [mode.frequency_hz for mode in structure.modes], wind_speeds_m_s)
 
 
 def flutter_point(structure: ModalSection, wind_speeds_m_s: ArrayLike,
