@@ -137,10 +137,9 @@ class LocalPool:
 @dataclass(eq=False)
 class DaskRun:
     """A run sent to Dask (what ``DaskPool.submit`` returns, the runner's future of it): the
-    ``position``-th run of the Dask task ``task`` (None while it waits to fill a task)."""
+    ``position``-th run of its Dask task (once the task is sent)."""
 
     run: Run
-    task: Any = None
     position: int = 0
 
 
@@ -187,7 +186,6 @@ class DaskPool:
         self._results: dict[DaskRun, tuple[str, Any]] = {}  # done runs -> (their task's status, what it gave for them)
         self._filling: list[DaskRun] = []  # submitted runs not sent yet: the next task
         self._tasks: dict[Any, list[DaskRun]] = {}  # tasks out -> their runs
-        self._runs_out = 0  # submitted, not yet handed back by ``completed``
         self._run_walls: deque[float] = deque(maxlen=RECENT_RUNS)
         self._warm = warm
         self.warmed: set[str] = set()  # procedure kinds every worker has run once
@@ -220,9 +218,10 @@ class DaskPool:
 
     @property
     def slots(self) -> int:
-        """How many runs may be out now: those out, and one more while fewer than ``TASKS_PER_THREAD``
-        tasks per worker thread are."""
-        return self._runs_out + (len(self._tasks) < self._max_tasks)
+        """How many runs may be out now: those out (filling a task, or in one), and one more while fewer
+        than ``TASKS_PER_THREAD`` tasks per worker thread are."""
+        runs_out = len(self._filling) + sum(len(runs) for runs in self._tasks.values())
+        return runs_out + (len(self._tasks) < self._max_tasks)
 
     def runs_per_task(self) -> int:
         """As many runs as take ``TASK_TARGET_S`` of a worker, by the median of the recent ones (one before any is done)."""
@@ -234,7 +233,6 @@ class DaskPool:
         assert not analysis_only, "re-analyses are done in the client (analyses_here)"
         sent = DaskRun(run)
         self._filling.append(sent)
-        self._runs_out += 1
         if len(self._filling) >= self.runs_per_task():
             self._send()
         return sent
@@ -247,7 +245,7 @@ class DaskPool:
         task = self.client.submit(compute_runs, [sent.run for sent in runs], provenance=self.provenance, pure=False,
                                   key=f"runs-{runs[0].run.run_id}-{len(runs)}-{time.monotonic_ns()}")
         for position, sent in enumerate(runs):
-            sent.task, sent.position = task, position
+            sent.position = position
         self._tasks[task] = runs
         self._completed.add(task)
 
@@ -263,7 +261,6 @@ class DaskPool:
             for sent in runs:
                 self._results[sent] = (status, result[sent.position] if status == "finished" else result)
             done += runs
-        self._runs_out -= len(done)
         return done
 
     def record(self, future: DaskRun, run: Run, directory: Path) -> dict[str, Any]:
