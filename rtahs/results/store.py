@@ -29,7 +29,7 @@ from rtahs import channels as ch
 from rtahs.recording import UNITS, Recording
 from rtahs.results.atomic import claim, naming, write_bytes, write_with
 
-COMPRESSION, TABLE_LEVEL = "zstd", 3  # the tables (runs.parquet, tick timing): small, written once per session
+TABLE_ENCODING = {"compression": "zstd", "compression_level": 3}  # the tables (runs.parquet, tick timing): small, written once per session
 # a run's time series is written once per run, on the campaign's critical path: LZ4 (raw), no
 # column statistics, every column declared non-null (no definition levels to encode). A 60 s run
 # of the 108-case campaign: 2.4 ms and 1.35 MB, against 6.2 ms and 1.29 MB with zstd at level 1,
@@ -89,19 +89,18 @@ def read_table_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _parquet_options(schema: pa.Schema, encoding: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Parquet with zstd at ``TABLE_LEVEL``, or as ``encoding`` says (``TIMESERIES_ENCODING``);
-    float columns byte-stream-split (sensor noise defeats dictionaries and plain compression:
-    splitting the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
+def _parquet_options(schema: pa.Schema, encoding: dict[str, Any]) -> dict[str, Any]:
+    """Parquet compressed as ``encoding`` says (``TABLE_ENCODING``, ``TIMESERIES_ENCODING``); float
+    columns byte-stream-split (sensor noise defeats dictionaries and plain compression: splitting
+    the bytes makes a 60 s run 39 % smaller and 5x faster to write)."""
     floats = [f.name for f in schema if pa.types.is_floating(f.type)]
-    compression = encoding or {"compression": COMPRESSION, "compression_level": TABLE_LEVEL}
-    return {**compression, "use_dictionary": [f.name for f in schema if f.name not in floats],
+    return {**encoding, "use_dictionary": [f.name for f in schema if f.name not in floats],
             "column_encoding": dict.fromkeys(floats, "BYTE_STREAM_SPLIT")}
 
 
 def _parquet_bytes(table: pa.Table) -> bytes:
     sink = io.BytesIO()
-    pq.write_table(table, sink, **_parquet_options(table.schema))
+    pq.write_table(table, sink, **_parquet_options(table.schema, TABLE_ENCODING))
     return sink.getvalue()
 
 
