@@ -53,6 +53,7 @@ Writes ``<out>/bench.json`` and prints a table. Never run from the tests: machin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import os
 import resource
@@ -414,15 +415,6 @@ def dask_campaign(workdir: Path, repeats: int, local_jobs2_wall_s: float) -> dic
     }
 
 
-def _peak_memory_mb(pid: int) -> float:
-    """The process ``pid``'s peak resident memory so far (VmHWM) [MB], 0 once it is gone."""
-    try:
-        with open(f"/proc/{pid}/status") as status:
-            return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
-    except (OSError, StopIteration):
-        return 0.0
-
-
 def large_study(workdir: Path) -> dict[str, object]:
     """The 10,000-run study (``STUDY``: 10 s runs, ``store: metrics``) with ``--executor dask
     --jobs 2`` (a LocalCluster of 2 workers), a fresh process, report included: the client's peak
@@ -434,7 +426,8 @@ def large_study(workdir: Path) -> dict[str, object]:
     with tempfile.TemporaryFile() as log, machine_load() as load:
         process = subprocess.Popen(campaign_argv(STUDY, out, 2, "--executor", "dask"), stdout=subprocess.DEVNULL, stderr=log, cwd=PROJECT)
         while process.poll() is None:
-            peak_mb = max(peak_mb, _peak_memory_mb(process.pid))
+            with contextlib.suppress(OSError, RuntimeError):  # it ended (or became a zombie) since the poll
+                peak_mb = max(peak_mb, memory.peak_rss_mb(process.pid))
             time.sleep(MEMORY_SAMPLE_S)
         if process.returncode != 0:
             log.seek(0)

@@ -46,12 +46,14 @@ PROBES = {
 }
 
 
-def _peak_rss_mb() -> float:
-    """This process's peak resident set (VmHWM) in MB."""
-    for line in Path("/proc/self/status").read_text().splitlines():
+def peak_rss_mb(process: int | str = "self") -> float:
+    """The peak resident set (VmHWM) in MB of ``process`` (a pid; this process by default);
+    OSError once it is gone."""
+    status = Path(f"/proc/{process}/status")
+    for line in status.read_text().splitlines():
         if line.startswith("VmHWM:"):
             return int(line.split()[1]) / 1024
-    raise RuntimeError("no VmHWM in /proc/self/status")
+    raise RuntimeError(f"no VmHWM in {status}")
 
 
 def _child(procedure: str, duration_s: float, out: Path, analyse: bool) -> None:
@@ -70,7 +72,7 @@ def _child(procedure: str, duration_s: float, out: Path, analyse: bool) -> None:
         status = execute_run(run, out / "run", realtime=False, provenance={})["status"]
     else:
         status = execute_streamed(run, FolderOnDisk(out / "run"), realtime=False, stop_requested=None)[0].status
-    print(json.dumps({"peak_mb": _peak_rss_mb(), "status": status}))
+    print(json.dumps({"peak_mb": peak_rss_mb(), "status": status}))
 
 
 def run_peak_mb(duration_s: float, analyse: bool = True, procedure: str = "free_vibration") -> dict[str, float]:
