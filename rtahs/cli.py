@@ -175,14 +175,19 @@ def _varied(run: Run) -> str:
     return varied_text(run)
 
 
+def _plan_title(campaign: Campaign, runs: list[Run]) -> str:
+    """``name: N runs in M steps``, the first line of ``validate``'s and ``--dry-run``'s listings."""
+    return f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}"
+
+
 def _print_runs(campaign: Campaign, planned: Planned) -> None:
     """Every run, one plain line each (greppable, never wrapped, as ``--dry-run`` lists them), then
     one per step that waits for an earlier step's result."""
-    from rtahs.campaign.plan import waiting_lines
+    from rtahs.campaign.plan import run_name, waiting_lines
 
     runs = planned.runs
-    lines = [f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')}"]
-    lines += [f"  {run.step} [{run.index}] {run.run_id}  {run.procedure}  {_varied(run)}".rstrip() for run in runs]
+    lines = [_plan_title(campaign, runs)]
+    lines += [f"  {run_name(run)}  {run.procedure}  {_varied(run)}".rstrip() for run in runs]
     lines += [f"  {line}" for line in waiting_lines(planned)]  # validated too, with the values they take at their defaults
     console.print("\n".join(lines), markup=False, soft_wrap=True, highlight=False)
 
@@ -192,7 +197,7 @@ def _print_actions(campaign: Campaign, planned: Planned, out_dir: Path, resume: 
     one per step that waits for an earlier step's result; with ``--fresh`` first whether it may
     delete at all (a foreign file exits 2 before anything is listed)."""
     from rtahs.campaign.actions import plan_actions, stale_runs
-    from rtahs.campaign.plan import waiting_lines
+    from rtahs.campaign.plan import run_name, waiting_lines
 
     runs = planned.runs
     deletion = None if resume else _fresh_deletion(out_dir)
@@ -202,14 +207,14 @@ def _print_actions(campaign: Campaign, planned: Planned, out_dir: Path, resume: 
     def say(text: str) -> None:
         console.print(text, markup=False, soft_wrap=True)
 
-    say(f"{campaign.spec.name}: {_count(len(runs), 'run')} in {_count(len(campaign.spec.steps), 'step')} -> {out_dir}")
+    say(f"{_plan_title(campaign, runs)} -> {out_dir}")
     note = _lock_note(out_dir)
     if note:
         say(note)
     width = max([len(str(a)) for a in actions] + [len("stale")])
     for action in actions:
         run = action.run
-        say(f"  {action!s:<{width}}  {run.step} [{run.index}] {run.run_id}  {_varied(run)}".rstrip())
+        say(f"  {action!s:<{width}}  {run_name(run)}  {_varied(run)}".rstrip())
     for line in waiting_lines(planned):
         say(f"  {line}")
     note = "(deleted by --fresh)" if not resume else "(stored, no longer in the campaign: kept, not in the tables)"

@@ -73,6 +73,11 @@ class Run:
     store: str = STORE_TIMESERIES
 
 
+def run_name(run: Run) -> str:
+    """A run as the listings and the failure lines name it: ``step [index] run_id``."""
+    return f"{run.step} [{run.index}] {run.run_id}"
+
+
 def varied_text(run: Run, separator: str = ", ") -> str:
     """What ``run``'s step varies for it, as ``mass_kg=20.0, rig.load_cell.noise_n=0.01`` (``params.`` left out),
     then what it takes from earlier steps, as ``controller.compensation.alpha=9.0 (from delay_id.delay_ms)``."""

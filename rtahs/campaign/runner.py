@@ -63,7 +63,7 @@ from rtahs.campaign.display import COMPILING, compile_cache_empty, run_label
 from rtahs.campaign.executors import DaskPool, DaskSettings, LocalPool
 from rtahs.campaign.failures import FailureLimit
 from rtahs.campaign.one_run import base_record, execute_run, reanalyze_run
-from rtahs.campaign.plan import Campaign, Run, resolved_document
+from rtahs.campaign.plan import Campaign, Run, resolved_document, run_name
 from rtahs.campaign.provenance import provenance
 from rtahs.campaign.result import NOT_RUN, STOPPED_FAILURES, STOPPED_INTERRUPTED, CampaignResult
 from rtahs.campaign.summaries import rebuild
@@ -414,7 +414,7 @@ class _Session:
         self.result.statuses[run.run_id] = status
         if status != FINISHED:
             self.result.reasons[run.run_id] = reason
-            self.console.print(f"{run.step} [{run.index}] {run.run_id} {status}: {reason}", markup=False, soft_wrap=True)
+            self.console.print(f"{run_name(run)} {status}: {reason}", markup=False, soft_wrap=True)
         if self.limit.count(status, ended_as_designed(run.procedure, status)) and self.result.count(NOT_RUN) > len(self.in_flight):
             self.console.print(f"stopping: {self.limit.failures} run(s) failed or aborted ({self.limit.flag}); no further run starts",
                                markup=False, soft_wrap=True)
