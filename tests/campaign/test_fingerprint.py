@@ -286,7 +286,7 @@ def test_a_new_process_reads_the_parsed_sources_and_gets_the_same_fingerprints(f
     lambda data: data.replace(b'"', b"'", 1),  # edited: the seal no longer matches
     lambda data: b"not a cache",
 ])
-def test_a_damaged_cache_of_parsed_sources_is_parsed_again_to_the_same_fingerprints(fresh_process, damage):
+def test_a_damaged_cache_of_parsed_sources_is_parsed_again_to_the_same_fingerprints(fresh_process, damage, capfd):
     first = fingerprint.of_procedure("free_vibration")
     cache_file = fingerprint.cache_home() / fingerprint.PARSED_SOURCES
     cache_file.write_bytes(damage(cache_file.read_bytes()))
@@ -294,9 +294,10 @@ def test_a_damaged_cache_of_parsed_sources_is_parsed_again_to_the_same_fingerpri
     assert fingerprint.of_procedure("free_vibration") == first
     fresh_process()  # and the file rewritten whole
     assert fingerprint.ParsedSources(cache_file).entries
+    assert capfd.readouterr().err == ""  # a cache miss, silently
 
 
-def test_an_unwritable_cache_costs_a_parse_not_the_fingerprint(fresh_process, tmp_path, monkeypatch):
+def test_an_unwritable_cache_costs_a_parse_not_the_fingerprint(fresh_process, tmp_path, monkeypatch, capfd):
     first = fingerprint.of_procedure("free_vibration")
     fresh_process()
     blocked = tmp_path / "blocked"
@@ -304,6 +305,7 @@ def test_an_unwritable_cache_costs_a_parse_not_the_fingerprint(fresh_process, tm
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
     assert fingerprint.of_procedure("free_vibration") == first
     assert list(tmp_path.glob("blocked*")) == [blocked]
+    assert capfd.readouterr().err == ""
 
 
 def test_a_new_module_file_changes_what_an_import_reaches_though_its_importer_is_cached(package_copy, fresh_process):

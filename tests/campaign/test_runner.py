@@ -220,7 +220,7 @@ def _dies_in_its_worker(run, directory, **kwargs):
     return one_run.execute_run(run, directory, **kwargs)
 
 
-def test_a_killed_local_worker_fails_the_runs_its_pool_held_and_runs_the_queued_ones_again(project, write_campaign, monkeypatch):
+def test_a_killed_local_worker_fails_the_runs_its_pool_held_and_runs_the_queued_ones_again(project, write_campaign, monkeypatch, capfd):
     """Two runs are out per worker (``executors.RUNS_OUT_PER_JOB``): when a worker dies, the pool
     breaks; only its first ``jobs`` runs out can have started, and those are failed. The runs queued
     behind them go out again to a new pool and finish."""
@@ -249,3 +249,4 @@ def test_a_killed_local_worker_fails_the_runs_its_pool_held_and_runs_the_queued_
     assert all(result.reasons[i].startswith("worker process failed: BrokenProcessPool") for i in failed)
     assert set(result.statuses.values()) <= {"finished", "failed"}  # the queued runs ran again: none left out
     assert len(failed) + sum(status == "finished" for status in result.statuses.values()) == len(runs)
+    assert "Traceback" not in capfd.readouterr().err  # one line per lost run, no traceback
